@@ -1,0 +1,64 @@
+cmake_minimum_required(VERSION 3.20)
+project(rehab VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(mujoco REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+find_package(Ceres REQUIRED)
+
+# GCC 12 reports known false positives of -Wrestrict/-Warray-bounds inside libstdc++ and Eigen.
+set(REHAB_WARNINGS -Wall -Wextra -Werror -Wno-maybe-uninitialized -Wno-restrict -Wno-array-bounds
+  -Wno-stringop-overflow)
+
+execute_process(COMMAND git describe --always --dirty
+  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} OUTPUT_VARIABLE REHAB_GIT_VERSION
+  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT REHAB_GIT_VERSION)
+  set(REHAB_GIT_VERSION "unknown")
+endif()
+
+file(GLOB_RECURSE REHAB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
+add_library(rehab_lib STATIC ${REHAB_SOURCES})
+target_include_directories(rehab_lib PUBLIC ${CMAKE_SOURCE_DIR}/include)
+target_link_libraries(rehab_lib PUBLIC Eigen3::Eigen mujoco::mujoco nlohmann_json::nlohmann_json
+  yaml-cpp Ceres::ceres)
+target_compile_options(rehab_lib PRIVATE ${REHAB_WARNINGS})
+target_compile_definitions(rehab_lib PUBLIC
+  REHAB_DEVICES_DIR="${CMAKE_SOURCE_DIR}/devices"
+  REHAB_VERSION="${PROJECT_VERSION}+${REHAB_GIT_VERSION}")
+
+file(GLOB REHAB_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/rehab/*.cpp)
+add_executable(rehab ${REHAB_APP_SOURCES})
+target_link_libraries(rehab PRIVATE rehab_lib CLI11::CLI11)
+target_compile_options(rehab PRIVATE ${REHAB_WARNINGS})
+
+enable_testing()
+include(GoogleTest)
+file(GLOB_RECURSE REHAB_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/*.cpp)
+list(FILTER REHAB_TEST_SOURCES EXCLUDE REGEX ".*/alloc_counter\\.cpp$")
+add_executable(rehab_tests ${REHAB_TEST_SOURCES} ${CMAKE_SOURCE_DIR}/tests/alloc_counter.cpp)
+target_link_libraries(rehab_tests PRIVATE rehab_lib GTest::gtest GTest::gtest_main)
+target_compile_options(rehab_tests PRIVATE ${REHAB_WARNINGS})
+target_compile_definitions(rehab_tests PRIVATE
+  REHAB_TEST_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data"
+  REHAB_CLI_PATH="$<TARGET_FILE:rehab>")
+add_dependencies(rehab_tests rehab)
+gtest_discover_tests(rehab_tests DISCOVERY_TIMEOUT 60)
+
+file(GLOB REHAB_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.cpp)
+add_executable(rehab_bench ${REHAB_BENCH_SOURCES})
+target_link_libraries(rehab_bench PRIVATE rehab_lib benchmark::benchmark benchmark::benchmark_main)
+target_compile_options(rehab_bench PRIVATE ${REHAB_WARNINGS})

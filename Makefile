@@ -1,0 +1,39 @@
+# rehab: top-level entry points. `make demo` and `make test` are the whole quick start.
+BUILD ?= build
+JOBS ?= $(shell nproc)
+OUT ?= out
+
+.PHONY: all deps configure build test demo bench results format clean
+
+all: build
+
+deps:
+	./scripts/install-deps
+
+configure: deps
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release
+
+build: configure
+	cmake --build $(BUILD) -j $(JOBS)
+
+test: build
+	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+
+demo: build
+	$(BUILD)/bin/rehab reproduce --out $(OUT)
+
+# Regenerate the committed docs/RESULTS.md and its figures.
+results: build
+	$(BUILD)/bin/rehab reproduce --out $(OUT)
+	mkdir -p docs/fig
+	cp $(OUT)/RESULTS.md docs/RESULTS.md
+	cp $(OUT)/fig/*.png docs/fig/
+
+bench: build
+	$(BUILD)/bin/rehab_bench
+
+format:
+	find include src apps tests bench -name '*.hpp' -o -name '*.cpp' | xargs clang-format -i
+
+clean:
+	rm -rf $(BUILD) $(OUT)

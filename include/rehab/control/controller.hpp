@@ -1,0 +1,66 @@
+// The control-law interface. A controller is a small object with explicit state: reset() fixes
+// sizes, update() maps the estimated robot state and the reference to a Command and must not
+// allocate, lock or throw. Controllers get only measurements, estimates, the controller model
+// (RobotModel) and datasheet or calibration values; never the plant's truth.
+#pragma once
+
+#include "rehab/core/robot_io.hpp"
+#include "rehab/core/types.hpp"
+#include "rehab/model/device.hpp"
+
+namespace rehab::control {
+
+/// What estimators made of the measurements at this tick.
+struct RobotState {
+  double t = 0.0;
+  VecJ q;   ///< [m] or [rad] (encoders)
+  VecJ qd;  ///< estimated joint velocity
+  const Measurements* meas = nullptr;  ///< the raw measurements of this tick
+};
+
+/// Task-space reference (task plane of the device).
+struct Reference {
+  VecT x;    ///< [m]
+  VecT xd;   ///< [m/s]
+  VecT xdd;  ///< [m/s^2]
+};
+
+/// Source of the interaction force h fed back by impedance control (eq. 18, 20 of Zollo 2011):
+/// none, a force sensor, or an estimate from motor currents.
+class ForceSource {
+ public:
+  virtual ~ForceSource() = default;
+  /// Force the person/environment applies on the robot's end-effector [N] (task plane).
+  virtual const VecT& force(const RobotState& s) = 0;
+};
+
+class NoForce final : public ForceSource {
+ public:
+  explicit NoForce(int task_dims) { h_.setZero(task_dims); }
+  const VecT& force(const RobotState&) override { return h_; }
+
+ private:
+  VecT h_;
+};
+
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  virtual void reset() = 0;
+  virtual const Command& update(const RobotState& s, const Reference& r) = 0;
+  /// Joint effort of the last update [N] / [N m] (before conversion to the command unit).
+  virtual const VecJ& effort() const = 0;
+};
+
+/// Converts joint efforts to the device's command with datasheet values only (Kt, transmission).
+class ActuatorMap {
+ public:
+  explicit ActuatorMap(const model::DeviceConfig& cfg);
+  void to_command(const VecJ& effort, Command& cmd) const;
+
+ private:
+  Command::Mode mode_;
+  VecJ effort_per_command_;
+};
+
+}  // namespace rehab::control

@@ -1,0 +1,74 @@
+// Task-space interaction controllers of a planar device (Zollo 2011, sec. 5):
+//  - ComplianceController: PD plus gravity compensation,
+//      tau = J^T (K_P x~ + K_D x~') + g(q) [+ friction compensation]
+//  - ImpedanceController: inverse dynamics impedance control with force feedback h, eq. (18)-(20),
+//      y   = J^-1 M_d^-1 (M_d x_d'' + K_D x~' + K_P x~ - M_d J' q' - h)          (20)
+//      tau = B(q) y + c(q, q') + F_v q' + f_s(q') + J^T h                         (18)
+//    so that, with a good model, M_d x~'' + K_D x~' + K_P x~ = h (21).
+//    M_d = 0 in the parameters means M_d = Lambda(q), the device's own apparent mass (no inertia
+//    shaping); then tau = J^T (K_P x~ + K_D x~') + inverse-dynamics feed-forward.
+// Both use only the controller model, the estimated state and the nominal friction they are given.
+#pragma once
+
+#include <memory>
+
+#include "rehab/control/controller.hpp"
+#include "rehab/control/friction_compensation.hpp"
+#include "rehab/core/params.hpp"
+#include "rehab/model/robot_model.hpp"
+
+namespace rehab::control {
+
+/// Gains and switches common to the task-space controllers (from the `controller` block).
+struct TaskGains {
+  VecT kp;                  ///< [N/m]
+  VecT kd;                  ///< [N s/m]
+  double desired_mass = 0;  ///< M_d [kg]; 0: Lambda(q)
+  bool friction_compensation = true;
+  double friction_sign_band = 0.002;  ///< [m/s] or [rad/s]
+
+  /// Reads controller.kp, .kd, .desired_mass_kg, .friction_compensation, .friction_sign_band_mps.
+  static TaskGains from_params(const core::ParamTree& p, int task_dims);
+};
+
+class ImpedanceController final : public Controller {
+ public:
+  /// `model` and `force` must outlive the controller.
+  ImpedanceController(model::RobotModel& model, const TaskGains& gains,
+                      const model::FrictionModel& friction, ForceSource& force);
+  void reset() override;
+  const Command& update(const RobotState& s, const Reference& r) override;
+  const VecJ& effort() const override { return tau_; }
+  const VecT& last_force() const { return h_; }
+
+ private:
+  model::RobotModel& model_;
+  TaskGains g_;
+  FrictionCompensation friction_;
+  ForceSource& force_;
+  ActuatorMap map_;
+  Command cmd_;
+  VecJ tau_, y_, qd_ref_;
+  VecT e_, ed_, a_, h_;
+  MatT Md_;
+};
+
+class ComplianceController final : public Controller {
+ public:
+  ComplianceController(model::RobotModel& model, const TaskGains& gains,
+                       const model::FrictionModel& friction);
+  void reset() override;
+  const Command& update(const RobotState& s, const Reference& r) override;
+  const VecJ& effort() const override { return tau_; }
+
+ private:
+  model::RobotModel& model_;
+  TaskGains g_;
+  FrictionCompensation friction_;
+  ActuatorMap map_;
+  Command cmd_;
+  VecJ tau_, qd_ref_;
+  VecT e_, ed_;
+};
+
+}  // namespace rehab::control

@@ -1,0 +1,51 @@
+// Deterministic random streams: one seed gives the same numbers, bit for bit, on the same build.
+// Each consumer (sensor noise, subject variation, ...) derives its own stream from the run seed and
+// a fixed stream id, so adding a consumer does not shift the others' numbers.
+#pragma once
+
+#include <cstdint>
+#include <cmath>
+#include <random>
+
+namespace rehab::core {
+
+class RandomStream {
+ public:
+  RandomStream(uint64_t seed, uint64_t stream_id) : engine_(mix(seed, stream_id)) {}
+  /// Standard normal sample (Box-Muller on the engine, so the sequence is defined by this code).
+  double normal() {
+    if (has_spare_) {
+      has_spare_ = false;
+      return spare_;
+    }
+    double u1 = 0.0;
+    do u1 = uniform(); while (u1 <= 1e-300);
+    const double u2 = uniform();
+    const double r = std::sqrt(-2.0 * std::log(u1));
+    spare_ = r * std::sin(6.283185307179586 * u2);
+    has_spare_ = true;
+    return r * std::cos(6.283185307179586 * u2);
+  }
+  /// Uniform in [0, 1).
+  double uniform() { return (engine_() >> 11) * (1.0 / 9007199254740992.0); }
+
+ private:
+  static uint64_t mix(uint64_t seed, uint64_t id) {
+    uint64_t z = seed * 0x9E3779B97F4A7C15ULL + id * 0xBF58476D1CE4E5B9ULL + 0x94D049BB133111EBULL;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    return z ^ (z >> 31);
+  }
+  std::mt19937_64 engine_;
+  bool has_spare_ = false;
+  double spare_ = 0.0;
+};
+
+/// Stream ids (fixed forever so that results stay comparable across versions).
+enum StreamId : uint64_t {
+  kStreamCurrentNoise = 1,
+  kStreamSubject = 2,
+  kStreamTrials = 3,
+};
+
+}  // namespace rehab::core

@@ -1,0 +1,46 @@
+// Experiments on planar end-effector devices (first: CBM-Motus, Zollo 2011): the ellipse analysis
+// at the clock points (sec. 3, Fig. 4) and the clock exercise under inverse-dynamics impedance
+// control (sec. 6.2, Table 1, Fig. 9). Each experiment is data (device, controller settings, seed)
+// fed to the one episode runner; the CLI and `rehab reproduce` call these.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "rehab/metrics/tracking.hpp"
+#include "rehab/model/device.hpp"
+#include "rehab/model/ellipses.hpp"
+#include "rehab/task/runner.hpp"
+
+namespace rehab::experiments {
+
+struct EllipsePoint {
+  std::string name;
+  VecT x;
+  model::EllipseAnalysis e;
+};
+
+/// Ellipses at P1..P9 of the clock exercise, on the nominal design model (model.xml and the
+/// datasheet: mass scale 1), as a designer analyses a device (Zollo sec. 3).
+std::vector<EllipsePoint> ellipses_at_clock_points(const model::Device& dev);
+nlohmann::json ellipses_json(const std::vector<EllipsePoint>& pts);
+/// Fig. 4: inertia and acceleration ellipses at the nine points.
+void plot_ellipses(const std::vector<EllipsePoint>& pts, const std::string& png,
+                   const std::string& work_dir);
+
+struct ClockRun {
+  task::EpisodeResult episode;
+  metrics::TrackingReport report;
+  std::vector<task::Segment> segments;
+};
+
+/// The clock exercise under impedance control (eq. 18-20, h = 0), with the device's controller
+/// block (after --set). Friction compensation uses the device file's model.friction.
+ClockRun run_clock(const model::Device& dev, uint64_t seed);
+nlohmann::json clock_json(const ClockRun& run);
+/// Fig. 9: desired vs actual path, error norm, currents, forces from currents.
+void plot_clock(const ClockRun& run, const model::Device& dev, const std::string& png,
+                const std::string& work_dir, const std::string& title);
+
+}  // namespace rehab::experiments

@@ -1,0 +1,107 @@
+// Device: a robot described by files, not code. `devices/<name>/model.xml` (MJCF with an `ee`
+// site) gives the kinematics and the CAD inertias; `devices/<name>/device.yaml` gives actuation,
+// sensing, the simulated plant's truth, the controller's own model, safety limits and controller
+// defaults. load_device() reads both, applies `--set` overrides and validates everything once,
+// so that a bad file fails here with the file, the key and the reason.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "rehab/core/params.hpp"
+#include "rehab/core/types.hpp"
+
+namespace rehab::model {
+
+enum class JointType { kPrismatic, kRevolute };
+enum class CommandInterface { kCurrent, kJointTorque };
+
+/// Joint friction of the plant (truth), LuGre model parameters per joint; see sim/friction.hpp.
+struct FrictionTruth {
+  VecJ coulomb;              ///< [N] or [N m], mean of both directions
+  VecJ viscous;              ///< [N s/m] or [N m s/rad]
+  VecJ direction_asymmetry;  ///< a: positive direction x(1+a), negative x(1-a)
+  VecJ stribeck_ratio;       ///< breakaway / Coulomb (>= 1)
+  VecJ stribeck_velocity;    ///< [m/s] or [rad/s]
+  VecJ bristle_stiffness;    ///< LuGre sigma0 [N/m] or [N m/rad]
+  VecJ bristle_damping;      ///< LuGre sigma1 [N s/m] or [N m s/rad]
+};
+
+/// Nominal friction the controller is given (datasheet or calibration), symmetric per joint.
+struct FrictionModel {
+  VecJ coulomb;  ///< [N] or [N m]
+  VecJ viscous;  ///< [N s/m] or [N m s/rad]
+};
+
+struct SafetyLimits {
+  double max_force_n = 0.0;    ///< commanded effort limit of prismatic joints [N]
+  double max_torque_nm = 0.0;  ///< commanded effort limit of revolute joints [N m]
+  VecJ max_joint_velocity;     ///< [m/s] or [rad/s]
+  VecJ joint_position_min;     ///< [m] or [rad]
+  VecJ joint_position_max;     ///< [m] or [rad]
+};
+
+struct DeviceConfig {
+  std::string name;
+  std::string dir;         ///< folder holding the device files
+  std::string yaml_path;   ///< device.yaml
+  std::string model_path;  ///< MJCF
+  std::string ee_site;
+  std::vector<int> task_axes;  ///< world axes (0 x, 1 y, 2 z) of the task plane
+  int dofs = 0;
+  std::vector<std::string> joint_names;
+  std::vector<JointType> joint_types;
+
+  // Actuation (datasheet values; the controller may use them).
+  CommandInterface command = CommandInterface::kCurrent;
+  VecJ torque_constant;      ///< Kt [N m/A]
+  VecJ transmission_ratio;   ///< joint effort per motor torque: 1/R [1/m] or gear ratio [-]
+  VecJ rotor_inertia;        ///< motor-side inertia [kg m^2]
+  VecJ reflected_inertia;    ///< rotor_inertia * ratio^2: [kg] or [kg m^2]
+  VecJ rated_torque;         ///< motor torque [N m]
+  VecJ peak_torque;          ///< motor torque [N m]
+  VecJ current_loop_bandwidth_hz;
+
+  // Sensing.
+  VecJ encoder_resolution;   ///< joint-side quantum [m] or [rad]
+  VecJ current_noise_std;    ///< [A]
+  VecJ current_resolution;   ///< [A]
+  double control_period_s = 0.01;
+  double physics_timestep_s = 0.001;
+
+  // Plant truth (simulation only).
+  double plant_mass_scale = 1.0;
+  FrictionTruth plant_friction;
+
+  // Controller model.
+  double model_mass_scale = 1.0;
+  FrictionModel model_friction;
+
+  SafetyLimits safety;
+
+  /// Peak joint effort (motor peak torque through the transmission): [N] or [N m].
+  VecJ peak_joint_effort() const;
+  /// Joint effort produced by motor currents (Kt * i * ratio), datasheet model.
+  VecJ effort_from_current(const VecJ& current) const;
+  /// Motor current that produces a joint effort (inverse of effort_from_current).
+  VecJ current_from_effort(const VecJ& effort) const;
+};
+
+struct Device {
+  core::ParamTree params;  ///< full tree after overrides (for `rehab params` and metadata)
+  DeviceConfig config;
+};
+
+/// Folder of the built-in devices (REHAB_DEVICES_DIR env var, else the source tree's devices/).
+std::string builtin_devices_dir();
+/// Names of the built-in devices.
+std::vector<std::string> builtin_device_names();
+
+/// Loads a device by built-in name or by path to a folder with model.xml and device.yaml,
+/// applies `key=value` overrides in order, and validates. Throws ConfigError.
+Device load_device(const std::string& name_or_path, const std::vector<std::string>& overrides = {});
+
+/// Builds the typed config from a parameter tree (validation included).
+DeviceConfig parse_device_config(const core::ParamTree& params, const std::string& dir);
+
+}  // namespace rehab::model

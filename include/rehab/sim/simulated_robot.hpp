@@ -1,0 +1,89 @@
+// SimulatedRobot: the plant. MuJoCo rigid-body physics at the physics rate, plus what MuJoCo does
+// not model and a real robot has: a first-order current (or torque) loop with saturation and the
+// torque constant, LuGre joint friction by direction, quantized encoders, noisy quantized current
+// measurement, zero-order hold of the command between control ticks, and external loads (a
+// person's hand force at the end-effector, a mass hanging from a pulley string). It implements
+// RobotIO for controllers; truth() is for evaluation code only.
+#pragma once
+
+#include <cstdint>
+
+#include "rehab/core/random.hpp"
+#include "rehab/core/robot_io.hpp"
+#include "rehab/model/device.hpp"
+#include "rehab/model/mujoco_util.hpp"
+#include "rehab/sim/friction.hpp"
+
+namespace rehab::sim {
+
+/// The plant's true state and forces (evaluation only).
+struct Truth {
+  double t = 0.0;
+  VecJ q, qd, qdd;
+  VecJ motor_current;     ///< actual current in the windings [A]
+  VecJ actuator_effort;   ///< joint effort produced by the motors [N] / [N m]
+  VecJ friction_effort;   ///< joint friction (opposing motion) [N] / [N m]
+  VecJ external_effort;   ///< joint effort of all external loads [N] / [N m]
+  VecT ee_position;       ///< [m], task plane
+  VecT ee_velocity;       ///< [m/s]
+  VecT ee_external_force; ///< force applied on the end-effector by person and loads [N]
+};
+
+class SimulatedRobot final : public RobotIO {
+ public:
+  SimulatedRobot(const model::DeviceConfig& cfg, uint64_t seed);
+
+  int dofs() const override { return n_; }
+  const Measurements& read() override;
+  void write(const Command& cmd) override;
+
+  /// Advances physics by one physics step (cfg.physics_timestep_s). Real-time safe.
+  void step();
+  /// Physics steps per control tick.
+  int substeps() const { return substeps_; }
+  double time() const { return d_->time; }
+
+  /// Places the robot at rest at joint positions q (resets friction and actuator states).
+  void reset(const VecJ& q);
+  /// Force the person applies at the end-effector in the task plane [N] (held until changed).
+  void set_ee_force(const VecT& f) { ee_force_cmd_ = f; }
+  /// A mass hanging from a string over a pulley, pulling the handle along unit `direction`
+  /// (task plane): force m g along it, plus the mass's inertia along it. Exact for a string along
+  /// one prismatic axis (Zollo Fig. 6b); other directions are refused.
+  void attach_hanging_mass(double mass_kg, const VecT& direction);
+  /// Adds a point mass at the end-effector (a hand holding the handle) [kg].
+  void add_ee_mass(double mass_kg);
+
+  const Truth& truth() const { return truth_; }
+  const model::DeviceConfig& config() const { return cfg_; }
+  const LuGreFriction& friction() const { return friction_; }
+
+ private:
+  void update_truth();
+  void ee_jacobian();
+
+  model::DeviceConfig cfg_;
+  model::MjModelPtr m_;
+  model::MjDataPtr d_;
+  int n_ = 0;
+  int site_ = -1;
+  int substeps_ = 1;
+  LuGreFriction friction_;
+  core::RandomStream noise_;
+
+  Command cmd_;
+  VecJ loop_state_;   ///< current [A] (current mode) or effort (torque mode)
+  VecJ loop_alpha_;   ///< first-order loop gain per physics step
+  VecJ loop_limit_;
+  VecT ee_force_cmd_;
+  double hanging_mass_ = 0.0;
+  VecT hanging_dir_;
+
+  double jacp_[3 * kMaxJoints] = {};
+  MatTJ J_;
+  VecJ qd_, tmp_;
+  Measurements meas_;
+  Truth truth_;
+};
+
+}  // namespace rehab::sim

@@ -1,0 +1,58 @@
+// Exercises: the reference over time and the named segments that metrics are computed over.
+// The clock exercise (Zollo 2011 sec. 3.1, 6.2; Fig. 3-4): from the centre P1 out to each of the
+// eight targets P2..P9 on a circle and back, each move a minimum-jerk profile.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "rehab/control/controller.hpp"
+#include "rehab/core/params.hpp"
+
+namespace rehab::task {
+
+struct Segment {
+  std::string name;
+  double t_begin = 0.0, t_end = 0.0;  ///< [s]
+};
+
+class Exercise {
+ public:
+  virtual ~Exercise() = default;
+  virtual double duration() const = 0;
+  /// Reference at time t (real-time safe).
+  virtual void reference(double t, control::Reference& r) const = 0;
+  virtual const std::vector<Segment>& segments() const = 0;
+  /// Task-space start point [m].
+  virtual const VecT& start() const = 0;
+};
+
+struct ClockParams {
+  VecT centre;             ///< P1 [m]
+  double radius = 0.14;    ///< [m]
+  double move_time = 2.0;  ///< [s] each way
+  double hold_time = 0.5;  ///< [s] at the target and back at P1
+  /// Reads exercise.clock.{centre_m, radius_m, move_time_s, hold_time_s}.
+  static ClockParams from_params(const core::ParamTree& p, int task_dims);
+};
+
+class ClockExercise final : public Exercise {
+ public:
+  explicit ClockExercise(const ClockParams& p);
+  double duration() const override { return duration_; }
+  void reference(double t, control::Reference& r) const override;
+  const std::vector<Segment>& segments() const override { return segments_; }
+  const VecT& start() const override { return p_.centre; }
+  /// Target k (0..7 for P2..P9): clockwise from 12 o'clock (+y), 45 degrees apart.
+  VecT target(int k) const;
+  /// The nine clock points P1..P9.
+  std::vector<VecT> points() const;
+
+ private:
+  ClockParams p_;
+  double duration_ = 0.0;
+  std::vector<Segment> segments_;
+  std::vector<VecT> targets_;
+};
+
+}  // namespace rehab::task

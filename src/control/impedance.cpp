@@ -1,0 +1,121 @@
+#include "rehab/control/impedance.hpp"
+
+#include <Eigen/LU>
+
+namespace rehab::control {
+namespace {
+
+VecT to_task(const std::vector<double>& v) {
+  VecT out(static_cast<int>(v.size()));
+  for (size_t i = 0; i < v.size(); ++i) out[static_cast<int>(i)] = v[i];
+  return out;
+}
+
+// Joint velocity of a task velocity: J^+ xd, J^+ = J^T (J J^T)^-1 (J square or redundant).
+void task_to_joint(const MatTJ& J, const VecT& xd, VecJ& qd) {
+  const MatT JJt = J * J.transpose();
+  qd.noalias() = J.transpose() * JJt.partialPivLu().solve(xd);
+}
+
+}  // namespace
+
+TaskGains TaskGains::from_params(const core::ParamTree& p, int m) {
+  TaskGains g;
+  g.kp = to_task(p.numbers("controller.kp", m));
+  g.kd = to_task(p.numbers("controller.kd", m));
+  for (int i = 0; i < m; ++i) {
+    if (!(g.kp[i] >= 0.0)) p.fail("controller.kp", "gains must be >= 0");
+    if (!(g.kd[i] >= 0.0)) p.fail("controller.kd", "gains must be >= 0");
+  }
+  g.desired_mass = p.non_negative("controller.desired_mass_kg");
+  g.friction_compensation = p.boolean("controller.friction_compensation");
+  g.friction_sign_band = p.positive("controller.friction_sign_band_mps");
+  return g;
+}
+
+ImpedanceController::ImpedanceController(model::RobotModel& model, const TaskGains& gains,
+                                         const model::FrictionModel& friction, ForceSource& force)
+    : model_(model),
+      g_(gains),
+      friction_(friction, gains.friction_sign_band),
+      force_(force),
+      map_(model.config()) {
+  reset();
+}
+
+void ImpedanceController::reset() {
+  const int n = model_.dofs(), m = model_.task_dims();
+  tau_.setZero(n);
+  y_.setZero(n);
+  qd_ref_.setZero(n);
+  e_.setZero(m);
+  ed_.setZero(m);
+  a_.setZero(m);
+  h_.setZero(m);
+  Md_.setZero(m, m);
+  cmd_.value.setZero(n);
+}
+
+const Command& ImpedanceController::update(const RobotState& s, const Reference& r) {
+  model_.update(s.q, s.qd);
+  const MatTJ& J = model_.jacobian();
+  e_ = r.x - model_.ee_position();
+  ed_.noalias() = r.xd - J * s.qd;
+  h_ = force_.force(s);
+
+  // Zollo eq. (20): a = x_d'' + M_d^-1 (K_D x~' + K_P x~ - h) - J' q', then y = J^-1 a.
+  if (g_.desired_mass > 0.0) {
+    a_ = r.xdd + (g_.kd.cwiseProduct(ed_) + g_.kp.cwiseProduct(e_) - h_) / g_.desired_mass -
+         model_.jdot_qdot();
+  } else {
+    // M_d = Lambda(q) = (J M^-1 J^T)^-1, so M_d^-1 = J M^-1 J^T.
+    const MatJ& M = model_.mass_matrix();
+    Md_.noalias() = J * M.partialPivLu().solve(J.transpose());
+    a_ = r.xdd + Md_ * (g_.kd.cwiseProduct(ed_) + g_.kp.cwiseProduct(e_) - h_) -
+         model_.jdot_qdot();
+  }
+  task_to_joint(J, a_, y_);
+
+  // Zollo eq. (18): tau = B y + c + F_v q' + f_s + J^T h.
+  tau_.noalias() = model_.mass_matrix() * y_;
+  tau_ += model_.bias();
+  tau_.noalias() += J.transpose() * h_;
+  if (g_.friction_compensation) {
+    task_to_joint(J, r.xd, qd_ref_);
+    tau_ += friction_.compute(qd_ref_, s.qd);
+  }
+  map_.to_command(tau_, cmd_);
+  return cmd_;
+}
+
+ComplianceController::ComplianceController(model::RobotModel& model, const TaskGains& gains,
+                                           const model::FrictionModel& friction)
+    : model_(model), g_(gains), friction_(friction, gains.friction_sign_band), map_(model.config()) {
+  reset();
+}
+
+void ComplianceController::reset() {
+  const int n = model_.dofs(), m = model_.task_dims();
+  tau_.setZero(n);
+  qd_ref_.setZero(n);
+  e_.setZero(m);
+  ed_.setZero(m);
+  cmd_.value.setZero(n);
+}
+
+const Command& ComplianceController::update(const RobotState& s, const Reference& r) {
+  model_.update(s.q, s.qd);
+  const MatTJ& J = model_.jacobian();
+  e_ = r.x - model_.ee_position();
+  ed_.noalias() = r.xd - J * s.qd;
+  tau_.noalias() = J.transpose() * (g_.kp.cwiseProduct(e_) + g_.kd.cwiseProduct(ed_));
+  tau_ += model_.gravity();
+  if (g_.friction_compensation) {
+    task_to_joint(J, r.xd, qd_ref_);
+    tau_ += friction_.compute(qd_ref_, s.qd);
+  }
+  map_.to_command(tau_, cmd_);
+  return cmd_;
+}
+
+}  // namespace rehab::control

@@ -1,0 +1,64 @@
+#include "rehab/human/subject.hpp"
+
+namespace rehab::human {
+namespace {
+VecT to_task(const std::vector<double>& v) {
+  VecT out(static_cast<int>(v.size()));
+  for (size_t i = 0; i < v.size(); ++i) out[static_cast<int>(i)] = v[i];
+  return out;
+}
+}  // namespace
+
+SubjectParams SubjectParams::from_params(const core::ParamTree& p, int m) {
+  SubjectParams s;
+  s.stiffness = to_task(p.numbers("subject.stiffness_n_per_m", m));
+  s.damping = to_task(p.numbers("subject.damping_ns_per_m", m));
+  for (int i = 0; i < m; ++i) {
+    if (!(s.stiffness[i] >= 0)) p.fail("subject.stiffness_n_per_m", "must be >= 0");
+    if (!(s.damping[i] >= 0)) p.fail("subject.damping_ns_per_m", "must be >= 0");
+  }
+  s.hand_mass = p.non_negative("subject.hand_mass_kg");
+  return s;
+}
+
+Subject::Subject(const SubjectParams& p, Intent intent, Mode mode)
+    : p_(p), intent_(std::move(intent)), mode_(mode) {
+  const int m = static_cast<int>(p.stiffness.size());
+  x_int_.setZero(m);
+  xd_int_.setZero(m);
+  f_vol_.setZero(m);
+  f_.setZero(m);
+}
+
+Subject Subject::holding_still(const SubjectParams& p, const VecT& x0) {
+  return Subject(p, [x0](double, VecT& x, VecT& xd, VecT& f) {
+    x = x0;
+    xd.setZero(x0.size());
+    f.setZero(x0.size());
+  });
+}
+
+Subject Subject::pushing(const SubjectParams& p, std::function<void(double, VecT&)> profile) {
+  const int m = static_cast<int>(p.stiffness.size());
+  return Subject(
+      p,
+      [profile, m](double t, VecT& x, VecT& xd, VecT& f) {
+        x.setZero(m);
+        xd.setZero(m);
+        profile(t, f);
+      },
+      Mode::kPush);
+}
+
+const VecT& Subject::force(double t, const sim::Truth& truth) {
+  intent_(t, x_int_, xd_int_, f_vol_);
+  if (mode_ == Mode::kPush) {
+    f_ = f_vol_ - p_.damping.cwiseProduct(truth.ee_velocity);
+  } else {
+    f_ = p_.stiffness.cwiseProduct(x_int_ - truth.ee_position) +
+         p_.damping.cwiseProduct(xd_int_ - truth.ee_velocity) + f_vol_;
+  }
+  return f_;
+}
+
+}  // namespace rehab::human

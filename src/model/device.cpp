@@ -1,0 +1,194 @@
+#include "rehab/model/device.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+
+#include "rehab/core/error.hpp"
+#include "rehab/model/mujoco_util.hpp"
+
+namespace fs = std::filesystem;
+
+namespace rehab::model {
+namespace {
+
+VecJ to_vec(const std::vector<double>& v) {
+  VecJ out(static_cast<int>(v.size()));
+  for (size_t i = 0; i < v.size(); ++i) out[static_cast<int>(i)] = v[i];
+  return out;
+}
+
+VecJ positive_list(const core::ParamTree& p, const std::string& key, int n) {
+  VecJ v = to_vec(p.numbers(key, n));
+  for (int i = 0; i < n; ++i)
+    if (!(v[i] > 0.0)) p.fail(key, "entry " + std::to_string(i) + " must be > 0");
+  return v;
+}
+
+VecJ non_negative_list(const core::ParamTree& p, const std::string& key, int n) {
+  VecJ v = to_vec(p.numbers(key, n));
+  for (int i = 0; i < n; ++i)
+    if (!(v[i] >= 0.0)) p.fail(key, "entry " + std::to_string(i) + " must be >= 0");
+  return v;
+}
+
+}  // namespace
+
+VecJ DeviceConfig::peak_joint_effort() const {
+  return peak_torque.cwiseProduct(transmission_ratio);
+}
+
+VecJ DeviceConfig::effort_from_current(const VecJ& current) const {
+  return current.cwiseProduct(torque_constant).cwiseProduct(transmission_ratio);
+}
+
+VecJ DeviceConfig::current_from_effort(const VecJ& effort) const {
+  return effort.cwiseQuotient(torque_constant.cwiseProduct(transmission_ratio));
+}
+
+std::string builtin_devices_dir() {
+  if (const char* env = std::getenv("REHAB_DEVICES_DIR")) return env;
+  return REHAB_DEVICES_DIR;
+}
+
+std::vector<std::string> builtin_device_names() {
+  std::vector<std::string> names;
+  const fs::path dir(builtin_devices_dir());
+  if (!fs::is_directory(dir)) return names;
+  for (const auto& entry : fs::directory_iterator(dir))
+    if (entry.is_directory() && fs::exists(entry.path() / "device.yaml"))
+      names.push_back(entry.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& dir) {
+  DeviceConfig c;
+  c.dir = dir;
+  c.yaml_path = p.source();
+  c.name = p.text("name");
+  c.model_path = (fs::path(dir) / p.text("kinematics.model")).string();
+  c.ee_site = p.text("kinematics.ee_site");
+  const std::string axes = p.text("kinematics.task_axes");
+  if (axes.size() < 2 || axes.size() > static_cast<size_t>(kMaxTask))
+    p.fail("kinematics.task_axes", "expected 2 or 3 of x, y, z (e.g. xy)");
+  for (char a : axes) {
+    if (a < 'x' || a > 'z') p.fail("kinematics.task_axes", "letters must be x, y or z");
+    c.task_axes.push_back(a - 'x');
+  }
+
+  // The MJCF decides the number and type of joints; every list must match it.
+  MjModelPtr m = load_mjcf(c.model_path);
+  if (m->njnt != m->nv || m->njnt != m->nu)
+    throw ConfigError(c.model_path, "", "every joint must be a 1-DoF slide or hinge with one motor");
+  c.dofs = m->njnt;
+  if (c.dofs < 1 || c.dofs > kMaxJoints)
+    throw ConfigError(c.model_path, "", "between 1 and 8 joints are supported");
+  for (int j = 0; j < c.dofs; ++j) {
+    const int type = m->jnt_type[j];
+    if (type != mjJNT_SLIDE && type != mjJNT_HINGE)
+      throw ConfigError(c.model_path, "", "joint " + std::to_string(j) + " is not slide or hinge");
+    c.joint_types.push_back(type == mjJNT_SLIDE ? JointType::kPrismatic : JointType::kRevolute);
+    const char* nm = mj_id2name(m.get(), mjOBJ_JOINT, j);
+    c.joint_names.push_back(nm ? nm : "joint" + std::to_string(j));
+    if (m->actuator_trntype[j] != mjTRN_JOINT || m->actuator_trnid[2 * j] != j)
+      throw ConfigError(c.model_path, "", "actuator " + std::to_string(j) +
+                                              " must drive joint " + std::to_string(j));
+  }
+  if (mj_name2id(m.get(), mjOBJ_SITE, c.ee_site.c_str()) < 0)
+    p.fail("kinematics.ee_site", "no site named '" + c.ee_site + "' in " + c.model_path);
+  const int n = c.dofs;
+
+  const std::string command = p.text("actuation.command");
+  if (command == "current")
+    c.command = CommandInterface::kCurrent;
+  else if (command == "torque")
+    c.command = CommandInterface::kJointTorque;
+  else
+    p.fail("actuation.command", "expected 'current' or 'torque'");
+  c.torque_constant = positive_list(p, "actuation.torque_constant_nm_per_a", n);
+  const std::string transmission = p.text("actuation.transmission");
+  if (transmission == "pulley") {
+    c.transmission_ratio = positive_list(p, "actuation.pulley_radius_m", n).cwiseInverse();
+    for (int j = 0; j < n; ++j)
+      if (c.joint_types[j] != JointType::kPrismatic)
+        p.fail("actuation.transmission", "a pulley drive needs prismatic joints");
+  } else if (transmission == "gear") {
+    c.transmission_ratio = positive_list(p, "actuation.gear_ratio", n);
+  } else {
+    p.fail("actuation.transmission", "expected 'pulley' or 'gear'");
+  }
+  c.rotor_inertia = non_negative_list(p, "actuation.rotor_inertia_kgm2", n);
+  c.reflected_inertia =
+      c.rotor_inertia.cwiseProduct(c.transmission_ratio).cwiseProduct(c.transmission_ratio);
+  c.rated_torque = positive_list(p, "actuation.rated_torque_nm", n);
+  c.peak_torque = positive_list(p, "actuation.peak_torque_nm", n);
+  c.current_loop_bandwidth_hz = positive_list(p, "actuation.current_loop_bandwidth_hz", n);
+
+  const VecJ counts = positive_list(p, "sensing.encoder_counts_per_rev", n);
+  c.encoder_resolution = (2.0 * kPi) * counts.cwiseInverse().cwiseQuotient(c.transmission_ratio);
+  c.current_noise_std = non_negative_list(p, "sensing.current_noise_std_a", n);
+  c.current_resolution = non_negative_list(p, "sensing.current_resolution_a", n);
+  c.control_period_s = p.positive("sensing.control_period_s");
+  c.physics_timestep_s = p.positive("sensing.physics_timestep_s");
+  const double ratio = c.control_period_s / c.physics_timestep_s;
+  if (std::abs(ratio - std::round(ratio)) > 1e-9 || ratio < 1.0)
+    p.fail("sensing.control_period_s", "must be a whole multiple of sensing.physics_timestep_s");
+  if (c.physics_timestep_s > 0.001 + 1e-12)
+    p.fail("sensing.physics_timestep_s", "physics must run at 1 kHz or faster");
+
+  c.plant_mass_scale = p.positive("plant.mass_scale");
+  auto& f = c.plant_friction;
+  f.coulomb = non_negative_list(p, "plant.friction.coulomb", n);
+  f.viscous = non_negative_list(p, "plant.friction.viscous", n);
+  f.direction_asymmetry = to_vec(p.numbers("plant.friction.direction_asymmetry", n));
+  for (int j = 0; j < n; ++j)
+    if (!(std::abs(f.direction_asymmetry[j]) < 1.0))
+      p.fail("plant.friction.direction_asymmetry", "entries must lie in (-1, 1)");
+  f.stribeck_ratio = positive_list(p, "plant.friction.stribeck_ratio", n);
+  for (int j = 0; j < n; ++j)
+    if (!(f.stribeck_ratio[j] >= 1.0)) p.fail("plant.friction.stribeck_ratio", "must be >= 1");
+  f.stribeck_velocity = positive_list(p, "plant.friction.stribeck_velocity", n);
+  f.bristle_stiffness = positive_list(p, "plant.friction.bristle_stiffness", n);
+  f.bristle_damping = non_negative_list(p, "plant.friction.bristle_damping", n);
+
+  c.model_mass_scale = p.positive("model.mass_scale");
+  c.model_friction.coulomb = non_negative_list(p, "model.friction.coulomb", n);
+  c.model_friction.viscous = non_negative_list(p, "model.friction.viscous", n);
+
+  c.safety.max_force_n = p.positive("safety.max_force_n");
+  c.safety.max_torque_nm = p.positive("safety.max_torque_nm");
+  c.safety.max_joint_velocity = positive_list(p, "safety.max_joint_velocity", n);
+  c.safety.joint_position_min = to_vec(p.numbers("safety.joint_position_min", n));
+  c.safety.joint_position_max = to_vec(p.numbers("safety.joint_position_max", n));
+  for (int j = 0; j < n; ++j)
+    if (!(c.safety.joint_position_min[j] < c.safety.joint_position_max[j]))
+      p.fail("safety.joint_position_min", "must be below safety.joint_position_max");
+  return c;
+}
+
+Device load_device(const std::string& name_or_path, const std::vector<std::string>& overrides) {
+  fs::path dir(name_or_path);
+  if (!fs::is_directory(dir)) {
+    const fs::path builtin = fs::path(builtin_devices_dir()) / name_or_path;
+    if (name_or_path.find('/') == std::string::npos && fs::is_directory(builtin)) {
+      dir = builtin;
+    } else {
+      std::string known;
+      for (const auto& nm : builtin_device_names()) known += (known.empty() ? "" : ", ") + nm;
+      throw ConfigError("", "--device",
+                        "'" + name_or_path + "' is neither a built-in device (" + known +
+                            ") nor a folder with model.xml and device.yaml");
+    }
+  }
+  const fs::path yaml = dir / "device.yaml";
+  if (!fs::exists(yaml)) throw ConfigError(yaml.string(), "", "file not found");
+  Device dev;
+  dev.params = core::ParamTree::from_yaml_file(yaml.string());
+  for (const auto& o : overrides) dev.params.set(o);
+  dev.config = parse_device_config(dev.params, dir.string());
+  return dev;
+}
+
+}  // namespace rehab::model

@@ -1,0 +1,185 @@
+#include "rehab/sim/simulated_robot.hpp"
+
+#include <cmath>
+
+#include "rehab/core/error.hpp"
+
+namespace rehab::sim {
+
+SimulatedRobot::SimulatedRobot(const model::DeviceConfig& cfg, uint64_t seed)
+    : cfg_(cfg),
+      m_(model::build_device_model(cfg, cfg.plant_mass_scale)),
+      d_(mj_makeData(m_.get())),
+      friction_(cfg.plant_friction),
+      noise_(seed, core::kStreamCurrentNoise) {
+  n_ = cfg.dofs;
+  site_ = mj_name2id(m_.get(), mjOBJ_SITE, cfg.ee_site.c_str());
+  substeps_ = static_cast<int>(std::lround(cfg.control_period_s / cfg.physics_timestep_s));
+  const int m = static_cast<int>(cfg.task_axes.size());
+  cmd_.mode = cfg.command == model::CommandInterface::kCurrent ? Command::Mode::kCurrent
+                                                                 : Command::Mode::kJointTorque;
+  cmd_.value.setZero(n_);
+  loop_state_.setZero(n_);
+  loop_alpha_.resize(n_);
+  for (int j = 0; j < n_; ++j)
+    loop_alpha_[j] =
+        1.0 - std::exp(-2.0 * kPi * cfg.current_loop_bandwidth_hz[j] * cfg.physics_timestep_s);
+  // Saturation: the drive's peak current, or the peak joint effort of a torque-loop drive.
+  loop_limit_ = cmd_.mode == Command::Mode::kCurrent
+                    ? VecJ(cfg.peak_torque.cwiseQuotient(cfg.torque_constant))
+                    : cfg.peak_joint_effort();
+  ee_force_cmd_.setZero(m);
+  hanging_dir_.setZero(m);
+  J_.setZero(m, n_);
+  qd_.setZero(n_);
+  tmp_.setZero(n_);
+  meas_.q.setZero(n_);
+  meas_.current.setZero(n_);
+  meas_.joint_torque.setZero(n_);
+  meas_.has_current = cmd_.mode == Command::Mode::kCurrent;
+  truth_.q.setZero(n_);
+  truth_.qd.setZero(n_);
+  truth_.qdd.setZero(n_);
+  truth_.motor_current.setZero(n_);
+  truth_.actuator_effort.setZero(n_);
+  truth_.friction_effort.setZero(n_);
+  truth_.external_effort.setZero(n_);
+  truth_.ee_position.setZero(m);
+  truth_.ee_velocity.setZero(m);
+  truth_.ee_external_force.setZero(m);
+  reset(VecJ::Zero(n_));
+}
+
+void SimulatedRobot::reset(const VecJ& q) {
+  mj_resetData(m_.get(), d_.get());
+  for (int j = 0; j < n_; ++j) d_->qpos[m_->jnt_qposadr[j]] = q[j];
+  friction_.reset();
+  loop_state_.setZero();
+  cmd_.value.setZero();
+  mj_forward(m_.get(), d_.get());
+  update_truth();
+}
+
+void SimulatedRobot::ee_jacobian() {
+  mj_jacSite(m_.get(), d_.get(), jacp_, nullptr, site_);
+  for (int r = 0; r < J_.rows(); ++r)
+    for (int c = 0; c < n_; ++c) J_(r, c) = jacp_[cfg_.task_axes[r] * n_ + c];
+}
+
+void SimulatedRobot::write(const Command& cmd) {
+  // A command of the wrong mode or size is a programming error upstream: hold zero instead.
+  if (cmd.mode != cmd_.mode || cmd.value.size() != n_) {
+    cmd_.value.setZero();
+    return;
+  }
+  for (int j = 0; j < n_; ++j) cmd_.value[j] = std::isfinite(cmd.value[j]) ? cmd.value[j] : 0.0;
+}
+
+void SimulatedRobot::step() {
+  const double dt = cfg_.physics_timestep_s;
+  mj_step1(m_.get(), d_.get());
+
+  // Inner current (torque) loop: first order, exact discretization, output saturated.
+  for (int j = 0; j < n_; ++j) {
+    const double target = std::clamp(cmd_.value[j], -loop_limit_[j], loop_limit_[j]);
+    loop_state_[j] += loop_alpha_[j] * (target - loop_state_[j]);
+  }
+  if (cmd_.mode == Command::Mode::kCurrent) {
+    truth_.motor_current = loop_state_;
+    truth_.actuator_effort = cfg_.effort_from_current(loop_state_);
+  } else {
+    truth_.motor_current.setZero();
+    truth_.actuator_effort = loop_state_;
+  }
+
+  for (int j = 0; j < n_; ++j) qd_[j] = d_->qvel[m_->jnt_dofadr[j]];
+  truth_.friction_effort = friction_.step(qd_, dt);
+
+  // External end-effector force: the person's hand plus the hanging mass's weight.
+  ee_jacobian();
+  truth_.ee_external_force = ee_force_cmd_;
+  if (hanging_mass_ > 0.0) truth_.ee_external_force += hanging_mass_ * kGravity * hanging_dir_;
+  truth_.external_effort.noalias() = J_.transpose() * truth_.ee_external_force;
+
+  for (int j = 0; j < n_; ++j) {
+    d_->ctrl[j] = truth_.actuator_effort[j];
+    d_->qfrc_applied[m_->jnt_dofadr[j]] = truth_.external_effort[j] - truth_.friction_effort[j];
+  }
+  mj_step2(m_.get(), d_.get());
+  update_truth();
+}
+
+void SimulatedRobot::update_truth() {
+  truth_.t = d_->time;
+  for (int j = 0; j < n_; ++j) {
+    truth_.q[j] = d_->qpos[m_->jnt_qposadr[j]];
+    truth_.qd[j] = d_->qvel[m_->jnt_dofadr[j]];
+    truth_.qdd[j] = d_->qacc[m_->jnt_dofadr[j]];
+  }
+  // Site kinematics at the new state.
+  mj_kinematics(m_.get(), d_.get());
+  mj_comPos(m_.get(), d_.get());
+  ee_jacobian();
+  for (int r = 0; r < J_.rows(); ++r) truth_.ee_position[r] = d_->site_xpos[3 * site_ + cfg_.task_axes[r]];
+  truth_.ee_velocity.noalias() = J_ * truth_.qd;
+}
+
+const Measurements& SimulatedRobot::read() {
+  meas_.t = d_->time;
+  for (int j = 0; j < n_; ++j) {
+    // Incremental encoder: whole counts, truncated towards minus infinity.
+    const double res = cfg_.encoder_resolution[j];
+    meas_.q[j] = std::floor(truth_.q[j] / res) * res;
+  }
+  if (meas_.has_current) {
+    for (int j = 0; j < n_; ++j) {
+      double i = truth_.motor_current[j] + cfg_.current_noise_std[j] * noise_.normal();
+      const double res = cfg_.current_resolution[j];
+      if (res > 0.0) i = std::round(i / res) * res;
+      meas_.current[j] = i;
+    }
+  }
+  return meas_;
+}
+
+void SimulatedRobot::attach_hanging_mass(double mass_kg, const VecT& direction) {
+  if (!(mass_kg >= 0.0)) throw ConfigError("", "--mass", "must be >= 0 kg");
+  const double norm = direction.norm();
+  if (!(norm > 0.0)) throw ConfigError("", "direction", "must be a non-zero vector");
+  const VecT u = direction / norm;
+  ee_jacobian();
+  const VecJ ju = J_.transpose() * u;  // joint-space direction of the string
+  int axis = -1;
+  for (int j = 0; j < n_; ++j) {
+    if (std::abs(ju[j]) > 1e-9) {
+      if (axis >= 0) throw ConfigError("", "direction", "the string must pull along one joint axis");
+      axis = j;
+    }
+  }
+  if (axis < 0) throw ConfigError("", "direction", "the string does not move any joint");
+  // The mass moves with the handle along the string: it adds m (u^T J)^2 to that joint's inertia.
+  m_->dof_armature[m_->jnt_dofadr[axis]] += (mass_kg - hanging_mass_) * ju[axis] * ju[axis];
+  hanging_mass_ = mass_kg;
+  hanging_dir_ = u;
+}
+
+void SimulatedRobot::add_ee_mass(double mass_kg) {
+  if (!(mass_kg >= 0.0)) throw ConfigError("", "subject.hand_mass_kg", "must be >= 0 kg");
+  if (mass_kg == 0.0) return;
+  const int b = m_->site_bodyid[site_];
+  const double m0 = m_->body_mass[b];
+  const double* sp = m_->site_pos + 3 * site_;
+  double* ip = m_->body_ipos + 3 * b;
+  double d2 = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    const double c = (m0 * ip[k] + mass_kg * sp[k]) / (m0 + mass_kg);
+    d2 += (sp[k] - c) * (sp[k] - c);
+    ip[k] = c;
+  }
+  // Parallel-axis bound on every principal axis (exact for a site at the body's centre of mass).
+  for (int k = 0; k < 3; ++k) m_->body_inertia[3 * b + k] += mass_kg * d2;
+  m_->body_mass[b] = m0 + mass_kg;
+  mj_setConst(m_.get(), d_.get());
+}
+
+}  // namespace rehab::sim

@@ -1,0 +1,142 @@
+#include "rehab/task/runner.hpp"
+
+#include <cmath>
+
+#include "rehab/core/error.hpp"
+#include "rehab/estimation/filters.hpp"
+
+namespace rehab::task {
+
+VecJ inverse_kinematics(model::RobotModel& model, const VecT& x, const VecJ& q_guess) {
+  VecJ q = q_guess;
+  const VecJ zero = VecJ::Zero(q.size());
+  for (int it = 0; it < 100; ++it) {
+    model.update(q, zero);
+    const VecT e = x - model.ee_position();
+    if (e.norm() < 1e-12) break;
+    const MatTJ& J = model.jacobian();
+    const MatT JJt = J * J.transpose() + 1e-9 * MatT::Identity(J.rows(), J.rows());
+    q += J.transpose() * JJt.ldlt().solve(e);
+  }
+  model.update(q, zero);
+  if ((x - model.ee_position()).norm() > 1e-6)
+    throw ConfigError("", "exercise", "start point is outside the device's reach");
+  return q;
+}
+
+EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
+                          control::Controller& controller, const Exercise& exercise,
+                          runtime::SafetySupervisor& safety, human::Subject* subject,
+                          const EpisodeOptions& options) {
+  const auto& cfg = plant.config();
+  const int n = cfg.dofs;
+  const int m = static_cast<int>(cfg.task_axes.size());
+  const double T = cfg.control_period_s;
+  const double duration = options.duration >= 0 ? options.duration : exercise.duration();
+  const auto ticks = static_cast<size_t>(std::llround(duration / T)) + 1;
+
+  const VecJ q0 = inverse_kinematics(model, exercise.start(), VecJ::Zero(n));
+  plant.reset(q0);
+  controller.reset();
+  safety.reset();
+  estimation::VelocityEstimator velocity;
+  velocity.reset(n, options.velocity_filter_hz, T);
+
+  EpisodeResult res;
+  auto& log = res.log;
+  const char* axis_names = "xyz";
+  res.col_t = log.add_column("t", "s");
+  std::vector<int> c_xd(m), c_x(m), c_xm(m), c_f(m), c_q(n), c_qd(n), c_qt(n), c_u(n), c_im(n),
+      c_eff(n), c_fr(n);
+  for (int a = 0; a < m; ++a) {
+    const std::string ax(1, axis_names[cfg.task_axes[a]]);
+    c_xd[a] = log.add_column("x_des_" + ax, "m");
+    c_x[a] = log.add_column("x_" + ax, "m");
+    c_xm[a] = log.add_column("x_meas_" + ax, "m");
+  }
+  res.col_err = log.add_column("error_norm", "m");
+  for (int a = 0; a < m; ++a)
+    c_f[a] = log.add_column(std::string("f_ext_true_") + axis_names[cfg.task_axes[a]], "N");
+  for (int j = 0; j < n; ++j) {
+    const bool pr = cfg.joint_types[j] == model::JointType::kPrismatic;
+    const std::string& jn = cfg.joint_names[j];
+    c_q[j] = log.add_column("q_meas_" + jn, pr ? "m" : "rad");
+    c_qd[j] = log.add_column("qd_est_" + jn, pr ? "m/s" : "rad/s");
+    c_qt[j] = log.add_column("q_true_" + jn, pr ? "m" : "rad");
+    const bool current = cfg.command == model::CommandInterface::kCurrent;
+    c_u[j] = log.add_column((current ? "i_cmd_" : "tau_cmd_") + jn,
+                            current ? "A" : (pr ? "N" : "N m"));
+    c_im[j] = log.add_column("i_meas_" + jn, "A");
+    c_eff[j] = log.add_column("effort_cmd_" + jn, pr ? "N" : "N m");
+    c_fr[j] = log.add_column("friction_true_" + jn, pr ? "N" : "N m");
+  }
+  const int c_safe = log.add_column("safety_ok", "1");
+  log.reserve(ticks);
+
+  control::Reference ref;
+  ref.x.setZero(m);
+  ref.xd.setZero(m);
+  ref.xdd.setZero(m);
+  control::RobotState state;
+  Measurements meas;
+  const VecJ zero = VecJ::Zero(n);
+
+  res.completed = true;
+  for (size_t k = 0; k < ticks; ++k) {
+    const double t = k * T;
+    meas = plant.read();
+    if (options.corrupt_measurement) options.corrupt_measurement(meas);
+    const VecJ& qd = velocity.update(meas.q);
+    state.t = t;
+    state.q = meas.q;
+    state.qd = qd;
+    state.meas = &meas;
+    exercise.reference(t, ref);
+    const Command& cmd = controller.update(state, ref);
+    const Command& safe = safety.filter(meas, qd, cmd);
+    plant.write(safe);
+
+    const auto& tr = plant.truth();
+    const size_t row = log.new_row();
+    log.set(row, res.col_t, t);
+    double err2 = 0.0;
+    for (int a = 0; a < m; ++a) {
+      log.set(row, c_xd[a], ref.x[a]);
+      log.set(row, c_x[a], tr.ee_position[a]);
+      const double e = ref.x[a] - tr.ee_position[a];
+      err2 += e * e;
+      log.set(row, c_f[a], tr.ee_external_force[a]);
+    }
+    log.set(row, res.col_err, std::sqrt(err2));
+    const VecJ& eff = controller.effort();
+    for (int j = 0; j < n; ++j) {
+      log.set(row, c_q[j], meas.q[j]);
+      log.set(row, c_qd[j], qd[j]);
+      log.set(row, c_qt[j], tr.q[j]);
+      log.set(row, c_u[j], safe.value[j]);
+      log.set(row, c_im[j], meas.has_current ? meas.current[j] : 0.0);
+      log.set(row, c_eff[j], eff.size() == n ? eff[j] : 0.0);
+      log.set(row, c_fr[j], tr.friction_effort[j]);
+    }
+    log.set(row, c_safe, safety.tripped() ? 0.0 : 1.0);
+    if (safety.tripped()) {
+      res.completed = false;
+      res.trip = safety.record();
+      break;
+    }
+    for (int s = 0; s < plant.substeps(); ++s) {
+      if (subject) plant.set_ee_force(subject->force(plant.time(), plant.truth()));
+      plant.step();
+    }
+  }
+  // The measured end-effector position (forward kinematics of the encoders), after the loop.
+  for (size_t r = 0; r < log.rows(); ++r) {
+    VecJ q(n);
+    for (int j = 0; j < n; ++j) q[j] = log.at(r, c_q[j]);
+    model.update(q, zero);
+    for (int a = 0; a < m; ++a) log.set(r, c_xm[a], model.ee_position()[a]);
+  }
+  return res;
+}
+
+}  // namespace rehab::task
