@@ -33,8 +33,10 @@ void BM_ImpedanceUpdate(benchmark::State& st) {
   rehab::Measurements meas;
   meas.q = rehab::VecJ::Constant(2, 0.01);
   rehab::control::RobotState s{0.0, meas.q, rehab::VecJ::Constant(2, 0.05), &meas};
-  rehab::control::Reference r{rehab::VecT::Constant(2, 0.02), rehab::VecT::Constant(2, 0.1),
-                              rehab::VecT::Zero(2)};
+  rehab::control::Reference r;
+  r.x = rehab::VecT::Constant(2, 0.02);
+  r.xd = rehab::VecT::Constant(2, 0.1);
+  r.xdd = rehab::VecT::Zero(2);
   for (auto _ : st) benchmark::DoNotOptimize(c.update(s, r).value.data());
 }
 BENCHMARK(BM_ImpedanceUpdate);

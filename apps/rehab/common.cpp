@@ -28,7 +28,7 @@ model::Device load(const CommonOptions& o, const std::vector<std::string>& extra
 void print_json(const nlohmann::ordered_json& j) { std::cout << j.dump(2) << std::endl; }
 
 void write_metadata(const CommonOptions& o, const model::Device& dev, const std::string& command,
-                    const nlohmann::json& result) {
+                    const nlohmann::ordered_json& result) {
   if (o.out.empty()) return;
   io::ensure_dir(o.out);
   nlohmann::ordered_json meta = io::run_metadata(dev, o.seed, command);

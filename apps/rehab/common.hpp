@@ -17,6 +17,7 @@ struct CommonOptions {
   uint64_t seed = 1;
   std::string out;
   bool json = false;
+  std::string calibration;  ///< --calibration FILE (experiments that use identified values)
 };
 
 /// Adds --device, --set, --seed, --out, --json to a subcommand.
@@ -27,7 +28,7 @@ model::Device load(const CommonOptions& o, const std::vector<std::string>& extra
 void print_json(const nlohmann::ordered_json& j);
 /// Writes metadata.json under --out (if given) for a run.
 void write_metadata(const CommonOptions& o, const model::Device& dev, const std::string& command,
-                    const nlohmann::json& result);
+                    const nlohmann::ordered_json& result);
 /// "[a, a]" for a scalar applied to every task axis.
 std::string repeat_list(double v, int n);
 

@@ -68,7 +68,9 @@ controller:
   desired_mass_kg: 0.0      # M_d of eq. (20); 0 = the model's own apparent mass (no inertia shaping)
   friction_compensation: true
   velocity_filter_hz: 20.0  # low-pass on the encoder velocity
-  friction_sign_band_mps: 0.002   # width of the smooth sign() used by friction compensation
+  friction_sign_band_mps: 0.002   # ramp of sign() on the reference velocity
+  # No Coulomb push from the velocity estimate below this speed (5 encoder counts per tick).
+  friction_velocity_deadband_mps: 0.005
 
 exercise:
   clock:

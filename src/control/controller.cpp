@@ -25,8 +25,18 @@ const VecJ& FrictionCompensation::compute(const VecJ& qd_ref, const VecJ& qd_est
   const int n = static_cast<int>(qd_ref.size());
   out_.resize(n);
   for (int j = 0; j < n; ++j) {
-    const double v = std::abs(qd_ref[j]) > band_ ? qd_ref[j] : qd_est[j];
-    const double s = std::clamp(v / band_, -1.0, 1.0);
+    double v, s;
+    if (std::abs(qd_ref[j]) > band_) {
+      v = qd_ref[j];
+      s = v > 0.0 ? 1.0 : -1.0;
+    } else if (std::abs(qd_est[j]) > dead_) {
+      v = qd_est[j];
+      s = std::clamp((std::abs(v) - dead_) / dead_, 0.0, 1.0) * (v > 0.0 ? 1.0 : -1.0);
+    } else {
+      // Reference at rest and no measurable motion: ramp on the reference only.
+      v = qd_ref[j];
+      s = std::clamp(v / band_, -1.0, 1.0);
+    }
     out_[j] = f_.coulomb[j] * s + f_.viscous[j] * v;
   }
   return out_;

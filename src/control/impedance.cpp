@@ -30,6 +30,7 @@ TaskGains TaskGains::from_params(const core::ParamTree& p, int m) {
   g.desired_mass = p.non_negative("controller.desired_mass_kg");
   g.friction_compensation = p.boolean("controller.friction_compensation");
   g.friction_sign_band = p.positive("controller.friction_sign_band_mps");
+  g.friction_deadband = p.positive("controller.friction_velocity_deadband_mps");
   return g;
 }
 
@@ -37,7 +38,7 @@ ImpedanceController::ImpedanceController(model::RobotModel& model, const TaskGai
                                          const model::FrictionModel& friction, ForceSource& force)
     : model_(model),
       g_(gains),
-      friction_(friction, gains.friction_sign_band),
+      friction_(friction, gains.friction_sign_band, gains.friction_deadband),
       force_(force),
       map_(model.config()) {
   reset();
@@ -90,7 +91,7 @@ const Command& ImpedanceController::update(const RobotState& s, const Reference&
 
 ComplianceController::ComplianceController(model::RobotModel& model, const TaskGains& gains,
                                            const model::FrictionModel& friction)
-    : model_(model), g_(gains), friction_(friction, gains.friction_sign_band), map_(model.config()) {
+    : model_(model), g_(gains), friction_(friction, gains.friction_sign_band, gains.friction_deadband), map_(model.config()) {
   reset();
 }
 

@@ -34,8 +34,8 @@ std::vector<EllipsePoint> ellipses_at_clock_points(const model::Device& dev) {
   return out;
 }
 
-nlohmann::json ellipses_json(const std::vector<EllipsePoint>& pts) {
-  nlohmann::json arr = nlohmann::json::array();
+nlohmann::ordered_json ellipses_json(const std::vector<EllipsePoint>& pts) {
+  nlohmann::ordered_json arr = nlohmann::ordered_json::array();
   for (const auto& p : pts) {
     arr.push_back({{"name", p.name},
                    {"x", p.x[0]},
@@ -101,14 +101,15 @@ void plot_ellipses(const std::vector<EllipsePoint>& pts, const std::string& png,
   io::run_gnuplot(s.str(), work_dir + "/ellipses.gp");
 }
 
-ClockRun run_clock(const model::Device& dev, uint64_t seed) {
+ClockRun run_clock(const model::Device& dev, uint64_t seed, const model::FrictionModel* friction) {
   const auto& cfg = dev.config;
   model::RobotModel model(cfg);  // the controller's model (model.mass_scale)
   model::RobotModel log_model(cfg);
   const int m = model.task_dims();
   const auto gains = control::TaskGains::from_params(dev.params, m);
   control::NoForce no_force(m);
-  control::ImpedanceController controller(model, gains, cfg.model_friction, no_force);
+  control::ImpedanceController controller(model, gains, friction ? *friction : cfg.model_friction,
+                                          no_force);
   task::ClockExercise clock(task::ClockParams::from_params(dev.params, m));
   sim::SimulatedRobot plant(cfg, seed);
   runtime::SafetySupervisor safety(cfg);
@@ -122,8 +123,8 @@ ClockRun run_clock(const model::Device& dev, uint64_t seed) {
   return run;
 }
 
-nlohmann::json clock_json(const ClockRun& run) {
-  nlohmann::json targets = nlohmann::json::array();
+nlohmann::ordered_json clock_json(const ClockRun& run) {
+  nlohmann::ordered_json targets = nlohmann::ordered_json::array();
   for (const auto& s : run.report.segments)
     targets.push_back({{"name", s.name}, {"mean_error_m", s.mean}, {"max_error_m", s.max}});
   return {{"targets", targets},

@@ -21,7 +21,7 @@ SubjectParams SubjectParams::from_params(const core::ParamTree& p, int m) {
   return s;
 }
 
-Subject::Subject(const SubjectParams& p, Intent intent, Mode mode)
+EndpointSubject::EndpointSubject(const SubjectParams& p, Intent intent, Mode mode)
     : p_(p), intent_(std::move(intent)), mode_(mode) {
   const int m = static_cast<int>(p.stiffness.size());
   x_int_.setZero(m);
@@ -30,17 +30,17 @@ Subject::Subject(const SubjectParams& p, Intent intent, Mode mode)
   f_.setZero(m);
 }
 
-Subject Subject::holding_still(const SubjectParams& p, const VecT& x0) {
-  return Subject(p, [x0](double, VecT& x, VecT& xd, VecT& f) {
+EndpointSubject EndpointSubject::holding_still(const SubjectParams& p, const VecT& x0) {
+  return EndpointSubject(p, [x0](double, VecT& x, VecT& xd, VecT& f) {
     x = x0;
     xd.setZero(x0.size());
     f.setZero(x0.size());
   });
 }
 
-Subject Subject::pushing(const SubjectParams& p, std::function<void(double, VecT&)> profile) {
+EndpointSubject EndpointSubject::pushing(const SubjectParams& p, std::function<void(double, VecT&)> profile) {
   const int m = static_cast<int>(p.stiffness.size());
-  return Subject(
+  return EndpointSubject(
       p,
       [profile, m](double t, VecT& x, VecT& xd, VecT& f) {
         x.setZero(m);
@@ -50,7 +50,7 @@ Subject Subject::pushing(const SubjectParams& p, std::function<void(double, VecT
       Mode::kPush);
 }
 
-const VecT& Subject::force(double t, const sim::Truth& truth) {
+const VecT& EndpointSubject::force(double t, const sim::Truth& truth) {
   intent_(t, x_int_, xd_int_, f_vol_);
   if (mode_ == Mode::kPush) {
     f_ = f_vol_ - p_.damping.cwiseProduct(truth.ee_velocity);

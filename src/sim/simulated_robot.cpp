@@ -29,6 +29,7 @@ SimulatedRobot::SimulatedRobot(const model::DeviceConfig& cfg, uint64_t seed)
                     ? VecJ(cfg.peak_torque.cwiseQuotient(cfg.torque_constant))
                     : cfg.peak_joint_effort();
   ee_force_cmd_.setZero(m);
+  joint_effort_cmd_.setZero(n_);
   hanging_dir_.setZero(m);
   J_.setZero(m, n_);
   qd_.setZero(n_);
@@ -95,11 +96,13 @@ void SimulatedRobot::step() {
   for (int j = 0; j < n_; ++j) qd_[j] = d_->qvel[m_->jnt_dofadr[j]];
   truth_.friction_effort = friction_.step(qd_, dt);
 
-  // External end-effector force: the person's hand plus the hanging mass's weight.
+  // External loads: the person's hand force at the end-effector plus the hanging mass's weight,
+  // and a wearer's joint torques.
   ee_jacobian();
   truth_.ee_external_force = ee_force_cmd_;
   if (hanging_mass_ > 0.0) truth_.ee_external_force += hanging_mass_ * kGravity * hanging_dir_;
-  truth_.external_effort.noalias() = J_.transpose() * truth_.ee_external_force;
+  truth_.external_effort = joint_effort_cmd_;
+  truth_.external_effort.noalias() += J_.transpose() * truth_.ee_external_force;
 
   for (int j = 0; j < n_; ++j) {
     d_->ctrl[j] = truth_.actuator_effort[j];

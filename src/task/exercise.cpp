@@ -2,9 +2,14 @@
 
 #include <cmath>
 
+#include "rehab/task/runner.hpp"
 #include "rehab/task/trajectory.hpp"
 
 namespace rehab::task {
+
+VecJ Exercise::start_configuration(model::RobotModel& model) const {
+  return inverse_kinematics(model, start(), VecJ::Zero(model.dofs()));
+}
 
 ClockParams ClockParams::from_params(const core::ParamTree& p, int m) {
   ClockParams c;

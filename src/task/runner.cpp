@@ -6,6 +6,21 @@
 #include "rehab/estimation/filters.hpp"
 
 namespace rehab::task {
+namespace {
+
+bool exercise_is_joint_space(const Exercise& exercise, const model::RobotModel& model) {
+  control::Reference r;
+  r.x.setZero(model.task_dims());
+  r.xd = r.x;
+  r.xdd = r.x;
+  r.q.setZero(model.dofs());
+  r.qd = r.q;
+  r.qdd = r.q;
+  exercise.reference(0.0, r);
+  return r.joint_space;
+}
+
+}  // namespace
 
 VecJ inverse_kinematics(model::RobotModel& model, const VecT& x, const VecJ& q_guess) {
   VecJ q = q_guess;
@@ -35,7 +50,7 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
   const double duration = options.duration >= 0 ? options.duration : exercise.duration();
   const auto ticks = static_cast<size_t>(std::llround(duration / T)) + 1;
 
-  const VecJ q0 = inverse_kinematics(model, exercise.start(), VecJ::Zero(n));
+  const VecJ q0 = exercise.start_configuration(model);
   plant.reset(q0);
   controller.reset();
   safety.reset();
@@ -47,19 +62,24 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
   const char* axis_names = "xyz";
   res.col_t = log.add_column("t", "s");
   std::vector<int> c_xd(m), c_x(m), c_xm(m), c_f(m), c_q(n), c_qd(n), c_qt(n), c_u(n), c_im(n),
-      c_eff(n), c_fr(n);
+      c_eff(n), c_fr(n), c_qdes(n);
   for (int a = 0; a < m; ++a) {
     const std::string ax(1, axis_names[cfg.task_axes[a]]);
     c_xd[a] = log.add_column("x_des_" + ax, "m");
     c_x[a] = log.add_column("x_" + ax, "m");
     c_xm[a] = log.add_column("x_meas_" + ax, "m");
   }
-  res.col_err = log.add_column("error_norm", "m");
+  // Task-space exercises: |x_d - x| [m]; joint-space exercises: |q_d - q| [rad] (or [m]).
+  res.col_err = log.add_column("error_norm", cfg.joint_types[0] == model::JointType::kRevolute &&
+                                                     exercise_is_joint_space(exercise, model)
+                                                 ? "rad"
+                                                 : "m");
   for (int a = 0; a < m; ++a)
     c_f[a] = log.add_column(std::string("f_ext_true_") + axis_names[cfg.task_axes[a]], "N");
   for (int j = 0; j < n; ++j) {
     const bool pr = cfg.joint_types[j] == model::JointType::kPrismatic;
     const std::string& jn = cfg.joint_names[j];
+    c_qdes[j] = log.add_column("q_des_" + jn, pr ? "m" : "rad");
     c_q[j] = log.add_column("q_meas_" + jn, pr ? "m" : "rad");
     c_qd[j] = log.add_column("qd_est_" + jn, pr ? "m/s" : "rad/s");
     c_qt[j] = log.add_column("q_true_" + jn, pr ? "m" : "rad");
@@ -77,6 +97,9 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
   ref.x.setZero(m);
   ref.xd.setZero(m);
   ref.xdd.setZero(m);
+  ref.q.setZero(n);
+  ref.qd.setZero(n);
+  ref.qdd.setZero(n);
   control::RobotState state;
   Measurements meas;
   const VecJ zero = VecJ::Zero(n);
@@ -107,9 +130,11 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
       err2 += e * e;
       log.set(row, c_f[a], tr.ee_external_force[a]);
     }
+    if (ref.joint_space) err2 = (ref.q - tr.q).squaredNorm();
     log.set(row, res.col_err, std::sqrt(err2));
     const VecJ& eff = controller.effort();
     for (int j = 0; j < n; ++j) {
+      log.set(row, c_qdes[j], ref.joint_space ? ref.q[j] : 0.0);
       log.set(row, c_q[j], meas.q[j]);
       log.set(row, c_qd[j], qd[j]);
       log.set(row, c_qt[j], tr.q[j]);
@@ -125,7 +150,7 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
       break;
     }
     for (int s = 0; s < plant.substeps(); ++s) {
-      if (subject) plant.set_ee_force(subject->force(plant.time(), plant.truth()));
+      if (subject) subject->act(plant.time(), plant);
       plant.step();
     }
   }

@@ -18,11 +18,16 @@ struct RobotState {
   const Measurements* meas = nullptr;  ///< the raw measurements of this tick
 };
 
-/// Task-space reference (task plane of the device).
+/// Reference of one tick: task space (task plane of the device) for end-effector devices, joint
+/// space for exoskeletons. An exercise fills the part its controllers use.
 struct Reference {
-  VecT x;    ///< [m]
-  VecT xd;   ///< [m/s]
-  VecT xdd;  ///< [m/s^2]
+  bool joint_space = false;  ///< true: q, qd, qdd are the reference; false: x, xd, xdd
+  VecT x;     ///< [m]
+  VecT xd;    ///< [m/s]
+  VecT xdd;   ///< [m/s^2]
+  VecJ q;     ///< [m] or [rad]
+  VecJ qd;    ///< [m/s] or [rad/s]
+  VecJ qdd;   ///< [m/s^2] or [rad/s^2]
 };
 
 /// Source of the interaction force h fed back by impedance control (eq. 18, 20 of Zollo 2011):

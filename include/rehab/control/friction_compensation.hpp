@@ -2,7 +2,10 @@
 // f = Fc ssign(v) + Fv v, Zollo 2011 eq. (2), (18). The velocity it uses is the reference velocity
 // while the reference moves (a 10 ms encoder difference is late and has no sign at rest, where
 // Coulomb friction matters most) and the estimated velocity otherwise (a person moving the handle).
-// ssign is a linear ramp over +-band, so that noise around zero does not chatter the motor.
+// On the reference velocity ssign is a linear ramp over +-band. On the estimated velocity it is
+// zero inside a dead band and ramps to full over the next dead band: a stationary axis whose
+// velocity estimate is encoder noise gets no Coulomb push, which would otherwise set up a limit
+// cycle (the compensation itself breaks the axis loose, which flips the sign, and so on).
 #pragma once
 
 #include "rehab/core/types.hpp"
@@ -12,7 +15,8 @@ namespace rehab::control {
 
 class FrictionCompensation {
  public:
-  FrictionCompensation(const model::FrictionModel& f, double sign_band) : f_(f), band_(sign_band) {}
+  FrictionCompensation(const model::FrictionModel& f, double sign_band, double deadband)
+      : f_(f), band_(sign_band), dead_(deadband) {}
   /// Effort to add [N] / [N m]. qd_ref: reference joint velocity, qd_est: estimated velocity.
   const VecJ& compute(const VecJ& qd_ref, const VecJ& qd_est);
   const model::FrictionModel& model() const { return f_; }
@@ -20,6 +24,7 @@ class FrictionCompensation {
  private:
   model::FrictionModel f_;
   double band_;
+  double dead_;
   VecJ out_;
 };
 

@@ -25,9 +25,11 @@ struct TaskGains {
   VecT kd;                  ///< [N s/m]
   double desired_mass = 0;  ///< M_d [kg]; 0: Lambda(q)
   bool friction_compensation = true;
-  double friction_sign_band = 0.002;  ///< [m/s] or [rad/s]
+  double friction_sign_band = 0.002;  ///< ramp of ssign on the reference [m/s] or [rad/s]
+  double friction_deadband = 0.005;   ///< dead band on the velocity estimate [m/s] or [rad/s]
 
-  /// Reads controller.kp, .kd, .desired_mass_kg, .friction_compensation, .friction_sign_band_mps.
+  /// Reads controller.kp, .kd, .desired_mass_kg, .friction_compensation, .friction_sign_band_mps,
+  /// .friction_velocity_deadband_mps.
   static TaskGains from_params(const core::ParamTree& p, int task_dims);
 };
 

@@ -24,7 +24,7 @@ struct EllipsePoint {
 /// Ellipses at P1..P9 of the clock exercise, on the nominal design model (model.xml and the
 /// datasheet: mass scale 1), as a designer analyses a device (Zollo sec. 3).
 std::vector<EllipsePoint> ellipses_at_clock_points(const model::Device& dev);
-nlohmann::json ellipses_json(const std::vector<EllipsePoint>& pts);
+nlohmann::ordered_json ellipses_json(const std::vector<EllipsePoint>& pts);
 /// Fig. 4: inertia and acceleration ellipses at the nine points.
 void plot_ellipses(const std::vector<EllipsePoint>& pts, const std::string& png,
                    const std::string& work_dir);
@@ -36,9 +36,11 @@ struct ClockRun {
 };
 
 /// The clock exercise under impedance control (eq. 18-20, h = 0), with the device's controller
-/// block (after --set). Friction compensation uses the device file's model.friction.
-ClockRun run_clock(const model::Device& dev, uint64_t seed);
-nlohmann::json clock_json(const ClockRun& run);
+/// block (after --set). Friction compensation uses `friction` (e.g. a calibration's), or the
+/// device file's nominal model.friction when null.
+ClockRun run_clock(const model::Device& dev, uint64_t seed,
+                   const model::FrictionModel* friction = nullptr);
+nlohmann::ordered_json clock_json(const ClockRun& run);
 /// Fig. 9: desired vs actual path, error norm, currents, forces from currents.
 void plot_clock(const ClockRun& run, const model::Device& dev, const std::string& png,
                 const std::string& work_dir, const std::string& title);

@@ -4,13 +4,31 @@
 #pragma once
 
 #include <cstdint>
+#include <sstream>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
 namespace rehab::experiments {
 
+/// What every section of RESULTS.md writes into.
+struct ReproduceContext {
+  std::string out;   ///< output folder
+  std::string fig;   ///< OUT/fig: the PNGs RESULTS.md links as fig/NAME.png
+  std::string work;  ///< OUT/work: scratch files (plot data, scripts)
+  uint64_t seed = 1;
+  std::ostringstream md;      ///< RESULTS.md text
+  nlohmann::ordered_json summary;  ///< headline figures (reproduce --json)
+};
+
+/// One section per paper part, each in its own source file, run in this order.
+void reproduce_zollo_design(ReproduceContext& ctx);  // Zollo 2011 sec. 3 (ellipses)
+void reproduce_zollo_clock(ReproduceContext& ctx);   // Zollo 2011 Table 1 (clock)
+
 /// Writes OUT/RESULTS.md and OUT/fig/*.png; returns the headline figures as JSON.
-nlohmann::json reproduce(const std::string& out_dir, uint64_t seed);
+nlohmann::ordered_json reproduce(const std::string& out_dir, uint64_t seed);
+
+/// Fixed-point number for tables.
+std::string fixed(double v, int precision = 4);
 
 }  // namespace rehab::experiments

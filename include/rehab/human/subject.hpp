@@ -1,4 +1,9 @@
-// Subject: a simulated person holding the handle. The hand behaves as an endpoint impedance
+// Subject: a simulated person physically coupled to the robot. The runner calls act() before every
+// physics step; the subject reads the plant's true state (as a real limb feels the real device)
+// and applies its force or joint torques. What it applies is the truth that estimates are scored
+// against.
+//
+// EndpointSubject: a person holding the handle of an end-effector device. The hand behaves as an endpoint impedance
 // (stiffness K, damping B) around an intended (virtual) position, plus a voluntary force, and adds
 // its mass to the handle:
 //   F_h = K (x_int - x) + B (xd_int - xd) + F_vol(t)
@@ -25,6 +30,13 @@ struct SubjectParams {
 
 class Subject {
  public:
+  virtual ~Subject() = default;
+  /// Applies this instant's force/torques to the plant (called at the physics rate).
+  virtual void act(double t, sim::SimulatedRobot& plant) = 0;
+};
+
+class EndpointSubject final : public Subject {
+ public:
   /// Intent: fills the intended position/velocity and voluntary force at time t.
   using Intent = std::function<void(double t, VecT& x_int, VecT& xd_int, VecT& f_vol)>;
   /// kImpedance: spring and damper around the intended motion plus voluntary force.
@@ -32,13 +44,20 @@ class Subject {
   /// velocity, plus the voluntary force.
   enum class Mode { kImpedance, kPush };
 
-  Subject(const SubjectParams& p, Intent intent, Mode mode = Mode::kImpedance);
+  EndpointSubject(const SubjectParams& p, Intent intent, Mode mode = Mode::kImpedance);
   /// Holds still at x0 (no voluntary force).
-  static Subject holding_still(const SubjectParams& p, const VecT& x0);
+  static EndpointSubject holding_still(const SubjectParams& p, const VecT& x0);
   /// Follows a reference (e.g. reaching to targets): intent(t) -> x, xd.
-  static Subject reaching(const SubjectParams& p, Intent intent) { return Subject(p, intent); }
+  static EndpointSubject reaching(const SubjectParams& p, Intent intent) {
+    return EndpointSubject(p, intent);
+  }
   /// Pushes with the force profile f(t) [N].
-  static Subject pushing(const SubjectParams& p, std::function<void(double, VecT&)> profile);
+  static EndpointSubject pushing(const SubjectParams& p,
+                                 std::function<void(double, VecT&)> profile);
+
+  void act(double t, sim::SimulatedRobot& plant) override {
+    plant.set_ee_force(force(t, plant.truth()));
+  }
 
   /// Hand force on the handle at time t given the plant's true state [N]. Real-time safe when the
   /// intent is.

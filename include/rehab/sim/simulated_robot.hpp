@@ -47,6 +47,9 @@ class SimulatedRobot final : public RobotIO {
   void reset(const VecJ& q);
   /// Force the person applies at the end-effector in the task plane [N] (held until changed).
   void set_ee_force(const VecT& f) { ee_force_cmd_ = f; }
+  /// Joint efforts applied by a wearer (exoskeleton strapped to a limb) [N] / [N m], held until
+  /// changed. Adds to the end-effector force's joint effort.
+  void set_external_joint_effort(const VecJ& tau) { joint_effort_cmd_ = tau; }
   /// A mass hanging from a string over a pulley, pulling the handle along unit `direction`
   /// (task plane): force m g along it, plus the mass's inertia along it. Exact for a string along
   /// one prismatic axis (Zollo Fig. 6b); other directions are refused.
@@ -76,6 +79,7 @@ class SimulatedRobot final : public RobotIO {
   VecJ loop_alpha_;   ///< first-order loop gain per physics step
   VecJ loop_limit_;
   VecT ee_force_cmd_;
+  VecJ joint_effort_cmd_;
   double hanging_mass_ = 0.0;
   VecT hanging_dir_;
 

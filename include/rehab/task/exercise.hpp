@@ -8,6 +8,7 @@
 
 #include "rehab/control/controller.hpp"
 #include "rehab/core/params.hpp"
+#include "rehab/model/robot_model.hpp"
 
 namespace rehab::task {
 
@@ -25,6 +26,8 @@ class Exercise {
   virtual const std::vector<Segment>& segments() const = 0;
   /// Task-space start point [m].
   virtual const VecT& start() const = 0;
+  /// Joint configuration to start from; default: inverse kinematics of start() on `model`.
+  virtual VecJ start_configuration(model::RobotModel& model) const;
 };
 
 struct ClockParams {
