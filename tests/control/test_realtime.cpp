@@ -1,0 +1,79 @@
+// The real-time path allocates nothing: controller updates, the model terms, the plant step, the
+// safety filter and the velocity estimate (counted with a global operator new).
+#include <gtest/gtest.h>
+
+#include "../alloc_counter.hpp"
+#include "rehab/control/impedance.hpp"
+#include "rehab/estimation/filters.hpp"
+#include "rehab/runtime/safety.hpp"
+#include "rehab/sim/simulated_robot.hpp"
+
+using namespace rehab;
+
+namespace {
+struct TickSetup {
+  model::Device dev = model::load_device("cbm-motus");
+  model::RobotModel model{dev.config};
+  control::TaskGains gains = control::TaskGains::from_params(dev.params, 2);
+  control::NoForce none{2};
+  Measurements meas;
+  control::RobotState state;
+  control::Reference ref;
+  TickSetup() {
+    meas.q = VecJ::Constant(2, 0.01);
+    meas.current = VecJ::Zero(2);
+    state = {0.0, meas.q, VecJ::Constant(2, 0.03), &meas};
+    ref.x = VecT::Constant(2, 0.02);
+    ref.xd = VecT::Constant(2, 0.1);
+    ref.xdd = VecT::Constant(2, 0.5);
+  }
+};
+}  // namespace
+
+TEST(RealTime, ImpedanceUpdateAllocatesNothing) {
+  TickSetup s;
+  for (double md : {0.0, 2.5}) {  // Lambda(q) and a given desired mass
+    s.gains.desired_mass = md;
+    control::ImpedanceController c(s.model, s.gains, s.dev.config.model_friction, s.none);
+    c.update(s.state, s.ref);  // warm-up
+    const long n = test::count_allocations([&] {
+      for (int k = 0; k < 100; ++k) c.update(s.state, s.ref);
+    });
+    EXPECT_EQ(n, 0);
+    EXPECT_TRUE(c.update(s.state, s.ref).value.allFinite());
+  }
+}
+
+TEST(RealTime, ComplianceUpdateAllocatesNothing) {
+  TickSetup s;
+  control::ComplianceController c(s.model, s.gains, s.dev.config.model_friction);
+  c.update(s.state, s.ref);
+  EXPECT_EQ(test::count_allocations([&] {
+              for (int k = 0; k < 100; ++k) c.update(s.state, s.ref);
+            }),
+            0);
+}
+
+TEST(RealTime, PlantStepSafetyAndEstimatorAllocateNothing) {
+  TickSetup s;
+  sim::SimulatedRobot plant(s.dev.config, 1);
+  runtime::SafetySupervisor safety(s.dev.config);
+  estimation::VelocityEstimator vel;
+  vel.reset(2, 20.0, 0.01);
+  Command cmd;
+  cmd.value = VecJ::Constant(2, 0.4);
+  plant.write(cmd);
+  plant.step();
+  VecT f(2);
+  f << 1.0, -0.5;
+  const long n = test::count_allocations([&] {
+    for (int k = 0; k < 100; ++k) {
+      const Measurements& m = plant.read();
+      const VecJ& qd = vel.update(m.q);
+      plant.write(safety.filter(m, qd, cmd));
+      plant.set_ee_force(f);
+      plant.step();
+    }
+  });
+  EXPECT_EQ(n, 0);
+}

@@ -1,0 +1,122 @@
+// The safety supervisor fails closed and latches (Zollo 2011 sec. 6.2).
+#include <gtest/gtest.h>
+
+#include <limits>
+
+#include "../test_util.hpp"
+#include "rehab/control/impedance.hpp"
+#include "rehab/runtime/safety.hpp"
+#include "rehab/task/runner.hpp"
+
+using namespace rehab;
+
+namespace {
+
+struct Fixture {
+  model::Device dev = model::load_device("cbm-motus");
+  runtime::SafetySupervisor safety{dev.config};
+  Measurements meas;
+  VecJ qd = VecJ::Zero(2);
+  Command cmd;
+  Fixture() {
+    meas.q = VecJ::Zero(2);
+    meas.current = VecJ::Zero(2);
+    meas.has_current = true;
+    cmd.mode = Command::Mode::kCurrent;
+    cmd.value = VecJ::Constant(2, 0.5);
+  }
+};
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+}  // namespace
+
+TEST(Safety, PassesAValidCommandUnchanged) {
+  Fixture f;
+  const Command& out = f.safety.filter(f.meas, f.qd, f.cmd);
+  EXPECT_FALSE(f.safety.tripped());
+  EXPECT_TRUE(test::all_near(out.value, f.cmd.value, 0.0));
+}
+
+TEST(Safety, NaNAnywhereTripsInTheSameTick) {
+  for (int which = 0; which < 4; ++which) {
+    Fixture f;
+    if (which == 0) f.meas.q[1] = kNaN;
+    if (which == 1) f.meas.current[0] = kNaN;
+    if (which == 2) f.qd[0] = kNaN;
+    if (which == 3) f.cmd.value[1] = kNaN;
+    const Command& out = f.safety.filter(f.meas, f.qd, f.cmd);
+    EXPECT_TRUE(f.safety.tripped()) << which;
+    EXPECT_TRUE(test::all_near(out.value, VecJ::Zero(2), 0.0));
+  }
+}
+
+TEST(Safety, InfinityAndLimitsTrip) {
+  Fixture a;
+  a.meas.q[0] = std::numeric_limits<double>::infinity();
+  a.safety.filter(a.meas, a.qd, a.cmd);
+  EXPECT_EQ(a.safety.record().cause, runtime::TripCause::kNonFiniteMeasurement);
+
+  Fixture b;
+  b.meas.q[1] = 0.26;  // workspace is +-0.25 m
+  b.safety.filter(b.meas, b.qd, b.cmd);
+  EXPECT_EQ(b.safety.record().cause, runtime::TripCause::kJointPosition);
+  EXPECT_EQ(b.safety.record().joint, 1);
+
+  Fixture c;
+  c.qd[0] = -1.01;  // 1 m/s limit
+  c.safety.filter(c.meas, c.qd, c.cmd);
+  EXPECT_EQ(c.safety.record().cause, runtime::TripCause::kJointVelocity);
+
+  // Effort: 50 N = Kt I / R -> I = 50 * 0.025 / 0.19 = 6.58 A.
+  Fixture d;
+  d.cmd.value[0] = 6.5;
+  d.safety.filter(d.meas, d.qd, d.cmd);
+  EXPECT_FALSE(d.safety.tripped());
+  d.cmd.value[0] = -6.7;
+  d.safety.filter(d.meas, d.qd, d.cmd);
+  EXPECT_EQ(d.safety.record().cause, runtime::TripCause::kEffort);
+  EXPECT_NE(d.safety.record().describe(d.dev.config).find("safety.max_force_n"),
+            std::string::npos);
+}
+
+TEST(Safety, TripLatchesUntilReset) {
+  Fixture f;
+  f.cmd.value[0] = kNaN;
+  f.safety.filter(f.meas, f.qd, f.cmd);
+  f.cmd.value[0] = 0.5;
+  for (int k = 0; k < 10; ++k) {
+    const Command& out = f.safety.filter(f.meas, f.qd, f.cmd);
+    EXPECT_TRUE(test::all_near(out.value, VecJ::Zero(2), 0.0));
+  }
+  EXPECT_EQ(f.safety.record().cause, runtime::TripCause::kNonFiniteCommand);  // first cause kept
+  f.safety.reset();
+  EXPECT_TRUE(test::all_near(f.safety.filter(f.meas, f.qd, f.cmd).value, f.cmd.value, 0.0));
+}
+
+TEST(Safety, NaNInjectedIntoAMeasurementStopsTheEpisodeInThatTick) {
+  const auto dev = model::load_device("cbm-motus");
+  model::RobotModel model(dev.config);
+  model::RobotModel log_model(dev.config);
+  const auto gains = control::TaskGains::from_params(dev.params, 2);
+  control::NoForce none(2);
+  control::ImpedanceController ctrl(model, gains, dev.config.model_friction, none);
+  task::ClockExercise clock(task::ClockParams::from_params(dev.params, 2));
+  sim::SimulatedRobot plant(dev.config, 1);
+  runtime::SafetySupervisor safety(dev.config);
+  task::EpisodeOptions opt;
+  opt.corrupt_measurement = [](Measurements& m) {
+    if (std::abs(m.t - 1.0) < 1e-9) m.q[0] = kNaN;
+  };
+  const auto res = task::run_episode(plant, log_model, ctrl, clock, safety, nullptr, opt);
+  EXPECT_FALSE(res.completed);
+  EXPECT_EQ(res.trip.cause, runtime::TripCause::kNonFiniteMeasurement);
+  EXPECT_TRUE(test::near(res.trip.t, 1.0, 1e-9));
+  // The tick that saw the NaN is the last logged one, and its command is zero.
+  const size_t last = res.log.rows() - 1;
+  EXPECT_TRUE(test::near(res.log.at(last, res.col_t), 1.0, 1e-9));
+  EXPECT_EQ(res.log.at(last, res.log.find("i_cmd_x")), 0.0);
+  EXPECT_EQ(res.log.at(last, res.log.find("i_cmd_y")), 0.0);
+  EXPECT_EQ(res.log.at(last, res.log.find("safety_ok")), 0.0);
+  EXPECT_EQ(res.log.at(last - 1, res.log.find("safety_ok")), 1.0);
+}

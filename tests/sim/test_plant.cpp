@@ -1,0 +1,176 @@
+// The simulated plant against closed forms: LuGre steady state and sticking, a first-order
+// current loop, saturation, encoder quantization, current noise, and the mass-friction response.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "../test_util.hpp"
+#include "rehab/core/error.hpp"
+#include "rehab/model/device.hpp"
+#include "rehab/sim/friction.hpp"
+#include "rehab/sim/simulated_robot.hpp"
+
+using namespace rehab;
+
+TEST(LuGre, SteadySlidingIsCoulombPlusViscousByDirection) {
+  const auto dev = model::load_device("cbm-motus");
+  sim::LuGreFriction f(dev.config.plant_friction);
+  const auto& p = dev.config.plant_friction;
+  for (double v : {0.05, -0.05, 0.3, -0.2}) {
+    VecJ vel = VecJ::Constant(2, v);
+    for (int k = 0; k < 20000; ++k) f.step(vel, 1e-3);
+    for (int j = 0; j < 2; ++j) {
+      const double a = v > 0 ? 1 + p.direction_asymmetry[j] : 1 - p.direction_asymmetry[j];
+      const double expected = a * (p.coulomb[j] * (v > 0 ? 1 : -1) + p.viscous[j] * v);
+      EXPECT_TRUE(test::near(f.effort()[j], expected, 1e-9)) << "v = " << v << " joint " << j;
+      EXPECT_TRUE(test::near(f.steady_state(j, v), expected, 1e-12));
+    }
+  }
+}
+
+TEST(LuGre, StribeckCurveShowsTheBreakawayPeak) {
+  auto dev = model::load_device("cbm-motus", {"plant.friction.stribeck_ratio=[1.5,1.5]",
+                                              "plant.friction.direction_asymmetry=[0.0,0.0]"});
+  sim::LuGreFriction f(dev.config.plant_friction);
+  const double fc = dev.config.plant_friction.coulomb[0];
+  EXPECT_TRUE(test::near(f.steady_state(0, 1e-9), 1.5 * fc, 1e-6));
+  EXPECT_TRUE(test::near(f.steady_state(0, 1.0), fc + dev.config.plant_friction.viscous[0], 1e-9));
+}
+
+namespace {
+sim::Truth push_and_wait(sim::SimulatedRobot& plant, double force_x, double seconds) {
+  VecT f(2);
+  f << force_x, 0.0;
+  VecJ q0(2);
+  q0 << -0.24, 0.0;
+  plant.reset(q0);
+  plant.set_ee_force(f);
+  const int steps = static_cast<int>(std::lround(seconds / plant.config().physics_timestep_s));
+  for (int k = 0; k < steps; ++k) plant.step();
+  return plant.truth();
+}
+}  // namespace
+
+TEST(SimulatedRobot, SticksBelowBreakawayWithoutCreep) {
+  // Quasi-static loading of LuGre: with v > 0, dz = dx (1 - sigma0 z / g), so reaching
+  // sigma0 z = F takes x = -(g / sigma0) ln(1 - F / g), and at constant F the joint stays put.
+  const auto dev = model::load_device("cbm-motus");
+  sim::SimulatedRobot plant(dev.config, 1);
+  const double g = plant.friction().breakaway(0, +1.0);
+  const double F = 0.9 * g, sigma0 = dev.config.plant_friction.bristle_stiffness[0];
+  VecJ q0(2);
+  q0 << -0.1, 0.0;
+  plant.reset(q0);
+  VecT f(2);
+  const int ramp = 3000, hold = 4000;
+  double d_hold = 0.0;
+  for (int k = 0; k < ramp + hold; ++k) {
+    f << F * std::min(1.0, (k + 1.0) / ramp), 0.0;
+    plant.set_ee_force(f);
+    plant.step();
+    if (k == ramp + 1000) d_hold = plant.truth().q[0] - q0[0];
+  }
+  const double d_end = plant.truth().q[0] - q0[0];
+  EXPECT_TRUE(test::near(d_hold, -(g / sigma0) * std::log(1.0 - F / g), 0.0, 0.05));
+  EXPECT_TRUE(test::near(d_end, d_hold, 1e-8)) << "creep under a constant sub-breakaway force";
+  // And 5 % above breakaway it slides away.
+  for (int k = 0; k < 1000; ++k) {
+    f << 1.05 * g, 0.0;
+    plant.set_ee_force(f);
+    plant.step();
+  }
+  EXPECT_GT(plant.truth().q[0] - q0[0], 1e-3);
+}
+
+TEST(SimulatedRobot, SlidingMassFollowsTheFirstOrderClosedForm) {
+  // Above breakaway: M v' = F - Fc - Fv v, so v(t) = v_inf (1 - exp(-t Fv / M)).
+  const auto dev = model::load_device("cbm-motus");
+  sim::SimulatedRobot plant(dev.config, 1);
+  const double F = 2.6, M = 2.026;
+  const double fc = plant.friction().coulomb(0, +1), fv = plant.friction().viscous(0, +1);
+  const double v_inf = (F - fc) / fv;
+  for (double t : {0.8, 1.6, 2.4}) {
+    const auto tr = push_and_wait(plant, F, t);
+    const double v = v_inf * (1.0 - std::exp(-t * fv / M));
+    // Small lag from the pre-sliding phase and the Euler step.
+    EXPECT_TRUE(test::near(tr.qd[0], v, 0.0, 0.02)) << "t = " << t;
+  }
+}
+
+TEST(SimulatedRobot, CurrentLoopIsFirstOrderAndSaturates) {
+  const auto dev = model::load_device("cbm-motus");
+  sim::SimulatedRobot plant(dev.config, 1);
+  const double alpha =
+      1.0 - std::exp(-2 * kPi * dev.config.current_loop_bandwidth_hz[0] * 1e-3);
+  Command cmd;
+  cmd.mode = Command::Mode::kCurrent;
+  cmd.value = VecJ::Constant(2, 0.1);  // below breakaway current: the robot stays put
+  plant.write(cmd);
+  for (int k = 1; k <= 5; ++k) {
+    plant.step();
+    EXPECT_TRUE(test::near(plant.truth().motor_current[0], 0.1 * (1 - std::pow(1 - alpha, k)),
+                           1e-12));
+  }
+  cmd.value = VecJ::Constant(2, 100.0);
+  plant.write(cmd);
+  for (int k = 0; k < 50; ++k) plant.step();
+  EXPECT_TRUE(test::near(plant.truth().motor_current[0], 5.0 / 0.19, 1e-9));  // peak torque / Kt
+}
+
+TEST(SimulatedRobot, EncoderQuantizationAndCurrentNoise) {
+  const auto dev = model::load_device("cbm-motus");
+  sim::SimulatedRobot plant(dev.config, 7);
+  VecJ q0(2);
+  q0 << 0.012345678, -0.0987654;
+  plant.reset(q0);
+  const double res = dev.config.encoder_resolution[0];
+  double sum = 0, sum2 = 0;
+  const int n = 20000;
+  for (int k = 0; k < n; ++k) {
+    const auto& m = plant.read();
+    sum += m.current[0];
+    sum2 += m.current[0] * m.current[0];
+    if (k == 0) {
+      for (int j = 0; j < 2; ++j) {
+        EXPECT_TRUE(test::near(std::remainder(m.q[j], dev.config.encoder_resolution[j]), 0.0,
+                               1e-12));
+        EXPECT_LE(q0[j] - m.q[j], res);
+        EXPECT_GE(q0[j] - m.q[j], 0.0);
+      }
+    }
+  }
+  const double mean = sum / n, sd = std::sqrt(sum2 / n - mean * mean);
+  EXPECT_TRUE(test::near(mean, 0.0, 5e-4));
+  // Noise 0.01 A (1 sigma) plus uniform quantization of 0.002 A: sqrt(0.01^2 + 0.002^2 / 12).
+  EXPECT_TRUE(test::near(sd, std::sqrt(1e-4 + 4e-6 / 12), 0.0, 0.03));
+}
+
+TEST(SimulatedRobot, SameSeedSameNoiseOtherSeedOtherNoise) {
+  const auto dev = model::load_device("cbm-motus");
+  sim::SimulatedRobot a(dev.config, 3), b(dev.config, 3), c(dev.config, 4);
+  double diff_ab = 0, diff_ac = 0;
+  for (int k = 0; k < 100; ++k) {
+    const double ia = a.read().current[0], ib = b.read().current[0], ic = c.read().current[0];
+    diff_ab += std::abs(ia - ib);
+    diff_ac += std::abs(ia - ic);
+  }
+  EXPECT_EQ(diff_ab, 0.0);
+  EXPECT_GT(diff_ac, 0.0);
+}
+
+TEST(SimulatedRobot, HangingMassAddsWeightAndInertiaAlongTheString) {
+  const auto dev = model::load_device("cbm-motus",
+                                      {"plant.friction.coulomb=[0.0,0.0]",
+                                       "plant.friction.viscous=[0.0,0.0]"});
+  sim::SimulatedRobot plant(dev.config, 1);
+  VecT dir(2);
+  dir << 1.0, 0.0;
+  plant.attach_hanging_mass(1.0, dir);
+  // Free fall of the handle + mass along x: a = m g / (M + m).
+  for (int k = 0; k < 100; ++k) plant.step();
+  EXPECT_TRUE(test::near(plant.truth().qdd[0], 1.0 * kGravity / (2.026 + 1.0), 0.0, 1e-6));
+  EXPECT_TRUE(test::near(plant.truth().qdd[1], 0.0, 1e-12));
+  VecT diag(2);
+  diag << 1.0, 1.0;
+  EXPECT_THROW(plant.attach_hanging_mass(1.0, diag), ConfigError);
+}
