@@ -30,15 +30,15 @@ if(NOT REHAB_GIT_VERSION)
   set(REHAB_GIT_VERSION "unknown")
 endif()
 
+configure_file(${CMAKE_SOURCE_DIR}/cmake/version.cpp.in ${CMAKE_BINARY_DIR}/generated/version.cpp)
+
 file(GLOB_RECURSE REHAB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
-add_library(rehab_lib STATIC ${REHAB_SOURCES})
+add_library(rehab_lib STATIC ${REHAB_SOURCES} ${CMAKE_BINARY_DIR}/generated/version.cpp)
 target_include_directories(rehab_lib PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(rehab_lib PUBLIC Eigen3::Eigen mujoco::mujoco nlohmann_json::nlohmann_json
   yaml-cpp Ceres::ceres)
 target_compile_options(rehab_lib PRIVATE ${REHAB_WARNINGS})
-target_compile_definitions(rehab_lib PUBLIC
-  REHAB_DEVICES_DIR="${CMAKE_SOURCE_DIR}/devices"
-  REHAB_VERSION="${PROJECT_VERSION}+${REHAB_GIT_VERSION}")
+target_compile_definitions(rehab_lib PUBLIC REHAB_DEVICES_DIR="${CMAKE_SOURCE_DIR}/devices")
 
 file(GLOB REHAB_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/rehab/*.cpp)
 add_executable(rehab ${REHAB_APP_SOURCES})

@@ -39,7 +39,8 @@ void register_ellipses(CLI::App& app) {
                 << p.e.inertia_norm << std::setw(12) << p.e.inertia_condition << std::setw(14)
                 << p.e.accel_norm << std::setw(10) << p.e.accel_condition << std::setw(16)
                 << p.e.max_accel << p.e.isotropic_accel << "\n";
-    std::cout << "paper (CBM-Motus): |Lambda| = 2.026 kg, k = 1 at every point; |E_v| = 0.41 s^2 "
+    if (dev.config.name == "cbm-motus")
+      std::cout << "paper (CBM-Motus): |Lambda| = 2.026 kg, k = 1 at every point; |E_v| = 0.41 s^2 "
                  "and a_max = 3.5 m/s^2 with tau_bound = 5 (see docs/RESULTS.md)\n";
   });
 }

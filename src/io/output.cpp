@@ -13,8 +13,6 @@ namespace fs = std::filesystem;
 
 namespace rehab::io {
 
-std::string version() { return REHAB_VERSION; }
-
 void ensure_dir(const std::string& dir) {
   std::error_code ec;
   fs::create_directories(dir, ec);

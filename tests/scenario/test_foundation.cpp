@@ -129,3 +129,18 @@ TEST(FoundationCli, ClockJsonAndOutFolder) {
   EXPECT_TRUE(meta["parameters"].contains("plant"));
   std::system(("rm -rf " + dir).c_str());
 }
+
+TEST(FoundationCli, EllipsesWorkForAnySerialPlanarDevice) {
+  // A 2R arm given by path: its inertia is anisotropic and changes over the clock points.
+  std::string out;
+  ASSERT_EQ(test::run_cli("ellipses --device " + test::data_path("two-link") + " --json", &out), 0);
+  const auto j = nlohmann::json::parse(out);
+  ASSERT_EQ(j["points"].size(), 9u);
+  double kmin = 1e9, kmax = 0;
+  for (const auto& p : j["points"]) {
+    kmin = std::min(kmin, p["inertia_condition"].get<double>());
+    kmax = std::max(kmax, p["inertia_condition"].get<double>());
+  }
+  EXPECT_GT(kmin, 1.5);
+  EXPECT_GT(kmax - kmin, 0.5);
+}

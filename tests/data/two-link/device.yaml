@@ -38,3 +38,9 @@ safety:
   max_joint_velocity: [5.0, 5.0]
   joint_position_min: [-3.0, -3.0]
   joint_position_max: [3.0, 3.0]
+exercise:
+  clock:
+    centre_m: [0.35, 0.1]
+    radius_m: 0.1
+    move_time_s: 2.0
+    hold_time_s: 0.5
