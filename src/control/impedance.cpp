@@ -5,12 +5,6 @@
 namespace rehab::control {
 namespace {
 
-VecT to_task(const std::vector<double>& v) {
-  VecT out(static_cast<int>(v.size()));
-  for (size_t i = 0; i < v.size(); ++i) out[static_cast<int>(i)] = v[i];
-  return out;
-}
-
 // Joint velocity of a task velocity: J^+ xd, J^+ = J^T (J J^T)^-1 (J square or redundant).
 void task_to_joint(const MatTJ& J, const VecT& xd, VecJ& qd) {
   const MatT JJt = J * J.transpose();
@@ -21,8 +15,8 @@ void task_to_joint(const MatTJ& J, const VecT& xd, VecJ& qd) {
 
 TaskGains TaskGains::from_params(const core::ParamTree& p, int m) {
   TaskGains g;
-  g.kp = to_task(p.numbers("controller.kp", m));
-  g.kd = to_task(p.numbers("controller.kd", m));
+  g.kp = to_eigen<VecT>(p.numbers("controller.kp", m));
+  g.kd = to_eigen<VecT>(p.numbers("controller.kd", m));
   for (int i = 0; i < m; ++i) {
     if (!(g.kp[i] >= 0.0)) p.fail("controller.kp", "gains must be >= 0");
     if (!(g.kd[i] >= 0.0)) p.fail("controller.kd", "gains must be >= 0");

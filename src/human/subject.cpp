@@ -1,18 +1,10 @@
 #include "rehab/human/subject.hpp"
 
 namespace rehab::human {
-namespace {
-VecT to_task(const std::vector<double>& v) {
-  VecT out(static_cast<int>(v.size()));
-  for (size_t i = 0; i < v.size(); ++i) out[static_cast<int>(i)] = v[i];
-  return out;
-}
-}  // namespace
-
 SubjectParams SubjectParams::from_params(const core::ParamTree& p, int m) {
   SubjectParams s;
-  s.stiffness = to_task(p.numbers("subject.stiffness_n_per_m", m));
-  s.damping = to_task(p.numbers("subject.damping_ns_per_m", m));
+  s.stiffness = to_eigen<VecT>(p.numbers("subject.stiffness_n_per_m", m));
+  s.damping = to_eigen<VecT>(p.numbers("subject.damping_ns_per_m", m));
   for (int i = 0; i < m; ++i) {
     if (!(s.stiffness[i] >= 0)) p.fail("subject.stiffness_n_per_m", "must be >= 0");
     if (!(s.damping[i] >= 0)) p.fail("subject.damping_ns_per_m", "must be >= 0");

@@ -13,9 +13,7 @@ VecJ Exercise::start_configuration(model::RobotModel& model) const {
 
 ClockParams ClockParams::from_params(const core::ParamTree& p, int m) {
   ClockParams c;
-  const auto centre = p.numbers("exercise.clock.centre_m", m);
-  c.centre.resize(m);
-  for (int i = 0; i < m; ++i) c.centre[i] = centre[i];
+  c.centre = to_eigen<VecT>(p.numbers("exercise.clock.centre_m", m));
   c.radius = p.positive("exercise.clock.radius_m");
   c.move_time = p.positive("exercise.clock.move_time_s");
   c.hold_time = p.non_negative("exercise.clock.hold_time_s");

@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Dense>
+#include <vector>
 
 namespace rehab {
 
@@ -23,6 +24,14 @@ using MatT = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxTask, 
 using MatTJ = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxTask, kMaxJoints>;
 /// Transposed task Jacobian (n x m).
 using MatJT = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxJoints, kMaxTask>;
+
+/// Copies a list of numbers (e.g. from ParamTree::numbers) into a fixed-capacity vector.
+template <typename Vec>
+Vec to_eigen(const std::vector<double>& v) {
+  Vec out(static_cast<Eigen::Index>(v.size()));
+  for (size_t i = 0; i < v.size(); ++i) out[static_cast<Eigen::Index>(i)] = v[i];
+  return out;
+}
 
 inline constexpr double kPi = 3.14159265358979323846;
 inline constexpr double kGravity = 9.81;  // [m/s^2]
