@@ -5,6 +5,7 @@
 
 #include "common.hpp"
 #include "rehab/core/error.hpp"
+#include "rehab/experiments/calibration.hpp"
 #include "rehab/experiments/planar.hpp"
 #include "rehab/io/output.hpp"
 
@@ -21,6 +22,10 @@ void register_clock(CLI::App& app) {
   auto kp = std::make_shared<double>(-1.0);
   auto kd = std::make_shared<double>(-1.0);
   sub->add_flag("--no-friction-comp", *no_comp, "switch friction compensation off");
+  sub->add_option("--calibration", o->calibration,
+                  "calibration record (calibration.json from `rehab identify`) whose identified "
+                  "friction the compensation uses; without it the power-on friction calibration "
+                  "runs first (Zollo sec. 4)");
   sub->add_option("--kp", *kp, "task stiffness K_P [N/m] on every axis (default: device file)");
   sub->add_option("--kd", *kd, "task damping K_D [N s/m] on every axis (default: device file)");
   sub->callback([o, no_comp, kp, kd] {
@@ -31,14 +36,18 @@ void register_clock(CLI::App& app) {
     if (*kd >= 0) extra.push_back("controller.kd=" + repeat_list(*kd, m));
     if (*no_comp) extra.push_back("controller.friction_compensation=false");
     const auto dev = load(*o, extra);
-    const auto run = experiments::run_clock(dev, o->seed);
+    // Friction compensation with the identified friction, as the robot does after power-on.
+    const auto rec = experiments::obtain_calibration(dev, o->seed, o->calibration, false);
+    const auto friction = rec.friction_model();
+    const auto run = experiments::run_clock(dev, o->seed, &friction);
     const auto j = experiments::clock_json(run);
     if (!o->out.empty()) {
       io::ensure_dir(o->out);
       io::write_csv(run.episode.log, o->out + "/clock.csv");
-      experiments::plot_clock(run, dev, o->out + "/clock.png", o->out,
-                              std::string("Clock exercise, friction compensation ") +
-                                  (*no_comp ? "off" : "on"));
+      experiments::plot_clock(
+          run, dev, o->out + "/clock.png", o->out,
+          std::string("Clock exercise, friction compensation ") + (*no_comp ? "off" : "on"));
+      if (o->calibration.empty()) experiments::write_calibration(rec, o->out + "/calibration.json");
       write_metadata(*o, dev, "clock", j);
     }
     if (!run.episode.completed)

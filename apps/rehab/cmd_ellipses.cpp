@@ -32,7 +32,8 @@ void register_ellipses(CLI::App& app) {
               << std::left << std::setw(5) << "pt" << std::setw(9) << "x [m]" << std::setw(9)
               << "y [m]" << std::setw(15) << "|Lambda| [kg]" << std::setw(12) << "k(Lambda)"
               << std::setw(14) << "|E_v| [s^2]" << std::setw(10) << "k(E_v)" << std::setw(16)
-              << "a_max [m/s^2]" << "a_iso [m/s^2]\n";
+              << "a_max [m/s^2]"
+              << "a_iso [m/s^2]\n";
     for (const auto& p : pts)
       std::cout << std::setw(5) << p.name << std::setw(9) << std::setprecision(3) << p.x[0]
                 << std::setw(9) << p.x[1] << std::setw(15) << std::setprecision(5)
@@ -41,7 +42,7 @@ void register_ellipses(CLI::App& app) {
                 << p.e.max_accel << p.e.isotropic_accel << "\n";
     if (dev.config.name == "cbm-motus")
       std::cout << "paper (CBM-Motus): |Lambda| = 2.026 kg, k = 1 at every point; |E_v| = 0.41 s^2 "
-                 "and a_max = 3.5 m/s^2 with tau_bound = 5 (see docs/RESULTS.md)\n";
+                   "and a_max = 3.5 m/s^2 with tau_bound = 5 (see docs/RESULTS.md)\n";
   });
 }
 

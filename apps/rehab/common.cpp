@@ -13,8 +13,7 @@ void add_common(CLI::App* app, CommonOptions& o) {
   app->add_option("--set", o.sets,
                   "override a parameter by its dotted path, e.g. "
                   "--set plant.friction.coulomb=[3.0,1.5] (repeatable; see `rehab params`)");
-  app->add_option("--seed", o.seed, "random seed (same seed, same numbers)")
-      ->capture_default_str();
+  app->add_option("--seed", o.seed, "random seed (same seed, same numbers)")->capture_default_str();
   app->add_option("--out", o.out, "write time series (CSV), metadata (JSON) and plots here");
   app->add_flag("--json", o.json, "print exactly one JSON object on stdout");
 }
@@ -25,7 +24,9 @@ model::Device load(const CommonOptions& o, const std::vector<std::string>& extra
   return model::load_device(o.device, all);
 }
 
-void print_json(const nlohmann::ordered_json& j) { std::cout << j.dump(2) << std::endl; }
+void print_json(const nlohmann::ordered_json& j) {
+  std::cout << j.dump(2) << std::endl;
+}
 
 void write_metadata(const CommonOptions& o, const model::Device& dev, const std::string& command,
                     const nlohmann::ordered_json& result) {

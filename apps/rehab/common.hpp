@@ -38,5 +38,11 @@ void register_params(CLI::App& app);
 void register_ellipses(CLI::App& app);
 void register_clock(CLI::App& app);
 void register_reproduce(CLI::App& app);
+void register_passive(CLI::App& app);
+void register_active(CLI::App& app);
+void register_assist(CLI::App& app);
+void register_identify(CLI::App& app);     // cmd_identify.cpp (Zollo calibration)
+void register_backdrive(CLI::App& app);    // cmd_backdrive.cpp (Zollo Table 2)
+void register_constrained(CLI::App& app);  // cmd_constrained.cpp (Zollo Table 3)
 
 }  // namespace rehab::cli

@@ -15,7 +15,13 @@ int main(int argc, char** argv) {
   rehab::cli::register_params(app);
   rehab::cli::register_ellipses(app);
   rehab::cli::register_clock(app);
+  rehab::cli::register_passive(app);
+  rehab::cli::register_active(app);
+  rehab::cli::register_assist(app);
   rehab::cli::register_reproduce(app);
+  rehab::cli::register_identify(app);
+  rehab::cli::register_backdrive(app);
+  rehab::cli::register_constrained(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -27,6 +27,7 @@ actuation:
 sensing:
   # [A] 4096-line quadrature encoder on the motor shaft: 16384 counts/rev -> 9.6 um per count.
   encoder_counts_per_rev: [16384, 16384]
+  encoder_location: motor                 # counts are per motor revolution
   current_noise_std_a: [0.01, 0.01]       # [A] servo-amplifier current monitor noise (1 sigma)
   current_resolution_a: [0.002, 0.002]    # [A] current monitor quantization step
   control_period_s: 0.01                  # [Z] sec 6.1: robot control time step 10 ms
@@ -42,6 +43,7 @@ plant:
     # Direction dependence: positive-direction values x (1 + a), negative x (1 - a).
     # [A] a few percent; Zollo eq. (22) shows larger free-motion currents towards x- and y-.
     direction_asymmetry: [-0.03, -0.04]
+    viscous_direction_asymmetry: [-0.03, -0.04]   # the same for the viscous level [A]
     stribeck_ratio: [1.0, 1.0]      # breakaway / Coulomb; 1 = no Stribeck dip [Z] gives none
     stribeck_velocity: [0.005, 0.005]  # m/s
     bristle_stiffness: [2.0e4, 2.0e4]  # N/m, LuGre sigma0 [A]: 0.1 mm pre-sliding at breakaway
@@ -84,3 +86,44 @@ subject:
   stiffness_n_per_m: [150.0, 150.0]   # [A] relaxed arm endpoint stiffness
   damping_ns_per_m: [10.0, 10.0]      # [A]
   hand_mass_kg: 0.0                   # mass added at the handle
+
+# Power-on calibration (Zollo sec. 4 and 6.1; docs/CALIBRATION.md). Procedure settings only: the
+# procedure measures everything else (it never reads the plant block).
+calibration:
+  static_friction:                  # smallest current that starts motion, eq. (9)-(11)
+    trials: 10                      # [Z] sec 4: N = 10 trials
+    confidence: 0.95                # [Z] eq. (10): alpha = 0.05
+    workspace_fraction: 0.6         # [A] trial points uniform in the central 60 % of each joint range
+    coarse_rate_a_per_s: 0.2        # [A] first ramp: finds the breakaway current roughly
+    fine_start_fraction: 0.8        # [A] second ramp starts at 80 % of the first result ...
+    fine_rate_a_per_s: 0.02         # [A] ... and climbs slowly: overshoot < 0.01 A at detection
+    # [A] motion = encoder speed over 10 ticks above 2 mm/s (21 counts in 0.1 s). A speed, not a
+    # displacement: the bristles' pre-sliding creep (0.1-0.3 mm) would cross a displacement
+    # threshold early, but on the fine ramp it stays below 1 mm/s until F is within 1 % of breakaway.
+    motion_speed_mps: 0.002
+  viscous_friction:                 # least squares on constant-velocity trials, eq. (12)-(16)
+    trials: 20                      # [Z] sec 4: 20 trials
+    window_s: 1.0                   # [Z] sec 4: each 1 s, sampled at the 10 ms control period
+    speed_min_mps: 0.04             # [A] trial speeds spread over [min, max], both directions;
+    speed_max_mps: 0.25             #     0.25 m/s keeps the 0.35 m run inside the workspace
+    ramp_s: 0.25                    # [A] smooth acceleration to the trial speed
+    settle_s: 0.15                  # [A] bristle and loop transients die out before the window
+  force_current:                    # force/current relation, eq. (22)-(23), thresholds sec. 6.2
+    moves: 500                      # [Z] sec 6.1: 500 point-to-point moves
+    masses_kg: [0.0, 0.2, 0.4, 1.0, 2.0]  # [Z] sec 6.1: free motion and four hanging masses
+    directions: 8                   # [A] Fig. 6a: radial moves, 45 degrees apart
+    move_distance_m: 0.08           # [A] short moves (CI time); 0.1 m/s mean speed
+    move_time_s: 0.8                # [A]
+    pause_s: 0.1                    # [A] rest between moves
+    settle_s: 0.4                   # [A] the PD takes up the hanging load before the first move
+    current_filter_hz: 10.0         # [A] low-pass of the estimator's current (10 ms ticks)
+    motion_band_mps: 0.005          # [A] |velocity| that counts as motion (5 counts per tick)
+  tracking:                         # joint PD + model inverse dynamics of the calibration moves
+    bandwidth_hz: 3.0               # [A] stiff enough to carry 2 kg (2.4 cm lag), stable at 10 ms
+    damping_ratio: 0.7              # [A]
+  force_sensor:                     # the rig's six-axis F/T sensor (JR3) on the handle [Z] sec 6.1
+    resolution_n: 0.01              # [Z] sec 6.1
+    full_scale_n: 100.0             # [Z] sec 6.1
+    noise_std_n: 0.02               # [A] a few counts of noise
+    filter_hz: 30.0                 # [Z] sec 6.1: first-order Butterworth low-pass, 30 Hz
+    mass_kg: 0.30                   # [Z] sec 6.1: the sensor's mass rides on the handle

@@ -56,7 +56,9 @@ const Command& ImpedanceController::update(const RobotState& s, const Reference&
   const MatTJ& J = model_.jacobian();
   e_ = r.x - model_.ee_position();
   ed_.noalias() = r.xd - J * s.qd;
-  h_ = force_.force(s);
+  // ForceSource gives the force the environment applies on the end-effector; Zollo's h (eq. 17,
+  // B q'' + ... = tau - J^T h) is the force the end-effector exerts on the environment.
+  h_ = -force_.force(s);
 
   // Zollo eq. (20): a = x_d'' + M_d^-1 (K_D x~' + K_P x~ - h) - J' q', then y = J^-1 a.
   if (g_.desired_mass > 0.0) {
@@ -66,8 +68,7 @@ const Command& ImpedanceController::update(const RobotState& s, const Reference&
     // M_d = Lambda(q) = (J M^-1 J^T)^-1, so M_d^-1 = J M^-1 J^T.
     const MatJ& M = model_.mass_matrix();
     Md_.noalias() = J * M.partialPivLu().solve(J.transpose());
-    a_ = r.xdd + Md_ * (g_.kd.cwiseProduct(ed_) + g_.kp.cwiseProduct(e_) - h_) -
-         model_.jdot_qdot();
+    a_ = r.xdd + Md_ * (g_.kd.cwiseProduct(ed_) + g_.kp.cwiseProduct(e_) - h_) - model_.jdot_qdot();
   }
   task_to_joint(J, a_, y_);
 
@@ -85,7 +86,10 @@ const Command& ImpedanceController::update(const RobotState& s, const Reference&
 
 ComplianceController::ComplianceController(model::RobotModel& model, const TaskGains& gains,
                                            const model::FrictionModel& friction)
-    : model_(model), g_(gains), friction_(friction, gains.friction_sign_band, gains.friction_deadband), map_(model.config()) {
+    : model_(model),
+      g_(gains),
+      friction_(friction, gains.friction_sign_band, gains.friction_deadband),
+      map_(model.config()) {
   reset();
 }
 

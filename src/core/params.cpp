@@ -77,8 +77,8 @@ ParamTree ParamTree::from_yaml_file(const std::string& path) {
   } catch (const YAML::BadFile&) {
     throw ConfigError(path, "", "cannot open file");
   } catch (const YAML::Exception& e) {
-    throw ConfigError(path, "", "YAML error at line " + std::to_string(e.mark.line + 1) + ": " +
-                                    e.msg);
+    throw ConfigError(path, "",
+                      "YAML error at line " + std::to_string(e.mark.line + 1) + ": " + e.msg);
   }
 }
 
@@ -185,6 +185,8 @@ std::vector<double> ParamTree::numbers(const std::string& key, int size) const {
   return out;
 }
 
-ParamTree ParamTree::subtree(const std::string& key) const { return ParamTree(at(key), source_); }
+ParamTree ParamTree::subtree(const std::string& key) const {
+  return ParamTree(at(key), source_);
+}
 
 }  // namespace rehab::core

@@ -37,17 +37,18 @@ std::vector<EllipsePoint> ellipses_at_clock_points(const model::Device& dev) {
 nlohmann::ordered_json ellipses_json(const std::vector<EllipsePoint>& pts) {
   nlohmann::ordered_json arr = nlohmann::ordered_json::array();
   for (const auto& p : pts) {
-    arr.push_back({{"name", p.name},
-                   {"x", p.x[0]},
-                   {"y", p.x[1]},
-                   {"inertia_norm_kg", p.e.inertia_norm},
-                   {"inertia_condition", p.e.inertia_condition},
-                   {"inertia_axes_kg", {p.e.lambda.eigenvalues().real().minCoeff(),
-                                        p.e.lambda.eigenvalues().real().maxCoeff()}},
-                   {"accel_norm_s2", p.e.accel_norm},
-                   {"accel_condition", p.e.accel_condition},
-                   {"max_accel_mps2", p.e.max_accel},
-                   {"isotropic_accel_mps2", p.e.isotropic_accel}});
+    arr.push_back(
+        {{"name", p.name},
+         {"x", p.x[0]},
+         {"y", p.x[1]},
+         {"inertia_norm_kg", p.e.inertia_norm},
+         {"inertia_condition", p.e.inertia_condition},
+         {"inertia_axes_kg",
+          {p.e.lambda.eigenvalues().real().minCoeff(), p.e.lambda.eigenvalues().real().maxCoeff()}},
+         {"accel_norm_s2", p.e.accel_norm},
+         {"accel_condition", p.e.accel_condition},
+         {"max_accel_mps2", p.e.max_accel},
+         {"isotropic_accel_mps2", p.e.isotropic_accel}});
   }
   return {{"points", arr}};
 }
@@ -91,7 +92,8 @@ void plot_ellipses(const std::vector<EllipsePoint>& pts, const std::string& png,
     << "set multiplot layout 1,2\n"
     << "set size ratio -1\nset grid\nset xlabel 'x [m]'\nset ylabel 'y [m]'\n"
     << labels.str()
-    << "set title sprintf('Inertia ellipses u^T {/Symbol L} u (||{/Symbol L}|| = %.3f kg, k = %.4f)', "
+    << "set title sprintf('Inertia ellipses u^T {/Symbol L} u (||{/Symbol L}|| = %.3f kg, k = "
+       "%.4f)', "
     << pts[0].e.inertia_norm << ", " << pts[0].e.inertia_condition << ")\n"
     << "plot '" << din << "' with lines lw 2 lc rgb '#1f77b4' notitle\n"
     << "set title sprintf('Acceleration ellipses (||E_v|| = %.4f s^2, k = %.4f)', "
@@ -162,8 +164,8 @@ void plot_clock(const ClockRun& run, const model::Device& dev, const std::string
     << "set ylabel '|x_d - x| [m]'\n"
     << "plot '' using 1:" << col("error_norm") << " with lines lc rgb '#d62728' notitle\n"
     << "set title 'Measured motor currents'\nset ylabel 'I [A]'\n"
-    << "plot '' using 1:" << col("i_meas_" + j0) << " with lines title '" << j0 << "', '' using 1:"
-    << col("i_meas_" + j1) << " with lines title '" << j1 << "'\n"
+    << "plot '' using 1:" << col("i_meas_" + j0) << " with lines title '" << j0
+    << "', '' using 1:" << col("i_meas_" + j1) << " with lines title '" << j1 << "'\n"
     << "set title 'Force from currents (K_t I / R)'\nset ylabel 'F [N]'\n"
     << "plot '' using 1:($" << col("i_meas_" + j0) << "*" << k0 << ") with lines title '" << j0
     << "', '' using 1:($" << col("i_meas_" + j1) << "*" << k1 << ") with lines title '" << j1

@@ -30,7 +30,8 @@ EndpointSubject EndpointSubject::holding_still(const SubjectParams& p, const Vec
   });
 }
 
-EndpointSubject EndpointSubject::pushing(const SubjectParams& p, std::function<void(double, VecT&)> profile) {
+EndpointSubject EndpointSubject::pushing(const SubjectParams& p,
+                                         std::function<void(double, VecT&)> profile) {
   const int m = static_cast<int>(p.stiffness.size());
   return EndpointSubject(
       p,

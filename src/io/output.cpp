@@ -46,13 +46,11 @@ void write_csv(const core::TrialLog& log, const std::string& path) {
   write_file_atomic(path, s.str());
 }
 
-nlohmann::ordered_json run_metadata(const model::Device& dev, uint64_t seed, const std::string& command) {
-  return {{"device", dev.config.name},
-          {"device_dir", dev.config.dir},
-          {"command", command},
-          {"seed", seed},
-          {"version", version()},
-          {"parameters", dev.params.json()}};
+nlohmann::ordered_json run_metadata(const model::Device& dev, uint64_t seed,
+                                    const std::string& command) {
+  return {{"device", dev.config.name}, {"device_dir", dev.config.dir},
+          {"command", command},        {"seed", seed},
+          {"version", version()},      {"parameters", dev.params.json()}};
 }
 
 void run_gnuplot(const std::string& script, const std::string& script_path) {

@@ -81,7 +81,8 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
   // The MJCF decides the number and type of joints; every list must match it.
   MjModelPtr m = load_mjcf(c.model_path);
   if (m->njnt != m->nv || m->njnt != m->nu)
-    throw ConfigError(c.model_path, "", "every joint must be a 1-DoF slide or hinge with one motor");
+    throw ConfigError(c.model_path, "",
+                      "every joint must be a 1-DoF slide or hinge with one motor");
   c.dofs = m->njnt;
   if (c.dofs < 1 || c.dofs > kMaxJoints)
     throw ConfigError(c.model_path, "", "between 1 and 8 joints are supported");
@@ -93,8 +94,8 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
     const char* nm = mj_id2name(m.get(), mjOBJ_JOINT, j);
     c.joint_names.push_back(nm ? nm : "joint" + std::to_string(j));
     if (m->actuator_trntype[j] != mjTRN_JOINT || m->actuator_trnid[2 * j] != j)
-      throw ConfigError(c.model_path, "", "actuator " + std::to_string(j) +
-                                              " must drive joint " + std::to_string(j));
+      throw ConfigError(c.model_path, "",
+                        "actuator " + std::to_string(j) + " must drive joint " + std::to_string(j));
   }
   if (mj_name2id(m.get(), mjOBJ_SITE, c.ee_site.c_str()) < 0)
     p.fail("kinematics.ee_site", "no site named '" + c.ee_site + "' in " + c.model_path);
@@ -127,7 +128,19 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
   c.current_loop_bandwidth_hz = positive_list(p, "actuation.current_loop_bandwidth_hz", n);
 
   const VecJ counts = positive_list(p, "sensing.encoder_counts_per_rev", n);
-  c.encoder_resolution = (2.0 * kPi) * counts.cwiseInverse().cwiseQuotient(c.transmission_ratio);
+  const std::string location = p.text("sensing.encoder_location");
+  if (location == "motor") {
+    c.encoder_location = EncoderLocation::kMotor;
+    c.encoder_resolution = (2.0 * kPi) * counts.cwiseInverse().cwiseQuotient(c.transmission_ratio);
+  } else if (location == "joint") {
+    c.encoder_location = EncoderLocation::kJoint;
+    for (int j = 0; j < n; ++j)
+      if (c.joint_types[j] != JointType::kRevolute)
+        p.fail("sensing.encoder_location", "'joint' needs revolute joints (counts per rev)");
+    c.encoder_resolution = (2.0 * kPi) * counts.cwiseInverse();
+  } else {
+    p.fail("sensing.encoder_location", "expected 'motor' or 'joint'");
+  }
   c.current_noise_std = non_negative_list(p, "sensing.current_noise_std_a", n);
   c.current_resolution = non_negative_list(p, "sensing.current_resolution_a", n);
   c.control_period_s = p.positive("sensing.control_period_s");
@@ -146,6 +159,11 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
   for (int j = 0; j < n; ++j)
     if (!(std::abs(f.direction_asymmetry[j]) < 1.0))
       p.fail("plant.friction.direction_asymmetry", "entries must lie in (-1, 1)");
+  f.viscous_direction_asymmetry =
+      to_vec(p.numbers("plant.friction.viscous_direction_asymmetry", n));
+  for (int j = 0; j < n; ++j)
+    if (!(std::abs(f.viscous_direction_asymmetry[j]) < 1.0))
+      p.fail("plant.friction.viscous_direction_asymmetry", "entries must lie in (-1, 1)");
   f.stribeck_ratio = positive_list(p, "plant.friction.stribeck_ratio", n);
   for (int j = 0; j < n; ++j)
     if (!(f.stribeck_ratio[j] >= 1.0)) p.fail("plant.friction.stribeck_ratio", "must be >= 1");

@@ -7,14 +7,16 @@ namespace rehab::runtime {
 namespace {
 
 // True only for a finite value within [lo, hi]; NaN fails every comparison and so fails here.
-bool within(double v, double lo, double hi) { return v >= lo && v <= hi; }
+bool within(double v, double lo, double hi) {
+  return v >= lo && v <= hi;
+}
 
 }  // namespace
 
 SafetySupervisor::SafetySupervisor(const model::DeviceConfig& cfg) : lim_(cfg.safety) {
   const int n = cfg.dofs;
   mode_ = cfg.command == model::CommandInterface::kCurrent ? Command::Mode::kCurrent
-                                                            : Command::Mode::kJointTorque;
+                                                           : Command::Mode::kJointTorque;
   effort_per_command_ = mode_ == Command::Mode::kCurrent
                             ? VecJ(cfg.torque_constant.cwiseProduct(cfg.transmission_ratio))
                             : VecJ(VecJ::Ones(n));
@@ -45,16 +47,19 @@ const Command& SafetySupervisor::filter(const Measurements& meas, const VecJ& qd
       trip(TripCause::kBadCommand, -1, 0.0, 0.0, t);
     for (int j = 0; j < n && !tripped(); ++j) {
       const double q = meas.q[j];
-      if (!std::isfinite(q)) trip(TripCause::kNonFiniteMeasurement, j, q, 0.0, t);
+      if (!std::isfinite(q))
+        trip(TripCause::kNonFiniteMeasurement, j, q, 0.0, t);
       else if (meas.has_current && !std::isfinite(meas.current[j]))
         trip(TripCause::kNonFiniteMeasurement, j, meas.current[j], 0.0, t);
-      else if (!std::isfinite(qd_est[j])) trip(TripCause::kNonFiniteEstimate, j, qd_est[j], 0.0, t);
+      else if (!std::isfinite(qd_est[j]))
+        trip(TripCause::kNonFiniteEstimate, j, qd_est[j], 0.0, t);
       else if (!std::isfinite(cmd.value[j]))
         trip(TripCause::kNonFiniteCommand, j, cmd.value[j], 0.0, t);
       else if (!within(q, lim_.joint_position_min[j], lim_.joint_position_max[j]))
         trip(TripCause::kJointPosition, j, q,
              q < lim_.joint_position_min[j] ? lim_.joint_position_min[j]
-                                            : lim_.joint_position_max[j], t);
+                                            : lim_.joint_position_max[j],
+             t);
       else if (!within(std::abs(qd_est[j]), 0.0, lim_.max_joint_velocity[j]))
         trip(TripCause::kJointVelocity, j, qd_est[j], lim_.max_joint_velocity[j], t);
       else {
@@ -73,16 +78,25 @@ const Command& SafetySupervisor::filter(const Measurements& meas, const VecJ& qd
 
 std::string TripRecord::describe(const model::DeviceConfig& cfg) const {
   std::ostringstream s;
-  const bool prismatic = joint >= 0 && joint < cfg.dofs &&
-                         cfg.joint_types[joint] == model::JointType::kPrismatic;
+  const bool prismatic =
+      joint >= 0 && joint < cfg.dofs && cfg.joint_types[joint] == model::JointType::kPrismatic;
   const std::string jn = joint >= 0 && joint < cfg.dofs ? cfg.joint_names[joint] : "?";
   s << "safety stop at t = " << t << " s: ";
   switch (cause) {
-    case TripCause::kNone: return "no safety stop";
-    case TripCause::kNonFiniteMeasurement: s << "non-finite measurement on joint " << jn; break;
-    case TripCause::kNonFiniteEstimate: s << "non-finite velocity estimate on joint " << jn; break;
-    case TripCause::kNonFiniteCommand: s << "non-finite command on joint " << jn; break;
-    case TripCause::kBadCommand: s << "command of the wrong size or mode"; break;
+    case TripCause::kNone:
+      return "no safety stop";
+    case TripCause::kNonFiniteMeasurement:
+      s << "non-finite measurement on joint " << jn;
+      break;
+    case TripCause::kNonFiniteEstimate:
+      s << "non-finite velocity estimate on joint " << jn;
+      break;
+    case TripCause::kNonFiniteCommand:
+      s << "non-finite command on joint " << jn;
+      break;
+    case TripCause::kBadCommand:
+      s << "command of the wrong size or mode";
+      break;
     case TripCause::kJointPosition:
       s << "joint " << jn << " position " << value << (prismatic ? " m" : " rad")
         << " outside the workspace limit " << limit;

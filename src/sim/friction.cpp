@@ -10,7 +10,7 @@ double LuGreFriction::coulomb(int j, double sign) const {
 }
 
 double LuGreFriction::viscous(int j, double sign) const {
-  const double a = p_.direction_asymmetry[j];
+  const double a = p_.viscous_direction_asymmetry[j];
   return p_.viscous[j] * (sign >= 0.0 ? 1.0 + a : 1.0 - a);
 }
 

@@ -1,5 +1,6 @@
 #include "rehab/sim/simulated_robot.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 
 #include "rehab/core/error.hpp"
@@ -17,7 +18,7 @@ SimulatedRobot::SimulatedRobot(const model::DeviceConfig& cfg, uint64_t seed)
   substeps_ = static_cast<int>(std::lround(cfg.control_period_s / cfg.physics_timestep_s));
   const int m = static_cast<int>(cfg.task_axes.size());
   cmd_.mode = cfg.command == model::CommandInterface::kCurrent ? Command::Mode::kCurrent
-                                                                 : Command::Mode::kJointTorque;
+                                                               : Command::Mode::kJointTorque;
   cmd_.value.setZero(n_);
   loop_state_.setZero(n_);
   loop_alpha_.resize(n_);
@@ -123,7 +124,8 @@ void SimulatedRobot::update_truth() {
   mj_kinematics(m_.get(), d_.get());
   mj_comPos(m_.get(), d_.get());
   ee_jacobian();
-  for (int r = 0; r < J_.rows(); ++r) truth_.ee_position[r] = d_->site_xpos[3 * site_ + cfg_.task_axes[r]];
+  for (int r = 0; r < J_.rows(); ++r)
+    truth_.ee_position[r] = d_->site_xpos[3 * site_ + cfg_.task_axes[r]];
   truth_.ee_velocity.noalias() = J_ * truth_.qd;
 }
 
@@ -155,7 +157,8 @@ void SimulatedRobot::attach_hanging_mass(double mass_kg, const VecT& direction) 
   int axis = -1;
   for (int j = 0; j < n_; ++j) {
     if (std::abs(ju[j]) > 1e-9) {
-      if (axis >= 0) throw ConfigError("", "direction", "the string must pull along one joint axis");
+      if (axis >= 0)
+        throw ConfigError("", "direction", "the string must pull along one joint axis");
       axis = j;
     }
   }
@@ -183,6 +186,56 @@ void SimulatedRobot::add_ee_mass(double mass_kg) {
   for (int k = 0; k < 3; ++k) m_->body_inertia[3 * b + k] += mass_kg * d2;
   m_->body_mass[b] = m0 + mass_kg;
   mj_setConst(m_.get(), d_.get());
+}
+
+Eigen::Vector3d SimulatedRobot::ee_site_local() const {
+  return Eigen::Vector3d(m_->site_pos[3 * site_], m_->site_pos[3 * site_ + 1],
+                         m_->site_pos[3 * site_ + 2]);
+}
+
+void SimulatedRobot::add_body_mass(int joint, double mass_kg, const Eigen::Vector3d& com_local,
+                                   const Eigen::Vector3d& inertia_diag) {
+  if (joint < 0 || joint >= n_) throw ConfigError("", "joint", "no such joint");
+  if (!(mass_kg >= 0.0) || !(inertia_diag.minCoeff() >= 0.0))
+    throw ConfigError("", "mass", "mass and inertia must be >= 0");
+  if (mass_kg == 0.0) return;
+  const int b = m_->jnt_bodyid[joint];
+  // Existing body: mass m0 at ipos with principal inertia rotated by iquat (body frame).
+  const double m0 = m_->body_mass[b];
+  const Eigen::Vector3d c0(m_->body_ipos[3 * b], m_->body_ipos[3 * b + 1],
+                           m_->body_ipos[3 * b + 2]);
+  const Eigen::Quaterniond q0(m_->body_iquat[4 * b], m_->body_iquat[4 * b + 1],
+                              m_->body_iquat[4 * b + 2], m_->body_iquat[4 * b + 3]);
+  const Eigen::Matrix3d R0 = q0.normalized().toRotationMatrix();
+  const Eigen::Vector3d d0(m_->body_inertia[3 * b], m_->body_inertia[3 * b + 1],
+                           m_->body_inertia[3 * b + 2]);
+  const Eigen::Matrix3d I0 = R0 * d0.asDiagonal() * R0.transpose();
+  const double m = m0 + mass_kg;
+  const Eigen::Vector3d c = (m0 * c0 + mass_kg * com_local) / m;
+  // Parallel-axis theorem: I_c = I_own + m (|r|^2 E - r r^T), r from the new centre of mass.
+  auto shift = [](double mass, const Eigen::Vector3d& r) {
+    return Eigen::Matrix3d(mass *
+                           (r.squaredNorm() * Eigen::Matrix3d::Identity() - r * r.transpose()));
+  };
+  const Eigen::Matrix3d I = I0 + shift(m0, c0 - c) + Eigen::Matrix3d(inertia_diag.asDiagonal()) +
+                            shift(mass_kg, com_local - c);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(I);
+  Eigen::Matrix3d V = eig.eigenvectors();
+  if (V.determinant() < 0) V.col(2) *= -1.0;  // a proper rotation for the quaternion
+  const Eigen::Quaterniond qn(V);
+  m_->body_mass[b] = m;
+  for (int k = 0; k < 3; ++k) {
+    m_->body_ipos[3 * b + k] = c[k];
+    m_->body_inertia[3 * b + k] = std::max(eig.eigenvalues()[k], 1e-12);
+  }
+  m_->body_iquat[4 * b] = qn.w();
+  m_->body_iquat[4 * b + 1] = qn.x();
+  m_->body_iquat[4 * b + 2] = qn.y();
+  m_->body_iquat[4 * b + 3] = qn.z();
+  // Derived constants (subtree masses); mj_setConst uses d_ as scratch, so restore the state.
+  VecJ q = truth_.q;
+  mj_setConst(m_.get(), d_.get());
+  reset(q);
 }
 
 }  // namespace rehab::sim

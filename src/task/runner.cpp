@@ -84,8 +84,8 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
     c_qd[j] = log.add_column("qd_est_" + jn, pr ? "m/s" : "rad/s");
     c_qt[j] = log.add_column("q_true_" + jn, pr ? "m" : "rad");
     const bool current = cfg.command == model::CommandInterface::kCurrent;
-    c_u[j] = log.add_column((current ? "i_cmd_" : "tau_cmd_") + jn,
-                            current ? "A" : (pr ? "N" : "N m"));
+    c_u[j] =
+        log.add_column((current ? "i_cmd_" : "tau_cmd_") + jn, current ? "A" : (pr ? "N" : "N m"));
     c_im[j] = log.add_column("i_meas_" + jn, "A");
     c_eff[j] = log.add_column("effort_cmd_" + jn, pr ? "N" : "N m");
     c_fr[j] = log.add_column("friction_true_" + jn, pr ? "N" : "N m");

@@ -44,9 +44,9 @@ TEST(Device, DerivedActuationValues) {
   const auto dev = load_device("cbm-motus");
   const auto& c = dev.config;
   ASSERT_EQ(c.dofs, 2);
-  EXPECT_NEAR(c.transmission_ratio[0], 40.0, 1e-12);           // 1 / 0.025 m
+  EXPECT_NEAR(c.transmission_ratio[0], 40.0, 1e-12);             // 1 / 0.025 m
   EXPECT_NEAR(c.reflected_inertia[0], 2.76e-4 * 1600.0, 1e-12);  // I / R^2
-  EXPECT_NEAR(c.peak_joint_effort()[1], 200.0, 1e-9);          // 5 N m / 0.025 m
+  EXPECT_NEAR(c.peak_joint_effort()[1], 200.0, 1e-9);            // 5 N m / 0.025 m
   EXPECT_NEAR(c.encoder_resolution[0], 2 * rehab::kPi * 0.025 / 16384, 1e-15);
   rehab::VecJ i(2);
   i << 1.0, -2.0;

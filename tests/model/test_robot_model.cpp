@@ -52,7 +52,9 @@ struct TwoLink {
   }
 };
 
-model::Device two_link() { return model::load_device(test::data_path("two-link")); }
+model::Device two_link() {
+  return model::load_device(test::data_path("two-link"));
+}
 
 }  // namespace
 
@@ -60,17 +62,18 @@ TEST(RobotModel, TwoLinkTermsMatchClosedForm) {
   const auto dev = two_link();
   model::RobotModel rm(dev.config, 1.0);
   const TwoLink arm;
-  for (const auto& [q1, q2, qd1, qd2] :
-       std::vector<std::array<double, 4>>{{0.3, 0.7, 0.5, -1.2}, {-1.0, 2.1, -2.0, 0.4},
-                                          {0.0, 0.0, 0.0, 0.0}, {2.5, -1.4, 1.1, 1.7}}) {
+  for (const auto& [q1, q2, qd1, qd2] : std::vector<std::array<double, 4>>{{0.3, 0.7, 0.5, -1.2},
+                                                                           {-1.0, 2.1, -2.0, 0.4},
+                                                                           {0.0, 0.0, 0.0, 0.0},
+                                                                           {2.5, -1.4, 1.1, 1.7}}) {
     VecJ q(2), qd(2);
     q << q1, q2;
     qd << qd1, qd2;
     rm.update(q, qd);
     EXPECT_TRUE(test::all_near(rm.mass_matrix(), arm.M(q2), 1e-12));
     EXPECT_TRUE(test::all_near(rm.gravity(), arm.gravity(q1, q2), 1e-12));
-    EXPECT_TRUE(test::all_near(rm.bias(), VecJ(arm.gravity(q1, q2) + arm.coriolis(q2, qd1, qd2)),
-                               1e-12));
+    EXPECT_TRUE(
+        test::all_near(rm.bias(), VecJ(arm.gravity(q1, q2) + arm.coriolis(q2, qd1, qd2)), 1e-12));
     EXPECT_TRUE(test::all_near(rm.jacobian(), arm.J(q1, q2), 1e-12));
     VecT x(2);
     x << arm.l1 * std::cos(q1) + arm.l2 * std::cos(q1 + q2),

@@ -76,8 +76,7 @@ TEST(Safety, InfinityAndLimitsTrip) {
   d.cmd.value[0] = -6.7;
   d.safety.filter(d.meas, d.qd, d.cmd);
   EXPECT_EQ(d.safety.record().cause, runtime::TripCause::kEffort);
-  EXPECT_NE(d.safety.record().describe(d.dev.config).find("safety.max_force_n"),
-            std::string::npos);
+  EXPECT_NE(d.safety.record().describe(d.dev.config).find("safety.max_force_n"), std::string::npos);
 }
 
 TEST(Safety, TripLatchesUntilReset) {

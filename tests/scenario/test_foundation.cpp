@@ -2,7 +2,6 @@
 // friction compensation (Zollo 2011 Table 1), --set reaching the plant, safety stops via the CLI,
 // determinism.
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <fstream>
@@ -76,8 +75,8 @@ TEST(Foundation, SameSeedSameNumbersBitForBit) {
 
 TEST(FoundationCli, SafetyForceLimitStopsTheClockWithExitOne) {
   std::string out, err;
-  const int rc = test::run_cli("clock --device cbm-motus --set safety.max_force_n=0.5 --json",
-                               &out, &err);
+  const int rc =
+      test::run_cli("clock --device cbm-motus --set safety.max_force_n=0.5 --json", &out, &err);
   EXPECT_EQ(rc, 1);
   EXPECT_NE(err.find("safety stop"), std::string::npos) << err;
   EXPECT_NE(err.find("max_force_n"), std::string::npos) << err;
@@ -99,8 +98,8 @@ TEST(FoundationCli, EllipsesJsonHasNinePointsWithTheContractKeys) {
   const auto j = nlohmann::json::parse(out);
   ASSERT_EQ(j["points"].size(), 9u);
   for (const auto& p : j["points"]) {
-    for (const char* k : {"name", "x", "y", "inertia_norm_kg", "inertia_condition",
-                          "accel_norm_s2", "accel_condition", "max_accel_mps2"})
+    for (const char* k : {"name", "x", "y", "inertia_norm_kg", "inertia_condition", "accel_norm_s2",
+                          "accel_condition", "max_accel_mps2"})
       EXPECT_TRUE(p.contains(k)) << k;
     EXPECT_TRUE(test::near(p["inertia_norm_kg"].get<double>(), 2.026, 0.0, 0.01));
     EXPECT_LE(p["inertia_condition"].get<double>(), 1.001);

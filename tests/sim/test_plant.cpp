@@ -20,8 +20,10 @@ TEST(LuGre, SteadySlidingIsCoulombPlusViscousByDirection) {
     VecJ vel = VecJ::Constant(2, v);
     for (int k = 0; k < 20000; ++k) f.step(vel, 1e-3);
     for (int j = 0; j < 2; ++j) {
-      const double a = v > 0 ? 1 + p.direction_asymmetry[j] : 1 - p.direction_asymmetry[j];
-      const double expected = a * (p.coulomb[j] * (v > 0 ? 1 : -1) + p.viscous[j] * v);
+      const double ac = v > 0 ? 1 + p.direction_asymmetry[j] : 1 - p.direction_asymmetry[j];
+      const double av =
+          v > 0 ? 1 + p.viscous_direction_asymmetry[j] : 1 - p.viscous_direction_asymmetry[j];
+      const double expected = ac * p.coulomb[j] * (v > 0 ? 1 : -1) + av * p.viscous[j] * v;
       EXPECT_TRUE(test::near(f.effort()[j], expected, 1e-9)) << "v = " << v << " joint " << j;
       EXPECT_TRUE(test::near(f.steady_state(j, v), expected, 1e-12));
     }
@@ -29,8 +31,10 @@ TEST(LuGre, SteadySlidingIsCoulombPlusViscousByDirection) {
 }
 
 TEST(LuGre, StribeckCurveShowsTheBreakawayPeak) {
-  auto dev = model::load_device("cbm-motus", {"plant.friction.stribeck_ratio=[1.5,1.5]",
-                                              "plant.friction.direction_asymmetry=[0.0,0.0]"});
+  auto dev =
+      model::load_device("cbm-motus", {"plant.friction.stribeck_ratio=[1.5,1.5]",
+                                       "plant.friction.direction_asymmetry=[0.0,0.0]",
+                                       "plant.friction.viscous_direction_asymmetry=[0.0,0.0]"});
   sim::LuGreFriction f(dev.config.plant_friction);
   const double fc = dev.config.plant_friction.coulomb[0];
   EXPECT_TRUE(test::near(f.steady_state(0, 1e-9), 1.5 * fc, 1e-6));
@@ -100,16 +104,15 @@ TEST(SimulatedRobot, SlidingMassFollowsTheFirstOrderClosedForm) {
 TEST(SimulatedRobot, CurrentLoopIsFirstOrderAndSaturates) {
   const auto dev = model::load_device("cbm-motus");
   sim::SimulatedRobot plant(dev.config, 1);
-  const double alpha =
-      1.0 - std::exp(-2 * kPi * dev.config.current_loop_bandwidth_hz[0] * 1e-3);
+  const double alpha = 1.0 - std::exp(-2 * kPi * dev.config.current_loop_bandwidth_hz[0] * 1e-3);
   Command cmd;
   cmd.mode = Command::Mode::kCurrent;
   cmd.value = VecJ::Constant(2, 0.1);  // below breakaway current: the robot stays put
   plant.write(cmd);
   for (int k = 1; k <= 5; ++k) {
     plant.step();
-    EXPECT_TRUE(test::near(plant.truth().motor_current[0], 0.1 * (1 - std::pow(1 - alpha, k)),
-                           1e-12));
+    EXPECT_TRUE(
+        test::near(plant.truth().motor_current[0], 0.1 * (1 - std::pow(1 - alpha, k)), 1e-12));
   }
   cmd.value = VecJ::Constant(2, 100.0);
   plant.write(cmd);
@@ -132,8 +135,8 @@ TEST(SimulatedRobot, EncoderQuantizationAndCurrentNoise) {
     sum2 += m.current[0] * m.current[0];
     if (k == 0) {
       for (int j = 0; j < 2; ++j) {
-        EXPECT_TRUE(test::near(std::remainder(m.q[j], dev.config.encoder_resolution[j]), 0.0,
-                               1e-12));
+        EXPECT_TRUE(
+            test::near(std::remainder(m.q[j], dev.config.encoder_resolution[j]), 0.0, 1e-12));
         EXPECT_LE(q0[j] - m.q[j], res);
         EXPECT_GE(q0[j] - m.q[j], 0.0);
       }
@@ -159,9 +162,8 @@ TEST(SimulatedRobot, SameSeedSameNoiseOtherSeedOtherNoise) {
 }
 
 TEST(SimulatedRobot, HangingMassAddsWeightAndInertiaAlongTheString) {
-  const auto dev = model::load_device("cbm-motus",
-                                      {"plant.friction.coulomb=[0.0,0.0]",
-                                       "plant.friction.viscous=[0.0,0.0]"});
+  const auto dev = model::load_device(
+      "cbm-motus", {"plant.friction.coulomb=[0.0,0.0]", "plant.friction.viscous=[0.0,0.0]"});
   sim::SimulatedRobot plant(dev.config, 1);
   VecT dir(2);
   dir << 1.0, 0.0;

@@ -13,8 +13,8 @@ namespace rehab::control {
 /// What estimators made of the measurements at this tick.
 struct RobotState {
   double t = 0.0;
-  VecJ q;   ///< [m] or [rad] (encoders)
-  VecJ qd;  ///< estimated joint velocity
+  VecJ q;                              ///< [m] or [rad] (encoders)
+  VecJ qd;                             ///< estimated joint velocity
   const Measurements* meas = nullptr;  ///< the raw measurements of this tick
 };
 
@@ -22,12 +22,12 @@ struct RobotState {
 /// space for exoskeletons. An exercise fills the part its controllers use.
 struct Reference {
   bool joint_space = false;  ///< true: q, qd, qdd are the reference; false: x, xd, xdd
-  VecT x;     ///< [m]
-  VecT xd;    ///< [m/s]
-  VecT xdd;   ///< [m/s^2]
-  VecJ q;     ///< [m] or [rad]
-  VecJ qd;    ///< [m/s] or [rad/s]
-  VecJ qdd;   ///< [m/s^2] or [rad/s^2]
+  VecT x;                    ///< [m]
+  VecT xd;                   ///< [m/s]
+  VecT xdd;                  ///< [m/s^2]
+  VecJ q;                    ///< [m] or [rad]
+  VecJ qd;                   ///< [m/s] or [rad/s]
+  VecJ qdd;                  ///< [m/s^2] or [rad/s^2]
 };
 
 /// Source of the interaction force h fed back by impedance control (eq. 18, 20 of Zollo 2011):
@@ -35,7 +35,8 @@ struct Reference {
 class ForceSource {
  public:
   virtual ~ForceSource() = default;
-  /// Force the person/environment applies on the robot's end-effector [N] (task plane).
+  /// Force the person/environment applies on the robot's end-effector [N] (task plane). (Zollo's
+  /// h, the force the robot exerts on the environment, is minus this.)
   virtual const VecT& force(const RobotState& s) = 0;
 };
 

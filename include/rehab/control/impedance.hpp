@@ -4,7 +4,8 @@
 //  - ImpedanceController: inverse dynamics impedance control with force feedback h, eq. (18)-(20),
 //      y   = J^-1 M_d^-1 (M_d x_d'' + K_D x~' + K_P x~ - M_d J' q' - h)          (20)
 //      tau = B(q) y + c(q, q') + F_v q' + f_s(q') + J^T h                         (18)
-//    so that, with a good model, M_d x~'' + K_D x~' + K_P x~ = h (21).
+//    so that, with a good model, M_d x~'' + K_D x~' + K_P x~ = h (21). Zollo's h is the force the
+//    end-effector exerts on the environment, i.e. minus the ForceSource's force on the handle.
 //    M_d = 0 in the parameters means M_d = Lambda(q), the device's own apparent mass (no inertia
 //    shaping); then tau = J^T (K_P x~ + K_D x~') + inverse-dynamics feed-forward.
 // Both use only the controller model, the estimated state and the nominal friction they are given.
@@ -41,7 +42,8 @@ class ImpedanceController final : public Controller {
   void reset() override;
   const Command& update(const RobotState& s, const Reference& r) override;
   const VecJ& effort() const override { return tau_; }
-  const VecT& last_force() const { return h_; }
+  /// Zollo's h of the last update: force the end-effector exerts on the environment [N].
+  const VecT& last_h() const { return h_; }
 
  private:
   model::RobotModel& model_;

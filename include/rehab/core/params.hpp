@@ -14,7 +14,8 @@ namespace rehab::core {
 class ParamTree {
  public:
   ParamTree() = default;
-  ParamTree(nlohmann::ordered_json root, std::string source) : root_(std::move(root)), source_(source) {}
+  ParamTree(nlohmann::ordered_json root, std::string source)
+      : root_(std::move(root)), source_(source) {}
 
   /// Reads a YAML file into a tree. Throws ConfigError on a parse error.
   static ParamTree from_yaml_file(const std::string& path);

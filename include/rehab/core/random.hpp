@@ -3,8 +3,8 @@
 // a fixed stream id, so adding a consumer does not shift the others' numbers.
 #pragma once
 
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 #include <random>
 
 namespace rehab::core {
@@ -19,7 +19,8 @@ class RandomStream {
       return spare_;
     }
     double u1 = 0.0;
-    do u1 = uniform(); while (u1 <= 1e-300);
+    do u1 = uniform();
+    while (u1 <= 1e-300);
     const double u2 = uniform();
     const double r = std::sqrt(-2.0 * std::log(u1));
     spare_ = r * std::sin(6.283185307179586 * u2);
@@ -46,6 +47,9 @@ enum StreamId : uint64_t {
   kStreamCurrentNoise = 1,
   kStreamSubject = 2,
   kStreamTrials = 3,
+  kStreamForceSensor = 10,        ///< calibration rig's F/T sensor noise (experiments/calibration)
+  kStreamCalibrationTrials = 11,  ///< where the calibration's friction trials are placed
+  kStreamWearer = 20,  ///< exoskeleton wearer's person-to-person variation (human/wearer)
 };
 
 }  // namespace rehab::core

@@ -9,12 +9,12 @@ namespace rehab {
 
 /// What the robot measures at one control tick.
 struct Measurements {
-  double t = 0.0;          ///< [s]
-  VecJ q;                  ///< joint positions from encoders (quantized) [m] or [rad]
+  double t = 0.0;  ///< [s]
+  VecJ q;          ///< joint positions from encoders (quantized) [m] or [rad]
   bool has_current = false;
-  VecJ current;            ///< measured motor currents [A] (noisy, quantized)
+  VecJ current;  ///< measured motor currents [A] (noisy, quantized)
   bool has_joint_torque = false;
-  VecJ joint_torque;       ///< joint torque sensors [N m] (elastic-joint devices)
+  VecJ joint_torque;  ///< joint torque sensors [N m] (elastic-joint devices)
 };
 
 /// What the controller asks of the actuators.

@@ -4,10 +4,9 @@
 #pragma once
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 namespace rehab::experiments {
 
@@ -17,13 +16,17 @@ struct ReproduceContext {
   std::string fig;   ///< OUT/fig: the PNGs RESULTS.md links as fig/NAME.png
   std::string work;  ///< OUT/work: scratch files (plot data, scripts)
   uint64_t seed = 1;
-  std::ostringstream md;      ///< RESULTS.md text
+  std::ostringstream md;           ///< RESULTS.md text
   nlohmann::ordered_json summary;  ///< headline figures (reproduce --json)
 };
 
 /// One section per paper part, each in its own source file, run in this order.
 void reproduce_zollo_design(ReproduceContext& ctx);  // Zollo 2011 sec. 3 (ellipses)
 void reproduce_zollo_clock(ReproduceContext& ctx);   // Zollo 2011 Table 1 (clock)
+// Zollo 2011 sec. 4, 6.1-6.2: eq. (11), (16), (22), Tables 2-3, Fig. 7, 8, 10
+void reproduce_zollo_calibration(ReproduceContext& ctx);
+// Ugurlu 2015 (TTI-Exo): eq. (9)-(10), Fig. 5, 6, 11, 12, 13 (reproduce_ugurlu.cpp)
+void reproduce_ugurlu(ReproduceContext& ctx);
 
 /// Writes OUT/RESULTS.md and OUT/fig/*.png; returns the headline figures as JSON.
 nlohmann::ordered_json reproduce(const std::string& out_dir, uint64_t seed);

@@ -3,9 +3,9 @@
 // and applies its force or joint torques. What it applies is the truth that estimates are scored
 // against.
 //
-// EndpointSubject: a person holding the handle of an end-effector device. The hand behaves as an endpoint impedance
-// (stiffness K, damping B) around an intended (virtual) position, plus a voluntary force, and adds
-// its mass to the handle:
+// EndpointSubject: a person holding the handle of an end-effector device. The hand behaves as an
+// endpoint impedance (stiffness K, damping B) around an intended (virtual) position, plus a
+// voluntary force, and adds its mass to the handle:
 //   F_h = K (x_int - x) + B (xd_int - xd) + F_vol(t)
 // The intent is one of: hold still at a point, push with a force profile, or follow a reference
 // (reach to targets). The subject reads the plant's true end-effector state, as a real hand feels
@@ -21,8 +21,8 @@
 namespace rehab::human {
 
 struct SubjectParams {
-  VecT stiffness;  ///< [N/m]
-  VecT damping;    ///< [N s/m]
+  VecT stiffness;          ///< [N/m]
+  VecT damping;            ///< [N s/m]
   double hand_mass = 0.0;  ///< [kg]
   /// Reads subject.{stiffness_n_per_m, damping_ns_per_m, hand_mass_kg}.
   static SubjectParams from_params(const core::ParamTree& p, int task_dims);

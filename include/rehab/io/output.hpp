@@ -19,7 +19,8 @@ void write_file_atomic(const std::string& path, const std::string& content);
 /// CSV of a log; header cells read `name [unit]`.
 void write_csv(const core::TrialLog& log, const std::string& path);
 /// Metadata of a run.
-nlohmann::ordered_json run_metadata(const model::Device& dev, uint64_t seed, const std::string& command);
+nlohmann::ordered_json run_metadata(const model::Device& dev, uint64_t seed,
+                                    const std::string& command);
 /// Version string of this build.
 std::string version();
 

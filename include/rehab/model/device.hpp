@@ -15,16 +15,22 @@ namespace rehab::model {
 
 enum class JointType { kPrismatic, kRevolute };
 enum class CommandInterface { kCurrent, kJointTorque };
+/// Where the encoder sits: on the motor shaft (counts are divided by the transmission) or on
+/// the joint (output) side, as the TTI-Exo's 800 000 pulses/rev (sensing.encoder_location).
+enum class EncoderLocation { kMotor, kJoint };
 
 /// Joint friction of the plant (truth), LuGre model parameters per joint; see sim/friction.hpp.
 struct FrictionTruth {
   VecJ coulomb;              ///< [N] or [N m], mean of both directions
   VecJ viscous;              ///< [N s/m] or [N m s/rad]
   VecJ direction_asymmetry;  ///< a: positive direction x(1+a), negative x(1-a)
-  VecJ stribeck_ratio;       ///< breakaway / Coulomb (>= 1)
-  VecJ stribeck_velocity;    ///< [m/s] or [rad/s]
-  VecJ bristle_stiffness;    ///< LuGre sigma0 [N/m] or [N m/rad]
-  VecJ bristle_damping;      ///< LuGre sigma1 [N s/m] or [N m s/rad]
+  /// a_v: viscous level by direction, positive x(1+a_v), negative x(1-a_v) (Ugurlu 2015
+  /// eq. (9)-(10) have different Coulomb and viscous asymmetries).
+  VecJ viscous_direction_asymmetry;
+  VecJ stribeck_ratio;     ///< breakaway / Coulomb (>= 1)
+  VecJ stribeck_velocity;  ///< [m/s] or [rad/s]
+  VecJ bristle_stiffness;  ///< LuGre sigma0 [N/m] or [N m/rad]
+  VecJ bristle_damping;    ///< LuGre sigma1 [N s/m] or [N m s/rad]
 };
 
 /// Nominal friction the controller is given (datasheet or calibration), symmetric per joint.
@@ -54,18 +60,19 @@ struct DeviceConfig {
 
   // Actuation (datasheet values; the controller may use them).
   CommandInterface command = CommandInterface::kCurrent;
-  VecJ torque_constant;      ///< Kt [N m/A]
-  VecJ transmission_ratio;   ///< joint effort per motor torque: 1/R [1/m] or gear ratio [-]
-  VecJ rotor_inertia;        ///< motor-side inertia [kg m^2]
-  VecJ reflected_inertia;    ///< rotor_inertia * ratio^2: [kg] or [kg m^2]
-  VecJ rated_torque;         ///< motor torque [N m]
-  VecJ peak_torque;          ///< motor torque [N m]
+  VecJ torque_constant;     ///< Kt [N m/A]
+  VecJ transmission_ratio;  ///< joint effort per motor torque: 1/R [1/m] or gear ratio [-]
+  VecJ rotor_inertia;       ///< motor-side inertia [kg m^2]
+  VecJ reflected_inertia;   ///< rotor_inertia * ratio^2: [kg] or [kg m^2]
+  VecJ rated_torque;        ///< motor torque [N m]
+  VecJ peak_torque;         ///< motor torque [N m]
   VecJ current_loop_bandwidth_hz;
 
   // Sensing.
-  VecJ encoder_resolution;   ///< joint-side quantum [m] or [rad]
-  VecJ current_noise_std;    ///< [A]
-  VecJ current_resolution;   ///< [A]
+  EncoderLocation encoder_location = EncoderLocation::kMotor;
+  VecJ encoder_resolution;  ///< joint-side quantum [m] or [rad]
+  VecJ current_noise_std;   ///< [A]
+  VecJ current_resolution;  ///< [A]
   double control_period_s = 0.01;
   double physics_timestep_s = 0.001;
 

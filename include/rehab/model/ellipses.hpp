@@ -8,16 +8,16 @@
 namespace rehab::model {
 
 struct EllipseAnalysis {
-  MatT lambda;               ///< Lambda = (J M^-1 J^T)^-1 [kg], Zollo eq. (4)
-  double inertia_norm = 0;   ///< ||Lambda||_2 [kg]
+  MatT lambda;                   ///< Lambda = (J M^-1 J^T)^-1 [kg], Zollo eq. (4)
+  double inertia_norm = 0;       ///< ||Lambda||_2 [kg]
   double inertia_condition = 0;  ///< k(Lambda)
-  VecT inertia_axis_length;  ///< 1/sqrt(eig(Lambda)) [kg^-1/2] (GIE principal axes)
-  MatT inertia_axis_dir;     ///< eigenvectors of Lambda (columns)
-  MatJT Ev;                  ///< E_v = N J^T Lambda [s^2], N = diag(1/effort_bound), eq. (7)
-  double accel_norm = 0;     ///< ||E_v||_2 [s^2]
-  double accel_condition = 0;  ///< k(E_v)
-  VecT accel_axis_length;    ///< semi-axes of {a : ||E_v a|| = 1} [m/s^2]
-  MatT accel_axis_dir;       ///< their directions (columns)
+  VecT inertia_axis_length;      ///< 1/sqrt(eig(Lambda)) [kg^-1/2] (GIE principal axes)
+  MatT inertia_axis_dir;         ///< eigenvectors of Lambda (columns)
+  MatJT Ev;                      ///< E_v = N J^T Lambda [s^2], N = diag(1/effort_bound), eq. (7)
+  double accel_norm = 0;         ///< ||E_v||_2 [s^2]
+  double accel_condition = 0;    ///< k(E_v)
+  VecT accel_axis_length;        ///< semi-axes of {a : ||E_v a|| = 1} [m/s^2]
+  MatT accel_axis_dir;           ///< their directions (columns)
   /// Largest acceleration reachable in any direction with |effort_i| <= bound_i (the corner of
   /// the effort box; Zollo's "maximum acceleration") [m/s^2].
   double max_accel = 0;

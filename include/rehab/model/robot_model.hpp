@@ -25,12 +25,12 @@ class RobotModel {
   /// Evaluates every term at (q, qd). Real-time safe.
   void update(const VecJ& q, const VecJ& qd);
 
-  const VecT& ee_position() const { return x_; }    ///< (m x 1) [m], task-plane coordinates
-  const MatTJ& jacobian() const { return J_; }      ///< (m x n) translational Jacobian
+  const VecT& ee_position() const { return x_; }      ///< (m x 1) [m], task-plane coordinates
+  const MatTJ& jacobian() const { return J_; }        ///< (m x n) translational Jacobian
   const VecT& jdot_qdot() const { return jdot_qd_; }  ///< (m x 1) [m/s^2]
-  const MatJ& mass_matrix() const { return M_; }    ///< (n x n) M(q) incl. armature
-  const VecJ& bias() const { return bias_; }        ///< (n x 1) c(q, qd) + g(q)
-  const VecJ& gravity() const { return g_; }        ///< (n x 1) g(q)
+  const MatJ& mass_matrix() const { return M_; }      ///< (n x n) M(q) incl. armature
+  const VecJ& bias() const { return bias_; }          ///< (n x 1) c(q, qd) + g(q)
+  const VecJ& gravity() const { return g_; }          ///< (n x 1) g(q)
 
  private:
   void kinematics(const VecJ& q);
@@ -42,8 +42,8 @@ class RobotModel {
   int n_ = 0;
   int m_task_ = 0;
   int site_ = -1;
-  double jacp_[3 * kMaxJoints] = {};               // MuJoCo row-major 3 x nv
-  double fullM_[kMaxJoints * kMaxJoints] = {};     // MuJoCo row-major nv x nv
+  double jacp_[3 * kMaxJoints] = {};            // MuJoCo row-major 3 x nv
+  double fullM_[kMaxJoints * kMaxJoints] = {};  // MuJoCo row-major nv x nv
   VecT x_;
   MatTJ J_, Jp_, Jm_;
   VecT jdot_qd_;

@@ -20,13 +20,13 @@ namespace rehab::sim {
 struct Truth {
   double t = 0.0;
   VecJ q, qd, qdd;
-  VecJ motor_current;     ///< actual current in the windings [A]
-  VecJ actuator_effort;   ///< joint effort produced by the motors [N] / [N m]
-  VecJ friction_effort;   ///< joint friction (opposing motion) [N] / [N m]
-  VecJ external_effort;   ///< joint effort of all external loads [N] / [N m]
-  VecT ee_position;       ///< [m], task plane
-  VecT ee_velocity;       ///< [m/s]
-  VecT ee_external_force; ///< force applied on the end-effector by person and loads [N]
+  VecJ motor_current;      ///< actual current in the windings [A]
+  VecJ actuator_effort;    ///< joint effort produced by the motors [N] / [N m]
+  VecJ friction_effort;    ///< joint friction (opposing motion) [N] / [N m]
+  VecJ external_effort;    ///< joint effort of all external loads [N] / [N m]
+  VecT ee_position;        ///< [m], task plane
+  VecT ee_velocity;        ///< [m/s]
+  VecT ee_external_force;  ///< force applied on the end-effector by person and loads [N]
 };
 
 class SimulatedRobot final : public RobotIO {
@@ -56,6 +56,15 @@ class SimulatedRobot final : public RobotIO {
   void attach_hanging_mass(double mass_kg, const VecT& direction);
   /// Adds a point mass at the end-effector (a hand holding the handle) [kg].
   void add_ee_mass(double mass_kg);
+  /// Rigidly attaches a body segment to the link that joint `joint` moves (a wearer's limb
+  /// strapped to an exoskeleton link, a load): mass [kg], centre of mass in that link's frame
+  /// [m] and principal inertia about its own centre of mass along the link frame's axes
+  /// [kg m^2]. Mass, centre of mass and inertia tensor are combined exactly (parallel axes).
+  /// Not real-time: call before an episode. Throws ConfigError on a bad joint or mass.
+  void add_body_mass(int joint, double mass_kg, const Eigen::Vector3d& com_local,
+                     const Eigen::Vector3d& inertia_diag);
+  /// Position of the end-effector site in the frame of its link [m] (for add_body_mass).
+  Eigen::Vector3d ee_site_local() const;
 
   const Truth& truth() const { return truth_; }
   const model::DeviceConfig& config() const { return cfg_; }
@@ -75,8 +84,8 @@ class SimulatedRobot final : public RobotIO {
   core::RandomStream noise_;
 
   Command cmd_;
-  VecJ loop_state_;   ///< current [A] (current mode) or effort (torque mode)
-  VecJ loop_alpha_;   ///< first-order loop gain per physics step
+  VecJ loop_state_;  ///< current [A] (current mode) or effort (torque mode)
+  VecJ loop_alpha_;  ///< first-order loop gain per physics step
   VecJ loop_limit_;
   VecT ee_force_cmd_;
   VecJ joint_effort_cmd_;

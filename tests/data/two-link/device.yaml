@@ -25,6 +25,7 @@ plant:
     coulomb: [0.0, 0.0]
     viscous: [0.0, 0.0]
     direction_asymmetry: [0.0, 0.0]
+    viscous_direction_asymmetry: [0.0, 0.0]
     stribeck_ratio: [1.0, 1.0]
     stribeck_velocity: [0.01, 0.01]
     bristle_stiffness: [1000.0, 1000.0]

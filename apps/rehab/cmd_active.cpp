@@ -1,0 +1,71 @@
+// `rehab active`: patient-active rehabilitation on the TTI-Exo (Ugurlu 2015 sec. IV-B1, eq. 13-14,
+// Fig. 7, Fig. 11): a virtual spring-damper per joint ('stiff' or 'soft') resists the wearer's
+// metronome-paced up-down motion; the DOB estimates the wearer's joint torque without sensors.
+#include <iomanip>
+#include <iostream>
+
+#include "common.hpp"
+#include "rehab/core/error.hpp"
+#include "rehab/experiments/exo.hpp"
+#include "rehab/io/output.hpp"
+
+namespace rehab::cli {
+
+void register_active(CLI::App& app) {
+  auto* sub = app.add_subcommand(
+      "active",
+      "patient-active task (Ugurlu 2015): virtual spring-damper, DOB estimate of the wearer's "
+      "torque; JSON: torque_estimate_error_pct = 100 RMS(est - true)/RMS(true), "
+      "human_torque_rms_nm, human_torque_p2p_nm (DOB estimate) per joint [shoulder, elbow]");
+  auto o = std::make_shared<CommonOptions>();
+  o->device = "tti-exo";
+  add_common(sub, *o);
+  auto spring = std::make_shared<std::string>("stiff");
+  sub->add_option("--spring", *spring, "stiff | soft")->capture_default_str();
+  sub->callback([o, spring] {
+    if (*spring != "stiff" && *spring != "soft")
+      throw ConfigError("", "--spring", "expected stiff or soft, got '" + *spring + "'");
+    const auto dev = load(*o);
+    const auto fr = experiments::identify_exo_friction(dev, o->seed);
+    const bool stiff = *spring == "stiff";
+    const auto run = experiments::run_active(dev, o->seed, stiff, fr.friction);
+    const auto j = experiments::active_json(run);
+    if (!o->out.empty()) {
+      io::ensure_dir(o->out);
+      const auto other = experiments::run_active(dev, o->seed, !stiff, fr.friction);
+      std::ostringstream csv;
+      csv << "t [s]";
+      for (const auto& jn : dev.config.joint_names)
+        csv << ",dob_" << jn << " [N m],true_" << jn << " [N m]";
+      csv << "\n";
+      for (size_t k = 0; k < run.t.size(); ++k) {
+        csv << run.t[k];
+        for (size_t q = 0; q < run.est.size(); ++q)
+          csv << "," << run.est[q][k] << "," << run.truth[q][k];
+        csv << "\n";
+      }
+      io::write_file_atomic(o->out + "/active.csv", csv.str());
+      experiments::plot_active(stiff ? run : other, stiff ? other : run, dev,
+                               o->out + "/ugurlu_fig11_human_torque.png", o->out);
+      write_metadata(*o, dev, "active --spring " + *spring, j);
+    }
+    if (o->json) {
+      print_json(j);
+      return;
+    }
+    std::cout << "Patient-active task on " << dev.config.name << ", '" << *spring
+              << "' spring, seed " << o->seed << "\n"
+              << std::left << std::setw(10) << "joint" << std::setw(20) << "estimate error [%]"
+              << std::setw(20) << "torque RMS [N m]" << std::setw(20) << "torque p2p [N m]"
+              << "true RMS / p2p [N m]\n";
+    for (int k = 0; k < dev.config.dofs; ++k)
+      std::cout << std::setw(10) << dev.config.joint_names[k] << std::setw(20)
+                << std::setprecision(3) << run.error_pct[k] << std::setw(20) << run.rms_est[k]
+                << std::setw(20) << run.p2p_est[k] << run.rms_true[k] << " / " << run.p2p_true[k]
+                << "\n";
+    std::cout
+        << "paper (participant #3, elbow): error <= 5 %; soft vs stiff: p2p -44 %, RMS -35 %\n";
+  });
+}
+
+}  // namespace rehab::cli

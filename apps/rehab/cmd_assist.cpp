@@ -1,0 +1,78 @@
+// `rehab assist`: power assistance on the TTI-Exo (Ugurlu 2015 sec. IV-B3, Fig. 13): the wearer
+// lifts a dumbbell up and down; no exoskeleton, gravity compensation of robot, arm and load, or
+// full compensation. --estimate-load weighs the load first instead of being told its mass.
+#include <iomanip>
+#include <iostream>
+
+#include "common.hpp"
+#include "rehab/core/error.hpp"
+#include "rehab/experiments/exo.hpp"
+#include "rehab/io/output.hpp"
+
+namespace rehab::cli {
+
+void register_assist(CLI::App& app) {
+  auto* sub = app.add_subcommand(
+      "assist",
+      "power assistance (Ugurlu 2015): dumbbell lifts; JSON: effort_rms (RMS over joints of "
+      "RMS muscle torque / maximum voluntary torque), effort_rms_per_joint, and load_estimate_kg "
+      "with --estimate-load");
+  auto o = std::make_shared<CommonOptions>();
+  o->device = "tti-exo";
+  add_common(sub, *o);
+  auto mode = std::make_shared<std::string>("full");
+  auto load_kg = std::make_shared<double>(-1.0);
+  auto estimate = std::make_shared<bool>(false);
+  sub->add_option("--mode", *mode, "no-exo | gravity | full")->capture_default_str();
+  sub->add_option("--load-kg", *load_kg,
+                  "dumbbell mass [kg] (default exercise.assist.load_kg); with --estimate-load the "
+                  "true mass the person holds, hidden from the controller");
+  sub->add_flag("--estimate-load", *estimate, "weigh the load first and assist with the estimate");
+  sub->callback([o, mode, load_kg, estimate] {
+    const auto m = experiments::parse_assist_mode(*mode);
+    const auto dev = load(*o);
+    const double load =
+        *load_kg >= 0.0 ? *load_kg : dev.params.non_negative("exercise.assist.load_kg");
+    const auto fr = experiments::identify_exo_friction(dev, o->seed);
+    const auto run = experiments::run_assist(dev, o->seed, m, load, *estimate, fr.friction);
+    const auto j = experiments::assist_json(run);
+    if (!o->out.empty()) {
+      io::ensure_dir(o->out);
+      std::vector<experiments::AssistRun> runs;
+      for (auto mm : {experiments::AssistMode::kNoExo, experiments::AssistMode::kGravity,
+                      experiments::AssistMode::kFull})
+        runs.push_back(
+            mm == m ? run
+                    : experiments::run_assist(dev, o->seed, mm, load, *estimate, fr.friction));
+      std::ostringstream csv;
+      csv << "t [s]";
+      for (const auto& r : runs)
+        for (const auto& jn : dev.config.joint_names)
+          csv << "," << experiments::assist_mode_name(r.mode) << "_effort_" << jn << " [1]";
+      csv << "\n";
+      for (size_t k = 0; k < runs[0].t.size(); ++k) {
+        csv << runs[0].t[k];
+        for (const auto& r : runs)
+          for (const auto& e : r.effort) csv << "," << (k < e.size() ? e[k] : 0.0);
+        csv << "\n";
+      }
+      io::write_file_atomic(o->out + "/assist.csv", csv.str());
+      experiments::plot_assist(runs, o->out + "/ugurlu_fig13_effort.png", o->out);
+      write_metadata(*o, dev, "assist --mode " + *mode, j);
+    }
+    if (o->json) {
+      print_json(j);
+      return;
+    }
+    std::cout << "Power assistance on " << dev.config.name << ", mode '" << *mode << "', " << load
+              << " kg load, seed " << o->seed << "\n";
+    if (run.estimated) std::cout << "weighed load estimate: " << run.load_estimate_kg << " kg\n";
+    std::cout << "effort (RMS muscle torque / MVT): " << std::setprecision(4) << run.effort_rms
+              << "  per joint [shoulder, elbow]: " << run.effort_per_joint[0] << ", "
+              << run.effort_per_joint[1] << "\n"
+              << "paper (normalized EMG): full vs no exoskeleton -72 to -85 %, full vs gravity "
+                 "-17 to -25 %\n";
+  });
+}
+
+}  // namespace rehab::cli

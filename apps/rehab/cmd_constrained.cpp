@@ -1,0 +1,60 @@
+// `rehab constrained`: the clock with a hanging mass under current-based impedance control
+// (Zollo 2011 sec. 6.2, Table 3, Fig. 10).
+#include <iomanip>
+#include <iostream>
+
+#include "common.hpp"
+#include "rehab/core/error.hpp"
+#include "rehab/experiments/calibration.hpp"
+#include "rehab/io/output.hpp"
+
+namespace rehab::cli {
+
+void register_constrained(CLI::App& app) {
+  auto* sub = app.add_subcommand(
+      "constrained",
+      "Table 3 / Fig. 10: the clock exercise with a mass hanging from a string (pulling towards "
+      "-y) under current-based impedance control, eq. (18)-(22) with h = h(I) from the "
+      "force-current calibration. max_error_m: largest |x_d - x|; max_force_n: largest |h(I)|; "
+      "true_max_force_n: largest true string force. Without --calibration the full power-on "
+      "calibration runs first");
+  auto o = std::make_shared<CommonOptions>();
+  add_common(sub, *o);
+  auto mass = std::make_shared<double>(1.0);
+  auto kp = std::make_shared<double>(100.0);
+  auto kd = std::make_shared<double>(10.0);
+  sub->add_option("--mass", *mass, "hanging mass [kg]")->capture_default_str();
+  sub->add_option("--kp", *kp, "task stiffness K_P [N/m] on every axis")->capture_default_str();
+  sub->add_option("--kd", *kd, "task damping K_D [N s/m] on every axis")->capture_default_str();
+  sub->add_option("--calibration", o->calibration,
+                  "calibration record (calibration.json from `rehab identify force-current`)");
+  sub->callback([o, mass, kp, kd] {
+    const auto dev = load(*o);
+    const auto rec = experiments::obtain_calibration(dev, o->seed, o->calibration, true);
+    const auto r = experiments::run_constrained(dev, o->seed, rec, *mass, *kp, *kd);
+    const auto j = experiments::constrained_json(r);
+    if (!o->out.empty()) {
+      io::ensure_dir(o->out);
+      io::write_csv(r.episode.log, o->out + "/constrained.csv");
+      experiments::plot_constrained(r, dev, o->out + "/fig10_constrained.png", o->out);
+      if (o->calibration.empty()) experiments::write_calibration(rec, o->out + "/calibration.json");
+      write_metadata(*o, dev, "constrained", j);
+    }
+    if (!r.completed)
+      throw RunFailure(r.episode.trip.describe(dev.config) + " (constrained task aborted)");
+    if (o->json) {
+      print_json(j);
+      return;
+    }
+    std::cout << "Constrained clock on " << dev.config.name << ": " << *mass << " kg, K_P = " << *kp
+              << " N/m, K_D = " << *kd << " N s/m (clock radius " << r.radius_m << " m, shifted +"
+              << r.centre_offset_m << " m in y)\n"
+              << "max position error  " << std::setprecision(4) << r.max_error_m << " m\n"
+              << "max force h(I)      " << r.max_force_n << " N (true " << r.true_max_force_n
+              << " N)\n"
+              << "paper (Table 3): 0.5 kg 0.125 m / 7.81 N and 0.117 m / 20.7 N; 1 kg 0.132 m / "
+                 "8.40 N and 0.127 m / 21.41 N at K_P 40 / 100\n";
+  });
+}
+
+}  // namespace rehab::cli

@@ -1,0 +1,71 @@
+// `rehab passive`: patient-passive rehabilitation on the TTI-Exo (Ugurlu 2015 sec. IV-B2,
+// Fig. 8, Fig. 12): both joints follow a 5 deg, 0.3 Hz sine with a relaxed wearer, under 'pid'
+// (high-gain PID only) or 'proposed' (the same PID + friction and dynamics compensation + DOB
+// feedback). The friction the controller uses is identified first by the ramp (sec. III-D).
+#include <iomanip>
+#include <iostream>
+
+#include "common.hpp"
+#include "rehab/core/error.hpp"
+#include "rehab/experiments/exo.hpp"
+#include "rehab/io/output.hpp"
+
+namespace rehab::cli {
+
+void register_passive(CLI::App& app) {
+  auto* sub = app.add_subcommand(
+      "passive",
+      "patient-passive task (Ugurlu 2015): sine 5 deg at 0.3 Hz on both joints; JSON: "
+      "max_error_deg and peak_to_peak_error_deg per joint [shoulder, elbow] after 2 s");
+  auto o = std::make_shared<CommonOptions>();
+  o->device = "tti-exo";
+  add_common(sub, *o);
+  auto ctl = std::make_shared<std::string>("proposed");
+  sub->add_option("--controller", *ctl, "pid | proposed")->capture_default_str();
+  sub->callback([o, ctl] {
+    if (*ctl != "pid" && *ctl != "proposed")
+      throw ConfigError("", "--controller", "expected pid or proposed, got '" + *ctl + "'");
+    const auto dev = load(*o);
+    const auto fr = experiments::identify_exo_friction(dev, o->seed);
+    const auto run = experiments::run_passive(dev, o->seed, *ctl == "proposed", fr.friction);
+    const auto j = experiments::passive_json(run);
+    if (!o->out.empty()) {
+      io::ensure_dir(o->out);
+      const auto other = experiments::run_passive(dev, o->seed, *ctl != "proposed", fr.friction);
+      const auto& pid = *ctl == "pid" ? run : other;
+      const auto& prop = *ctl == "pid" ? other : run;
+      std::ostringstream csv;
+      csv << "t [s]";
+      for (const auto& jn : dev.config.joint_names) csv << ",pid_error_" << jn << " [deg]";
+      for (const auto& jn : dev.config.joint_names) csv << ",proposed_error_" << jn << " [deg]";
+      csv << "\n";
+      for (size_t k = 0; k < pid.t.size() && k < prop.t.size(); ++k) {
+        csv << pid.t[k];
+        for (const auto& e : pid.error_deg) csv << "," << e[k];
+        for (const auto& e : prop.error_deg) csv << "," << e[k];
+        csv << "\n";
+      }
+      io::write_file_atomic(o->out + "/passive.csv", csv.str());
+      experiments::plot_passive(pid, prop, dev, o->out + "/ugurlu_fig12_passive_error.png", o->out);
+      write_metadata(*o, dev, "passive --controller " + *ctl, j);
+    }
+    if (o->json) {
+      print_json(j);
+      return;
+    }
+    std::cout << "Patient-passive task on " << dev.config.name << ", controller '" << *ctl
+              << "', seed " << o->seed << " (scored from " << run.eval_from_s << " s)\n"
+              << std::left << std::setw(10) << "joint" << std::setw(18) << "max error [deg]"
+              << std::setw(22) << "peak-to-peak [deg]"
+              << "paper\n";
+    for (int k = 0; k < dev.config.dofs; ++k)
+      std::cout << std::setw(10) << dev.config.joint_names[k] << std::setw(18)
+                << std::setprecision(4) << run.max_error_deg[k] << std::setw(22)
+                << run.peak_to_peak_error_deg[k]
+                << (*ctl == "proposed" ? "max <= 0.25 deg; p2p 0.23 +- 0.01 (PID 0.80 +- 0.08)"
+                                       : "p2p 0.80 +- 0.08 deg")
+                << "\n";
+  });
+}
+
+}  // namespace rehab::cli

@@ -1,0 +1,167 @@
+// Experiments on the TTI-Exo exoskeleton arm (Ugurlu 2015): the ramp friction identification
+// (sec. III-D, Fig. 5-6), the patient-passive sine task with 'pid' versus 'proposed' control
+// (sec. IV-B2, Fig. 12), the patient-active virtual spring with DOB torque estimation (sec. IV-B1,
+// eq. 13-14, Fig. 11), and power assistance with a dumbbell, including the weighing of an
+// unknown load (sec. IV-B3, Fig. 13). Each is data (device, controller, wearer, exercise, seed)
+// fed to the one episode runner; the CLI subcommands and `rehab reproduce` call these.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "rehab/control/joint_control.hpp"
+#include "rehab/identification/ramp_friction.hpp"
+#include "rehab/model/device.hpp"
+#include "rehab/task/exercise.hpp"
+
+namespace rehab::experiments {
+
+/// Joint-space exercises of the exoskeleton. Each reference sets joint_space, q, qd, qdd and
+/// starts at rest at start_configuration().
+class JointExercise : public task::Exercise {
+ public:
+  JointExercise(int n, int m, double duration);
+  double duration() const override { return duration_; }
+  const std::vector<task::Segment>& segments() const override { return segments_; }
+  const VecT& start() const override { return x0_; }
+  VecJ start_configuration(model::RobotModel& model) const override;
+  /// Joint reference at time t (what reference() fills).
+  virtual void joint(double t, VecJ& q, VecJ& qd, VecJ& qdd) const = 0;
+  void reference(double t, control::Reference& r) const override;
+
+ protected:
+  int n_;
+  double duration_;
+  VecT x0_;
+  std::vector<task::Segment> segments_;
+};
+
+/// q = c + A sin(2 pi f t) on every joint (patient-passive task, sec. IV-C).
+class SineExercise final : public JointExercise {
+ public:
+  SineExercise(const VecJ& centre, double amplitude_rad, double freq_hz, double duration, int m);
+  void joint(double t, VecJ& q, VecJ& qd, VecJ& qdd) const override;
+
+ private:
+  VecJ c_;
+  double a_, w_;
+};
+
+/// Metronome-paced up-down about the rest: q = rest + A sin(2 pi t / P) (patient-active task).
+class MetronomeExercise final : public JointExercise {
+ public:
+  MetronomeExercise(const VecJ& rest, const VecJ& amplitude, double period, int cycles, int m);
+  void joint(double t, VecJ& q, VecJ& qd, VecJ& qdd) const override;
+
+ private:
+  VecJ rest_, amp_;
+  double period_;
+};
+
+/// Dumbbell lift: minimum-jerk low -> high, hold, high -> low, hold, repeated (sec. IV-B3).
+class DumbbellExercise final : public JointExercise {
+ public:
+  DumbbellExercise(const VecJ& low, const VecJ& high, double move, double hold, int cycles, int m);
+  void joint(double t, VecJ& q, VecJ& qd, VecJ& qdd) const override;
+
+ private:
+  VecJ low_, high_;
+  double move_, hold_;
+};
+
+/// Hold at q with a small sine dither on every joint (weighing an unknown load).
+class DitherHoldExercise final : public JointExercise {
+ public:
+  DitherHoldExercise(const VecJ& q, double amplitude_rad, double freq_hz, double duration, int m);
+  void joint(double t, VecJ& q, VecJ& qd, VecJ& qdd) const override;
+
+ private:
+  VecJ q_;
+  double a_, w_;
+};
+
+// ---------------------------------------------------------------- friction identification
+
+struct ExoFrictionResult {
+  identification::IdentifiedFriction friction;
+  std::vector<identification::JointFit> fits;
+  std::vector<std::vector<identification::RampSample>> samples;  ///< per joint
+};
+/// Runs the ramp of each joint (one episode per joint) and fits eq. (9)-(10) per direction.
+ExoFrictionResult identify_exo_friction(const model::Device& dev, uint64_t seed);
+/// {"joints":[{"name","pos":{stiction_nm, viscous_nms_per_rad},"neg":{...}}],"truth":{...}}
+nlohmann::ordered_json exo_friction_json(const ExoFrictionResult& r, const model::Device& dev);
+/// Fig. 5 (friction data and fitted model) and Fig. 6 (what remains after compensation).
+void plot_exo_friction(const ExoFrictionResult& r, const model::Device& dev,
+                       const std::string& png_fig5, const std::string& png_fig6,
+                       const std::string& work_dir);
+/// `rehab identify friction` for torque-controlled exoskeletons: JSON or table on stdout, and
+/// under `out` (if not empty) the samples CSV, metadata.json and the Fig. 5/6 plots.
+void run_exo_friction_command(const model::Device& dev, uint64_t seed, const std::string& out,
+                              bool json);
+
+// ---------------------------------------------------------------- patient-passive
+
+struct PassiveRun {
+  std::vector<double> max_error_deg, peak_to_peak_error_deg;  ///< per joint, t >= eval_from
+  double eval_from_s = 0;
+  std::vector<double> t;                       ///< [s]
+  std::vector<std::vector<double>> error_deg;  ///< per joint: q_ref - q_true [deg]
+};
+/// proposed = false: high-gain PID only; true: PID + friction and dynamics compensation + DOB
+/// feedback (Fig. 8). The wearer is relaxed; their arm's weight rests on the exoskeleton.
+PassiveRun run_passive(const model::Device& dev, uint64_t seed, bool proposed,
+                       const identification::IdentifiedFriction& friction);
+nlohmann::ordered_json passive_json(const PassiveRun& r);
+void plot_passive(const PassiveRun& pid, const PassiveRun& proposed, const model::Device& dev,
+                  const std::string& png, const std::string& work_dir);
+
+// ---------------------------------------------------------------- patient-active
+
+struct ActiveRun {
+  std::vector<double> error_pct, rms_est, p2p_est, rms_true, p2p_true;  ///< per joint
+  std::vector<double> t;
+  std::vector<std::vector<double>> est, truth;  ///< per joint [N m]
+};
+/// Virtual spring-damper (stiff or soft), DOB estimate of the wearer's torque (eq. 14).
+ActiveRun run_active(const model::Device& dev, uint64_t seed, bool stiff,
+                     const identification::IdentifiedFriction& friction);
+nlohmann::ordered_json active_json(const ActiveRun& r);
+void plot_active(const ActiveRun& stiff, const ActiveRun& soft, const model::Device& dev,
+                 const std::string& png, const std::string& work_dir);
+
+// ---------------------------------------------------------------- power assistance
+
+enum class AssistMode { kNoExo, kGravity, kFull };
+/// "no-exo", "gravity", "full"; throws ConfigError otherwise.
+AssistMode parse_assist_mode(const std::string& s);
+std::string assist_mode_name(AssistMode m);
+
+struct AssistRun {
+  AssistMode mode = AssistMode::kFull;
+  double load_kg = 0;  ///< true load held
+  bool estimated = false;
+  double load_estimate_kg = 0;  ///< what the controller used (= load_kg when known)
+  double effort_rms = 0;        ///< RMS over both joints of RMS(muscle torque)/MVT
+  std::vector<double> effort_per_joint;
+  std::vector<double> t;
+  std::vector<std::vector<double>> effort;  ///< per joint: |muscle torque| / MVT
+};
+/// The wearer lifts a dumbbell of `load_kg`. no-exo: the person's arm alone (the plant without
+/// the exoskeleton's link masses, rotor inertia and friction, no torque); gravity: gravity
+/// compensation of robot, arm and load; full: full dynamics and friction compensation.
+/// estimate_load: the load is weighed first (tare hold, then hold with the dumbbell) and the
+/// estimate is used instead of load_kg.
+AssistRun run_assist(const model::Device& dev, uint64_t seed, AssistMode mode, double load_kg,
+                     bool estimate_load, const identification::IdentifiedFriction& friction);
+nlohmann::ordered_json assist_json(const AssistRun& r);
+void plot_assist(const std::vector<AssistRun>& runs, const std::string& png,
+                 const std::string& work_dir);
+
+/// Weighs a load held at the hand: tare and loaded holds under position control; the mass
+/// from the change of the compensation residual u = T_inp - T^_d projected on J^T g [kg].
+double weigh_load(const model::Device& dev, uint64_t seed, double true_load_kg,
+                  const identification::IdentifiedFriction& friction);
+
+}  // namespace rehab::experiments

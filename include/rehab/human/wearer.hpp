@@ -1,0 +1,120 @@
+// Wearer: a simulated person whose arm is strapped to a two-link sagittal-plane exoskeleton
+// (TTI-Exo, Ugurlu 2015). The upper arm and the forearm + hand are rigid segments with Winter's
+// anthropometric mass, centre-of-mass and gyration fractions (attached to the plant's links, so
+// MuJoCo carries their inertia and weight); the muscles apply joint torques through
+// plant.set_external_joint_effort(). Relaxed (passive task): joint tissue stiffness and damping
+// around a resting posture. Active: impedance around an intended motion plus a learned
+// feed-forward (integral of the tracking error). Each seed draws an individual that differs from
+// the population table. The person's effort (RMS muscle torque / maximum voluntary torque)
+// stands in for the paper's normalized EMG. Used by the exoskeleton experiments and tests.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "rehab/core/params.hpp"
+#include "rehab/human/subject.hpp"
+#include "rehab/model/device.hpp"
+
+namespace rehab::human {
+
+/// Closed-form rigid-body dynamics of two segments on a planar 2R chain in the vertical
+/// (sagittal) plane. Angles as in devices/tti-exo/model.xml: q1 from the downward vertical,
+/// q2 relative to the upper segment, both positive in flexion. With s1 = sin q1,
+/// s12 = sin(q1 + q2), h = m2 L1 c2 sin q2:
+///   M11 = I1 + m1 c1^2 + I2 + m2 (L1^2 + c2^2 + 2 L1 c2 cos q2)
+///   M12 = I2 + m2 (c2^2 + L1 c2 cos q2),  M22 = I2 + m2 c2^2
+///   C qd = [-h (2 qd1 qd2 + qd2^2), h qd1^2]
+///   G = g [(m1 c1 + m2 L1) s1 + m2 c2 s12, m2 c2 s12]
+struct TwoLinkArm {
+  double m1 = 0, c1 = 0,
+         I1 = 0;  ///< upper segment: mass [kg], CoM from shoulder [m], I about CoM [kg m^2]
+  double m2 = 0, c2 = 0, I2 = 0;  ///< lower segment: CoM from elbow
+  double L1 = 0;                  ///< shoulder-elbow [m]
+
+  /// Adds a point mass on the lower segment at distance r from the elbow (exact combination).
+  void add_point_mass_lower(double mass_kg, double r);
+  /// Inertia, Coriolis/centrifugal and gravity torques (each 2 x 1) [N m]. Real-time safe.
+  void terms(const VecJ& q, const VecJ& qd, const VecJ& qdd, VecJ& inertia, VecJ& coriolis,
+             VecJ& gravity) const;
+  /// M(q) qdd + C(q, qd) qd + G(q) [N m].
+  VecJ inverse_dynamics(const VecJ& q, const VecJ& qd, const VecJ& qdd) const;
+  VecJ gravity(const VecJ& q) const;
+};
+
+struct SegmentFractions {
+  double mass = 0;      ///< of body mass [W]
+  double com = 0;       ///< of segment length, from the proximal joint [W]
+  double gyration = 0;  ///< radius of gyration about the CoM / segment length [W]
+};
+
+struct WearerParams {
+  double body_mass_kg = 75.0;
+  double upper_length_m = 0.28, lower_length_m = 0.275;  ///< = the exoskeleton's links
+  SegmentFractions upper_arm, forearm_hand;
+  double var_mass = 0, var_com = 0, var_impedance = 0, var_strength = 0;  ///< 1-sigma, relative
+  VecJ passive_k, passive_b, rest_q;        ///< [N m/rad], [N m s/rad], [rad]
+  VecJ active_k, active_b, feedforward_ki;  ///< [N m/rad], [N m s/rad], [N m/(rad s)]
+  VecJ max_voluntary_torque;                ///< [N m]
+
+  /// Reads subject.* (see devices/tti-exo/device.yaml); link lengths from the device's MJCF.
+  static WearerParams from_params(const core::ParamTree& p, const model::DeviceConfig& cfg);
+  /// The population (Winter) arm of a person of this body mass: what a controller may assume.
+  TwoLinkArm nominal_arm() const;
+};
+
+class Wearer final : public Subject {
+ public:
+  /// kPassive: relaxed arm (no voluntary torque). kActive: follows the intent.
+  enum class Mode { kPassive, kActive };
+  /// Intended joint motion at time t: q_int [rad], qd_int [rad/s]. Must be real-time safe.
+  using Intent = std::function<void(double t, VecJ& q_int, VecJ& qd_int)>;
+
+  /// Draws the individual of this seed around the population values of `nominal`.
+  Wearer(const WearerParams& nominal, uint64_t seed);
+
+  /// Straps the arm segments to the plant's links (before the episode).
+  void attach(sim::SimulatedRobot& plant) const;
+  void set_passive() { mode_ = Mode::kPassive; }
+  void set_active(Intent intent) {
+    mode_ = Mode::kActive;
+    intent_ = std::move(intent);
+  }
+  /// Clears the records and the learned feed-forward; reserves `samples` records.
+  void reset(size_t samples);
+
+  void act(double t, sim::SimulatedRobot& plant) override;
+
+  /// The true arm of this individual and its strength.
+  const TwoLinkArm& arm() const { return arm_; }
+  const VecJ& max_voluntary_torque() const { return mvt_; }
+  const WearerParams& params() const { return p_; }
+
+  /// One record per act() call. interaction = muscle torque minus the arm's own dynamics: the
+  /// torque the limb applies to the exoskeleton through the straps (what a torque sensor in the
+  /// straps would measure), completed at the next call (it needs this step's acceleration).
+  struct Sample {
+    double t = 0;
+    VecJ muscle;       ///< [N m]
+    VecJ interaction;  ///< [N m]
+    VecJ q_int;        ///< [rad]
+  };
+  const std::vector<Sample>& records() const { return rec_; }
+  /// Number of records whose interaction torque is complete.
+  size_t complete() const { return rec_.empty() ? 0 : rec_.size() - 1; }
+  /// RMS of muscle torque over [t0, t1) divided by the maximum voluntary torque, per joint.
+  VecJ effort_rms(double t0, double t1) const;
+
+ private:
+  WearerParams p_;
+  TwoLinkArm arm_;
+  VecJ k_act_, b_act_, ki_act_, k_pas_, b_pas_, mvt_;
+  Mode mode_ = Mode::kPassive;
+  Intent intent_;
+  VecJ q_int_, qd_int_, ff_, tau_, q_prev_, qd_prev_;
+  double t_prev_ = -1.0;
+  std::vector<Sample> rec_;
+};
+
+}  // namespace rehab::human

@@ -1,0 +1,377 @@
+// The calibration record: settings, running the procedure, JSON out and back in.
+#include "rehab/experiments/calibration.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <fstream>
+#include <sstream>
+
+#include "rehab/core/error.hpp"
+#include "rehab/io/output.hpp"
+
+namespace rehab::experiments {
+namespace {
+
+constexpr const char* kFormat = "rehab-calibration/1";
+
+nlohmann::ordered_json vec_json(const VecJ& v) {
+  nlohmann::ordered_json a = nlohmann::ordered_json::array();
+  for (int i = 0; i < v.size(); ++i) a.push_back(v[i]);
+  return a;
+}
+
+std::string utc_now() {
+  const auto now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+/// Strict reader of a record: every failure names the file and the dotted key.
+class Reader {
+ public:
+  Reader(const nlohmann::json& root, std::string file) : root_(root), file_(std::move(file)) {}
+
+  const nlohmann::json& at(const std::string& key) const {
+    const nlohmann::json* node = &root_;
+    size_t pos = 0;
+    while (pos <= key.size()) {
+      const size_t dot = key.find('.', pos);
+      const std::string part =
+          key.substr(pos, dot == std::string::npos ? std::string::npos : dot - pos);
+      if (!node->is_object() || !node->contains(part)) fail(key, "missing");
+      node = &(*node)[part];
+      if (dot == std::string::npos) break;
+      pos = dot + 1;
+    }
+    return *node;
+  }
+  double number(const std::string& key) const {
+    const auto& v = at(key);
+    if (!v.is_number()) fail(key, "expected a number");
+    const double d = v.get<double>();
+    if (!std::isfinite(d)) fail(key, "must be finite");
+    return d;
+  }
+  double positive(const std::string& key) const {
+    const double d = number(key);
+    if (!(d > 0.0)) fail(key, "must be > 0");
+    return d;
+  }
+  std::string text(const std::string& key) const {
+    const auto& v = at(key);
+    if (!v.is_string()) fail(key, "expected a string");
+    return v.get<std::string>();
+  }
+  VecJ vec(const std::string& key, int n) const {
+    const auto& v = at(key);
+    if (!v.is_array() || static_cast<int>(v.size()) != n)
+      fail(key, "expected a list of " + std::to_string(n) + " numbers");
+    VecJ out(n);
+    for (int i = 0; i < n; ++i) {
+      if (!v[i].is_number()) fail(key, "entry " + std::to_string(i) + " is not a number");
+      out[i] = v[i].get<double>();
+      if (!std::isfinite(out[i])) fail(key, "entry " + std::to_string(i) + " must be finite");
+    }
+    return out;
+  }
+  VecJ non_negative_vec(const std::string& key, int n) const {
+    VecJ v = vec(key, n);
+    for (int i = 0; i < n; ++i)
+      if (!(v[i] >= 0.0)) fail(key, "entry " + std::to_string(i) + " must be >= 0");
+    return v;
+  }
+  [[noreturn]] void fail(const std::string& key, const std::string& reason) const {
+    throw ConfigError(file_, key, reason);
+  }
+
+ private:
+  const nlohmann::json& root_;
+  std::string file_;
+};
+
+}  // namespace
+
+CalibrationSettings CalibrationSettings::from_params(const core::ParamTree& p) {
+  CalibrationSettings s;
+  auto count = [&](const std::string& key, int min) {
+    const double v = p.number(key);
+    if (!(v >= min) || v != std::floor(v))
+      p.fail(key, "must be a whole number >= " + std::to_string(min));
+    return static_cast<int>(v);
+  };
+  const std::string st = "calibration.static_friction.";
+  s.static_trials = count(st + "trials", 2);
+  s.confidence = p.positive(st + "confidence");
+  if (!(s.confidence < 1.0)) p.fail(st + "confidence", "must lie in (0, 1)");
+  s.workspace_fraction = p.positive(st + "workspace_fraction");
+  if (!(s.workspace_fraction < 1.0)) p.fail(st + "workspace_fraction", "must lie in (0, 1)");
+  s.coarse_rate = p.positive(st + "coarse_rate_a_per_s");
+  s.fine_start_fraction = p.non_negative(st + "fine_start_fraction");
+  if (!(s.fine_start_fraction < 1.0)) p.fail(st + "fine_start_fraction", "must lie in [0, 1)");
+  s.fine_rate = p.positive(st + "fine_rate_a_per_s");
+  s.motion_speed = p.positive(st + "motion_speed_mps");
+  const std::string vi = "calibration.viscous_friction.";
+  s.viscous_trials = count(vi + "trials", 4);
+  s.window_s = p.positive(vi + "window_s");
+  s.speed_min = p.positive(vi + "speed_min_mps");
+  s.speed_max = p.positive(vi + "speed_max_mps");
+  if (!(s.speed_max > s.speed_min)) p.fail(vi + "speed_max_mps", "must exceed speed_min_mps");
+  s.ramp_s = p.positive(vi + "ramp_s");
+  s.settle_s = p.non_negative(vi + "settle_s");
+  const std::string fc = "calibration.force_current.";
+  s.moves = count(fc + "moves", 1);
+  s.masses_kg = p.numbers(fc + "masses_kg");
+  if (s.masses_kg.size() < 2) p.fail(fc + "masses_kg", "need free motion and at least one mass");
+  for (double m : s.masses_kg)
+    if (!(m >= 0.0)) p.fail(fc + "masses_kg", "masses must be >= 0");
+  if (s.masses_kg[0] != 0.0) p.fail(fc + "masses_kg", "the first entry must be 0 (free motion)");
+  s.directions = count(fc + "directions", 4);
+  s.move_distance = p.positive(fc + "move_distance_m");
+  s.move_time = p.positive(fc + "move_time_s");
+  s.pause = p.non_negative(fc + "pause_s");
+  s.fc_settle = p.non_negative(fc + "settle_s");
+  s.current_filter_hz = p.positive(fc + "current_filter_hz");
+  s.motion_band = p.positive(fc + "motion_band_mps");
+  s.tracking_bandwidth_hz = p.positive("calibration.tracking.bandwidth_hz");
+  s.tracking_damping = p.positive("calibration.tracking.damping_ratio");
+  const std::string fs = "calibration.force_sensor.";
+  s.sensor_resolution = p.non_negative(fs + "resolution_n");
+  s.sensor_full_scale = p.positive(fs + "full_scale_n");
+  s.sensor_noise = p.non_negative(fs + "noise_std_n");
+  s.sensor_filter_hz = p.positive(fs + "filter_hz");
+  s.sensor_mass = p.non_negative(fs + "mass_kg");
+  return s;
+}
+
+model::FrictionModel CalibrationRecord::friction_model() const {
+  model::FrictionModel f;
+  // The sliding Coulomb level compensates friction in motion; it equals the breakaway level of
+  // eq. (11) when the plant has no Stribeck peak (the paper's model). Negative fits clamp to 0.
+  f.coulomb = viscous_friction.coulomb.cwiseMax(0.0);
+  f.viscous = viscous_friction.viscous.cwiseMax(0.0);
+  return f;
+}
+
+CalibrationRecord run_calibration(const model::Device& dev, uint64_t seed,
+                                  bool with_force_current) {
+  if (dev.config.command != model::CommandInterface::kCurrent)
+    throw ConfigError("", "--device",
+                      "the power-on calibration of Zollo 2011 needs a current-driven device");
+  const auto s = CalibrationSettings::from_params(dev.params);
+  CalibrationRecord rec;
+  rec.device = dev.config.name;
+  rec.date = utc_now();
+  rec.seed = seed;
+  rec.joint_names = dev.config.joint_names;
+  rec.static_friction = identify_static_friction(dev, seed, s);
+  rec.viscous_friction = identify_viscous_friction(dev, seed, s);
+  if (with_force_current) {
+    rec.force_current = identify_force_current(dev, seed, s, rec.viscous_friction);
+    rec.has_force_current = true;
+  }
+  return rec;
+}
+
+nlohmann::ordered_json calibration_json(const CalibrationRecord& rec) {
+  nlohmann::ordered_json j;
+  j["format"] = kFormat;
+  j["device"] = rec.device;
+  j["date"] = rec.date;
+  j["seed"] = rec.seed;
+  j["joint_names"] = rec.joint_names;
+  const auto& st = rec.static_friction;
+  nlohmann::ordered_json trials = nlohmann::ordered_json::array();
+  for (size_t k = 0; k < st.trial_points.size(); ++k) {
+    nlohmann::ordered_json pos = nlohmann::ordered_json::array(),
+                           neg = nlohmann::ordered_json::array();
+    for (size_t jn = 0; jn < st.trial_pos.size(); ++jn) {
+      pos.push_back(st.trial_pos[jn][k]);
+      neg.push_back(st.trial_neg[jn][k]);
+    }
+    trials.push_back(
+        {{"q", vec_json(st.trial_points[k])}, {"breakaway_pos_n", pos}, {"breakaway_neg_n", neg}});
+  }
+  const auto& vf = rec.viscous_friction;
+  j["friction"] = {{"static_n", vec_json(st.static_n)},
+                   {"static_ci_n", vec_json(st.static_ci_n)},
+                   {"static_std_n", vec_json(st.std_n)},
+                   {"static_trials", trials},
+                   {"viscous_ns_per_m", vec_json(vf.viscous)},
+                   {"viscous_pos_ns_per_m", vec_json(vf.viscous_pos)},
+                   {"viscous_neg_ns_per_m", vec_json(vf.viscous_neg)},
+                   {"viscous_std_error_ns_per_m", vec_json(vf.viscous_std_error)},
+                   {"coulomb_n", vec_json(vf.coulomb)},
+                   {"coulomb_pos_n", vec_json(vf.coulomb_pos)},
+                   {"coulomb_neg_n", vec_json(vf.coulomb_neg)},
+                   {"residual_rms_n", vec_json(vf.residual_rms)},
+                   {"samples_per_joint", vf.samples}};
+  if (rec.has_force_current) {
+    const auto& fc = rec.force_current;
+    const auto& m = fc.model;
+    nlohmann::ordered_json pts = nlohmann::ordered_json::array();
+    for (const auto& p : fc.points)
+      pts.push_back({{"joint", p.joint},
+                     {"direction", p.direction},
+                     {"load_kg", p.load_kg},
+                     {"current_a", p.current_a},
+                     {"force_n", p.force_n},
+                     {"moves", p.moves}});
+    nlohmann::ordered_json errs = nlohmann::ordered_json::array();
+    for (const auto& e : fc.errors)
+      errs.push_back({{"joint", e.joint},
+                      {"direction", e.direction},
+                      {"mass_kg", e.mass_kg},
+                      {"vs_sensor_n", e.vs_sensor_n},
+                      {"vs_truth_n", e.vs_truth_n},
+                      {"samples", e.samples}});
+    j["force_current"] = {{"slope_pos_n_per_a", vec_json(m.slope_pos)},
+                          {"intercept_pos_n", vec_json(m.intercept_pos)},
+                          {"slope_neg_n_per_a", vec_json(m.slope_neg)},
+                          {"intercept_neg_n", vec_json(m.intercept_neg)},
+                          {"r_pos", vec_json(fc.r_pos)},
+                          {"r_neg", vec_json(fc.r_neg)},
+                          {"thresholds_a", vec_json(m.threshold_a)},
+                          {"free_lo_pos_a", vec_json(m.free_lo_pos)},
+                          {"free_hi_pos_a", vec_json(m.free_hi_pos)},
+                          {"free_lo_neg_a", vec_json(m.free_lo_neg)},
+                          {"free_hi_neg_a", vec_json(m.free_hi_neg)},
+                          {"single_axis_slope_n_per_a", vec_json(fc.single_axis_slope)},
+                          {"viscous_ns_per_m", vec_json(m.viscous)},
+                          {"current_filter_hz", m.current_filter_hz},
+                          {"motion_band_mps", m.motion_band},
+                          {"mean_abs_error_n", fc.mean_abs_error_n},
+                          {"mean_abs_error_truth_n", fc.mean_abs_error_truth_n},
+                          {"moves", fc.moves},
+                          {"points", pts},
+                          {"errors", errs}};
+  }
+  return j;
+}
+
+void write_calibration(const CalibrationRecord& rec, const std::string& path) {
+  io::write_file_atomic(path, calibration_json(rec).dump(2) + "\n");
+}
+
+CalibrationRecord read_calibration(const std::string& path, const model::Device& dev) {
+  std::ifstream f(path);
+  if (!f) throw ConfigError(path, "", "cannot open the calibration file");
+  nlohmann::json root;
+  try {
+    root = nlohmann::json::parse(f);
+  } catch (const nlohmann::json::exception& e) {
+    throw ConfigError(path, "", std::string("not valid JSON: ") + e.what());
+  }
+  if (!root.is_object()) throw ConfigError(path, "", "expected a JSON object");
+  Reader r(root, path);
+  if (r.text("format") != kFormat) r.fail("format", std::string("expected '") + kFormat + "'");
+  const auto& cfg = dev.config;
+  const int n = cfg.dofs;
+  CalibrationRecord rec;
+  rec.source = path;
+  rec.device = r.text("device");
+  if (rec.device != cfg.name)
+    r.fail("device", "the record is for '" + rec.device + "', not '" + cfg.name + "'");
+  rec.date = r.text("date");
+  const auto& seed = r.at("seed");
+  if (!seed.is_number_unsigned()) r.fail("seed", "expected a whole number >= 0");
+  rec.seed = seed.get<uint64_t>();
+  rec.joint_names = cfg.joint_names;
+  auto& st = rec.static_friction;
+  st.static_n = r.non_negative_vec("friction.static_n", n);
+  st.static_ci_n = r.non_negative_vec("friction.static_ci_n", n);
+  st.std_n = r.non_negative_vec("friction.static_std_n", n);
+  st.trial_pos.assign(n, {});
+  st.trial_neg.assign(n, {});
+  auto& vf = rec.viscous_friction;
+  vf.viscous = r.non_negative_vec("friction.viscous_ns_per_m", n);
+  vf.viscous_pos = r.vec("friction.viscous_pos_ns_per_m", n);
+  vf.viscous_neg = r.vec("friction.viscous_neg_ns_per_m", n);
+  vf.viscous_std_error = r.non_negative_vec("friction.viscous_std_error_ns_per_m", n);
+  vf.coulomb = r.non_negative_vec("friction.coulomb_n", n);
+  vf.coulomb_pos = r.vec("friction.coulomb_pos_n", n);
+  vf.coulomb_neg = r.vec("friction.coulomb_neg_n", n);
+  vf.residual_rms = r.non_negative_vec("friction.residual_rms_n", n);
+  vf.samples = static_cast<int>(r.number("friction.samples_per_joint"));
+  if (root.contains("force_current")) {
+    rec.has_force_current = true;
+    auto& fc = rec.force_current;
+    auto& m = fc.model;
+    m.slope_pos = r.vec("force_current.slope_pos_n_per_a", n);
+    m.intercept_pos = r.vec("force_current.intercept_pos_n", n);
+    m.slope_neg = r.vec("force_current.slope_neg_n_per_a", n);
+    m.intercept_neg = r.vec("force_current.intercept_neg_n", n);
+    fc.r_pos = r.vec("force_current.r_pos", n);
+    fc.r_neg = r.vec("force_current.r_neg", n);
+    m.threshold_a = r.non_negative_vec("force_current.thresholds_a", n);
+    m.free_lo_pos = r.vec("force_current.free_lo_pos_a", n);
+    m.free_hi_pos = r.vec("force_current.free_hi_pos_a", n);
+    m.free_lo_neg = r.vec("force_current.free_lo_neg_a", n);
+    m.free_hi_neg = r.vec("force_current.free_hi_neg_a", n);
+    fc.single_axis_slope = r.vec("force_current.single_axis_slope_n_per_a", n);
+    m.viscous = r.non_negative_vec("force_current.viscous_ns_per_m", n);
+    m.current_filter_hz = r.positive("force_current.current_filter_hz");
+    m.motion_band = r.positive("force_current.motion_band_mps");
+    fc.mean_abs_error_n = r.number("force_current.mean_abs_error_n");
+    fc.mean_abs_error_truth_n = r.number("force_current.mean_abs_error_truth_n");
+    fc.moves = static_cast<int>(r.number("force_current.moves"));
+    for (int j = 0; j < n; ++j) {
+      // A line that does not fall with the current cannot be inverted into a force.
+      if (!(m.slope_pos[j] < 0.0)) r.fail("force_current.slope_pos_n_per_a", "slopes must be < 0");
+      if (!(m.slope_neg[j] < 0.0)) r.fail("force_current.slope_neg_n_per_a", "slopes must be < 0");
+    }
+  }
+  return rec;
+}
+
+CalibrationRecord obtain_calibration(const model::Device& dev, uint64_t seed,
+                                     const std::string& path, bool need_force_current) {
+  if (path.empty()) return run_calibration(dev, seed, need_force_current);
+  auto rec = read_calibration(path, dev);
+  if (need_force_current && !rec.has_force_current)
+    throw ConfigError(path, "force_current",
+                      "missing (this experiment needs the force-current "
+                      "relation; run `rehab identify force-current`)");
+  return rec;
+}
+
+nlohmann::ordered_json friction_truth_json(const model::Device& dev) {
+  const auto& f = dev.config.plant_friction;
+  // Breakaway by direction is Fc (1 +- a) x stribeck_ratio; the mean of both is Fc x ratio.
+  return {{"static_n", vec_json(f.coulomb.cwiseProduct(f.stribeck_ratio))},
+          {"viscous_ns_per_m", vec_json(f.viscous)}};
+}
+
+nlohmann::ordered_json identify_friction_json(const CalibrationRecord& rec,
+                                              const model::Device& dev) {
+  return {{"static_n", vec_json(rec.static_friction.static_n)},
+          {"static_ci_n", vec_json(rec.static_friction.static_ci_n)},
+          {"viscous_ns_per_m", vec_json(rec.viscous_friction.viscous)},
+          {"truth", friction_truth_json(dev)}};
+}
+
+nlohmann::ordered_json identify_force_current_json(const CalibrationRecord& rec) {
+  const auto& fc = rec.force_current;
+  const auto& m = fc.model;
+  // Lines are named by joint and motion direction: x+, x-, y+, y- on the CBM-Motus (Fig. 7).
+  nlohmann::ordered_json fits;
+  const int n = static_cast<int>(m.slope_pos.size());
+  for (int j = 0; j < n; ++j) {
+    const std::string jn = j < static_cast<int>(rec.joint_names.size()) ? rec.joint_names[j] : "";
+    const std::string pos = jn + "+", neg = jn + "-";
+    fits[pos] = {
+        {"slope_n_per_a", m.slope_pos[j]}, {"intercept_n", m.intercept_pos[j]}, {"r", fc.r_pos[j]}};
+    fits[neg] = {
+        {"slope_n_per_a", m.slope_neg[j]}, {"intercept_n", m.intercept_neg[j]}, {"r", fc.r_neg[j]}};
+  }
+  return {{"fits", fits},
+          {"thresholds_a", vec_json(m.threshold_a)},
+          {"mean_abs_error_n", fc.mean_abs_error_n},
+          {"single_axis_slope_n_per_a", vec_json(fc.single_axis_slope)},
+          {"mean_abs_error_truth_n", fc.mean_abs_error_truth_n}};
+}
+
+}  // namespace rehab::experiments

@@ -1,0 +1,726 @@
+// TTI-Exo experiments (Ugurlu 2015): exercises, friction identification and the three tasks.
+#include "rehab/experiments/exo.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include "rehab/core/error.hpp"
+#include "rehab/human/wearer.hpp"
+#include "rehab/io/output.hpp"
+#include "rehab/runtime/safety.hpp"
+#include "rehab/sim/friction.hpp"
+#include "rehab/sim/simulated_robot.hpp"
+#include "rehab/task/runner.hpp"
+
+namespace rehab::experiments {
+namespace {
+
+constexpr double kDeg = kPi / 180.0;
+
+VecJ deg_list(const core::ParamTree& p, const std::string& key, int n) {
+  const auto v = p.numbers(key, n);
+  VecJ out(n);
+  for (int i = 0; i < n; ++i) out[i] = v[i] * kDeg;
+  return out;
+}
+
+VecJ num_list(const core::ParamTree& p, const std::string& key, int n) {
+  const auto v = p.numbers(key, n);
+  VecJ out(n);
+  for (int i = 0; i < n; ++i) out[i] = v[i];
+  return out;
+}
+
+void require_exo(const model::Device& dev) {
+  if (dev.config.command != model::CommandInterface::kJointTorque || dev.config.dofs != 2)
+    throw ConfigError(dev.config.yaml_path, "--device",
+                      "this experiment needs a two-joint torque-controlled exoskeleton (tti-exo)");
+}
+
+task::EpisodeOptions episode_options(const core::ParamTree& p) {
+  task::EpisodeOptions o;
+  o.velocity_filter_hz = p.positive("controller.velocity_filter_hz");  // 32 Hz [U] sec. III-B
+  return o;
+}
+
+size_t ticks_of(const model::DeviceConfig& cfg, double duration) {
+  return static_cast<size_t>(std::llround(duration / cfg.control_period_s)) + 2;
+}
+
+task::EpisodeResult run_checked(sim::SimulatedRobot& plant, model::RobotModel& model,
+                                control::Controller& ctl, const task::Exercise& ex,
+                                human::Subject* subject, const model::Device& dev,
+                                const std::string& what) {
+  runtime::SafetySupervisor safety(plant.config());
+  auto res = task::run_episode(plant, model, ctl, ex, safety, subject, episode_options(dev.params));
+  if (!res.completed)
+    throw RunFailure(res.trip.describe(plant.config()) + " (" + what + " aborted)");
+  return res;
+}
+
+/// The person's arm alone: the plant without the exoskeleton's link masses (scaled to a
+/// negligible 1e-6), rotor inertia and joint friction; the drives command nothing.
+model::DeviceConfig arm_only(const model::DeviceConfig& c) {
+  model::DeviceConfig a = c;
+  a.plant_mass_scale = 1e-6;
+  a.rotor_inertia.setZero();
+  a.reflected_inertia.setZero();
+  a.plant_friction.coulomb.setZero();
+  a.plant_friction.viscous.setZero();
+  return a;
+}
+
+double rms(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x * x;
+  return v.empty() ? 0.0 : std::sqrt(s / v.size());
+}
+
+double p2p(const std::vector<double>& v) {
+  if (v.empty()) return 0.0;
+  const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+  return *hi - *lo;
+}
+
+int col(const core::TrialLog& log, const std::string& name) {
+  const int c = log.find(name);
+  if (c < 0) throw RunFailure("log has no column " + name);
+  return c;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- exercises
+
+JointExercise::JointExercise(int n, int m, double duration) : n_(n), duration_(duration) {
+  x0_.setZero(m);
+  segments_.push_back({"all", 0.0, duration});
+}
+
+VecJ JointExercise::start_configuration(model::RobotModel&) const {
+  VecJ q(n_), qd(n_), qdd(n_);
+  joint(0.0, q, qd, qdd);
+  return q;
+}
+
+void JointExercise::reference(double t, control::Reference& r) const {
+  r.joint_space = true;
+  r.q.resize(n_);
+  r.qd.resize(n_);
+  r.qdd.resize(n_);
+  joint(t, r.q, r.qd, r.qdd);
+}
+
+SineExercise::SineExercise(const VecJ& c, double a, double f, double duration, int m)
+    : JointExercise(static_cast<int>(c.size()), m, duration), c_(c), a_(a), w_(2.0 * kPi * f) {}
+
+void SineExercise::joint(double t, VecJ& q, VecJ& qd, VecJ& qdd) const {
+  const double s = std::sin(w_ * t), co = std::cos(w_ * t);
+  for (int j = 0; j < n_; ++j) {
+    q[j] = c_[j] + a_ * s;
+    qd[j] = a_ * w_ * co;
+    qdd[j] = -a_ * w_ * w_ * s;
+  }
+}
+
+MetronomeExercise::MetronomeExercise(const VecJ& rest, const VecJ& amp, double period, int cycles,
+                                     int m)
+    : JointExercise(static_cast<int>(rest.size()), m, period * cycles),
+      rest_(rest),
+      amp_(amp),
+      period_(period) {}
+
+void MetronomeExercise::joint(double t, VecJ& q, VecJ& qd, VecJ& qdd) const {
+  const double w = 2.0 * kPi / period_;
+  const double tc = std::min(t, duration_);
+  for (int j = 0; j < n_; ++j) {
+    q[j] = rest_[j] + amp_[j] * std::sin(w * tc);
+    qd[j] = t > duration_ ? 0.0 : amp_[j] * w * std::cos(w * tc);
+    qdd[j] = t > duration_ ? 0.0 : -amp_[j] * w * w * std::sin(w * tc);
+  }
+}
+
+DumbbellExercise::DumbbellExercise(const VecJ& low, const VecJ& high, double move, double hold,
+                                   int cycles, int m)
+    : JointExercise(static_cast<int>(low.size()), m, cycles * 2.0 * (move + hold)),
+      low_(low),
+      high_(high),
+      move_(move),
+      hold_(hold) {}
+
+void DumbbellExercise::joint(double t, VecJ& q, VecJ& qd, VecJ& qdd) const {
+  const double per = 2.0 * (move_ + hold_);
+  double tl = std::fmod(std::clamp(t, 0.0, duration_), per);
+  if (t >= duration_) tl = per - 1e-9;
+  // Minimum jerk (Flash & Hogan): s = 10 u^3 - 15 u^4 + 6 u^5.
+  double u = 0.0, dir = 1.0;
+  if (tl < move_) {
+    u = tl / move_;
+  } else if (tl < move_ + hold_) {
+    u = 1.0;
+  } else if (tl < 2.0 * move_ + hold_) {
+    u = (tl - move_ - hold_) / move_;
+    dir = -1.0;
+  } else {
+    u = 1.0;
+    dir = -1.0;
+  }
+  const double s = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+  const double ds = 30.0 * u * u * (1.0 - u) * (1.0 - u) / move_;
+  const double dds = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (move_ * move_);
+  const bool moving = u > 0.0 && u < 1.0;
+  for (int j = 0; j < n_; ++j) {
+    const double d = high_[j] - low_[j];
+    q[j] = dir > 0 ? low_[j] + d * s : high_[j] - d * s;
+    qd[j] = moving ? dir * d * ds : 0.0;
+    qdd[j] = moving ? dir * d * dds : 0.0;
+  }
+}
+
+DitherHoldExercise::DitherHoldExercise(const VecJ& q, double a, double f, double duration, int m)
+    : JointExercise(static_cast<int>(q.size()), m, duration), q_(q), a_(a), w_(2.0 * kPi * f) {}
+
+void DitherHoldExercise::joint(double t, VecJ& q, VecJ& qd, VecJ& qdd) const {
+  const double s = std::sin(w_ * t), c = std::cos(w_ * t);
+  for (int j = 0; j < n_; ++j) {
+    q[j] = q_[j] + a_ * s;
+    qd[j] = a_ * w_ * c;
+    qdd[j] = -a_ * w_ * w_ * s;
+  }
+}
+
+// ---------------------------------------------------------------- friction identification
+
+ExoFrictionResult identify_exo_friction(const model::Device& dev, uint64_t seed) {
+  require_exo(dev);
+  const auto& p = dev.params;
+  const auto& cfg = dev.config;
+  const int n = cfg.dofs;
+  const int m = static_cast<int>(cfg.task_axes.size());
+  const VecJ kp = num_list(p, "identification.kp", n), ki = num_list(p, "identification.ki", n),
+             kd = num_list(p, "identification.kd", n);
+  ExoFrictionResult out;
+  for (int j = 0; j < n; ++j) {
+    const auto sch = control::RampSchedule::from_params(p, j, n);
+    sim::SimulatedRobot plant(cfg, seed);
+    model::RobotModel model(cfg);
+    control::RampFrictionController ctl(model, cfg.reflected_inertia, sch, kp, ki, kd,
+                                        p.positive("controller.accel_filter_hz"));
+    ctl.reserve(ticks_of(cfg, sch.duration));
+    DitherHoldExercise hold(sch.hold, 0.0, 1.0, sch.duration, m);
+    run_checked(plant, model, ctl, hold, nullptr, dev, "friction ramp of " + cfg.joint_names[j]);
+    std::vector<identification::RampSample> samples;
+    size_t w = 0;
+    int k = 0;
+    for (const auto& r : ctl.records()) {
+      while (w < sch.sweeps.size() && r.t >= sch.sweeps[w].t1) ++w;
+      if (w >= sch.sweeps.size()) break;
+      if (r.t < sch.sweeps[w].t0) continue;
+      if (k++ % 5 != 0) continue;  // 200 Hz is plenty for a steady-speed window
+      samples.push_back({r.v, r.cmd - r.g_model, r.g_model});
+    }
+    out.fits.push_back(identification::fit_ramp_friction(samples));
+    out.samples.push_back(std::move(samples));
+  }
+  out.friction = identification::to_identified(out.fits);
+  return out;
+}
+
+nlohmann::ordered_json exo_friction_json(const ExoFrictionResult& r, const model::Device& dev) {
+  const auto& cfg = dev.config;
+  sim::LuGreFriction truth(cfg.plant_friction);
+  nlohmann::ordered_json id = nlohmann::ordered_json::array(), tr = nlohmann::ordered_json::array();
+  for (int j = 0; j < cfg.dofs; ++j) {
+    const auto& f = r.fits[j];
+    id.push_back(
+        {{"name", cfg.joint_names[j]},
+         {"pos", {{"stiction_nm", f.stiction_pos}, {"viscous_nms_per_rad", f.viscous_pos}}},
+         {"neg", {{"stiction_nm", f.stiction_neg}, {"viscous_nms_per_rad", f.viscous_neg}}},
+         {"stribeck_excess_pos_nm", f.excess_pos},
+         {"stribeck_excess_neg_nm", f.excess_neg},
+         {"gravity_error", f.gravity_error},
+         {"fit_rms_nm", f.rms_residual}});
+    tr.push_back(
+        {{"name", cfg.joint_names[j]},
+         {"pos",
+          {{"stiction_nm", truth.coulomb(j, 1.0)}, {"viscous_nms_per_rad", truth.viscous(j, 1.0)}}},
+         {"neg",
+          {{"stiction_nm", truth.coulomb(j, -1.0)},
+           {"viscous_nms_per_rad", truth.viscous(j, -1.0)}}}});
+  }
+  return {{"joints", id}, {"truth", {{"joints", tr}}}};
+}
+
+void plot_exo_friction(const ExoFrictionResult& r, const model::Device& dev,
+                       const std::string& png5, const std::string& png6, const std::string& work) {
+  const auto& cfg = dev.config;
+  const auto& f = r.friction;
+  std::ostringstream s5, s6;
+  s5 << "set terminal pngcairo size 1100,450 font 'Sans,10'\nset output '" << png5 << "'\n"
+     << "set multiplot layout 1,2 title 'Friction identification (Ugurlu Fig. 5)'\nset grid\n"
+     << "set xlabel 'angular velocity [rad/s]'\nset ylabel 'frictional torque [N m]'\n";
+  s6 << "set terminal pngcairo size 1100,450 font 'Sans,10'\nset output '" << png6 << "'\n"
+     << "set multiplot layout 1,2 title 'Friction remaining after compensation with eq. (9)-(12) "
+        "(Ugurlu Fig. 6)'\nset grid\nset yrange [-0.6:0.6]\n"
+     << "set xlabel 'angular velocity [rad/s]'\nset ylabel 'remaining torque [N m]'\n";
+  for (int j = 0; j < cfg.dofs; ++j) {
+    const std::string data = work + "/friction_" + cfg.joint_names[j] + ".dat";
+    const std::string model = work + "/friction_model_" + cfg.joint_names[j] + ".dat";
+    std::ostringstream d, mo;
+    d << "# v[rad/s] friction[Nm] remaining[Nm]\n";
+    for (const auto& smp : r.samples[j]) {
+      // Friction = residual minus the identified gravity error (what eq. 9-10 describe).
+      const double fr = smp.residual - f.gravity_error[j] * smp.g_model;
+      d << smp.v << " " << fr << " " << fr - f.torque(j, smp.v, 0.0) << "\n";
+    }
+    mo << "# v[rad/s] line_eq9_10[Nm] fit_with_stribeck[Nm]\n";
+    for (int k = -400; k <= 400; ++k) {
+      const double v = k * 0.0055;
+      if (k == 0) {
+        mo << "\n";
+        continue;
+      }
+      mo << v << " " << f.torque(j, v, 0.0) << " " << f.fitted(j, v) << "\n";
+    }
+    io::write_file_atomic(data, d.str());
+    io::write_file_atomic(model, mo.str());
+    s5 << "set title '" << cfg.joint_names[j] << " joint'\n"
+       << "plot '" << data << "' using 1:2 with points pt 7 ps 0.3 lc rgb '#6a3d9a' title 'data', '"
+       << model << "' using 1:2 with lines lw 2 lc rgb '#17becf' title 'identified eq. (9)-(10)', '"
+       << model << "' using 1:3 with lines lw 1 dt 2 lc rgb '#333333' title 'fit incl. Stribeck'\n";
+    s6 << "set title '" << cfg.joint_names[j] << " joint'\n"
+       << "plot '" << data << "' using 1:3 with points pt 7 ps 0.3 lc rgb '#6a3d9a' notitle\n";
+  }
+  s5 << "unset multiplot\n";
+  s6 << "unset multiplot\n";
+  io::run_gnuplot(s5.str(), work + "/fig5.gp");
+  io::run_gnuplot(s6.str(), work + "/fig6.gp");
+}
+
+void run_exo_friction_command(const model::Device& dev, uint64_t seed, const std::string& out,
+                              bool json) {
+  const auto r = identify_exo_friction(dev, seed);
+  const auto j = exo_friction_json(r, dev);
+  if (!out.empty()) {
+    io::ensure_dir(out);
+    std::ostringstream csv;
+    csv << "joint [-],v [rad/s],residual [N m],g_model [N m]\n";
+    for (int k = 0; k < dev.config.dofs; ++k)
+      for (const auto& s : r.samples[k])
+        csv << k << "," << s.v << "," << s.residual << "," << s.g_model << "\n";
+    io::write_file_atomic(out + "/friction_samples.csv", csv.str());
+    plot_exo_friction(r, dev, out + "/ugurlu_fig5_friction.png", out + "/ugurlu_fig6_residual.png",
+                      out);
+    auto meta = io::run_metadata(dev, seed, "identify friction");
+    meta["result"] = j;
+    io::write_file_atomic(out + "/metadata.json", meta.dump(2) + "\n");
+  }
+  if (json) {
+    std::cout << j.dump(2) << std::endl;
+    return;
+  }
+  // Paper eq. (9)-(10).
+  const double paper[2][4] = {{0.368, 0.067, 0.236, 0.056}, {0.355, 0.078, 0.225, 0.068}};
+  std::cout << "Ramp friction identification on " << dev.config.name
+            << " (Ugurlu 2015 sec. III-D, eq. 9-10), seed " << seed << "\n"
+            << std::left << std::setw(10) << "joint" << std::setw(6) << "dir" << std::setw(16)
+            << "stiction [N m]" << std::setw(12) << "truth" << std::setw(12) << "paper"
+            << std::setw(20) << "viscous [N m s/rad]" << std::setw(12) << "truth"
+            << "paper\n";
+  for (int k = 0; k < dev.config.dofs; ++k) {
+    for (int d = 0; d < 2; ++d) {
+      const char* dn = d == 0 ? "pos" : "neg";
+      const auto& id = j["joints"][k][dn];
+      const auto& tr = j["truth"]["joints"][k][dn];
+      std::cout << std::setw(10) << dev.config.joint_names[k] << std::setw(6) << dn << std::setw(16)
+                << std::setprecision(4) << id["stiction_nm"].get<double>() << std::setw(12)
+                << tr["stiction_nm"].get<double>() << std::setw(12)
+                << (k < 2 ? paper[k][2 * d] : 0.0) << std::setw(20)
+                << id["viscous_nms_per_rad"].get<double>() << std::setw(12)
+                << tr["viscous_nms_per_rad"].get<double>() << (k < 2 ? paper[k][2 * d + 1] : 0.0)
+                << "\n";
+    }
+    std::cout << "  gravity model error kappa (plant/model - 1): " << r.fits[k].gravity_error
+              << ", fit rms " << r.fits[k].rms_residual << " N m\n";
+  }
+}
+
+// ---------------------------------------------------------------- patient-passive
+
+PassiveRun run_passive(const model::Device& dev, uint64_t seed, bool proposed,
+                       const identification::IdentifiedFriction& friction) {
+  require_exo(dev);
+  const auto& p = dev.params;
+  const auto& cfg = dev.config;
+  const int n = cfg.dofs, m = static_cast<int>(cfg.task_axes.size());
+  sim::SimulatedRobot plant(cfg, seed);
+  model::RobotModel model(cfg);
+  human::Wearer wearer(human::WearerParams::from_params(p, cfg), seed);
+  wearer.attach(plant);
+  wearer.set_passive();
+  auto o = control::JointControlOptions::from_params(p, n);
+  o.input = control::JointControlOptions::Input::kPid;
+  if (proposed) {
+    o.dob_feedback = true;
+    o.friction_on_reference = true;
+  } else {
+    o.inertia = o.coriolis = o.gravity = o.friction = false;
+    o.dob_feedback = false;
+  }
+  control::JointController ctl(model, cfg.reflected_inertia, friction, o);
+  const double duration = p.positive("exercise.passive.duration_s");
+  SineExercise ex(deg_list(p, "exercise.passive.centre_deg", n),
+                  p.positive("exercise.passive.amplitude_deg") * kDeg,
+                  p.positive("exercise.passive.frequency_hz"), duration, m);
+  wearer.reset(ticks_of(cfg, duration));
+  const auto res = run_checked(plant, model, ctl, ex, &wearer, dev, "passive task");
+  PassiveRun out;
+  // Scored after the first 2 s (start transient of the integrators; Fig. 12 starts at 3 s).
+  out.eval_from_s = 2.0;
+  const auto& log = res.log;
+  out.error_deg.resize(n);
+  std::vector<int> cd(n), ct(n);
+  for (int j = 0; j < n; ++j) {
+    cd[j] = col(log, "q_des_" + cfg.joint_names[j]);
+    ct[j] = col(log, "q_true_" + cfg.joint_names[j]);
+  }
+  std::vector<std::vector<double>> scored(n);
+  for (size_t r = 0; r < log.rows(); ++r) {
+    const double t = log.at(r, res.col_t);
+    out.t.push_back(t);
+    for (int j = 0; j < n; ++j) {
+      const double e = (log.at(r, cd[j]) - log.at(r, ct[j])) / kDeg;
+      out.error_deg[j].push_back(e);
+      if (t >= out.eval_from_s) scored[j].push_back(e);
+    }
+  }
+  for (int j = 0; j < n; ++j) {
+    double mx = 0;
+    for (double e : scored[j]) mx = std::max(mx, std::abs(e));
+    out.max_error_deg.push_back(mx);
+    out.peak_to_peak_error_deg.push_back(p2p(scored[j]));
+  }
+  return out;
+}
+
+nlohmann::ordered_json passive_json(const PassiveRun& r) {
+  return {{"max_error_deg", r.max_error_deg}, {"peak_to_peak_error_deg", r.peak_to_peak_error_deg}};
+}
+
+void plot_passive(const PassiveRun& pid, const PassiveRun& prop, const model::Device& dev,
+                  const std::string& png, const std::string& work) {
+  const auto& cfg = dev.config;
+  const std::string data = work + "/passive_error.dat";
+  std::ostringstream d;
+  d << "# t[s] pid_err[deg] x n, proposed_err[deg] x n\n";
+  for (size_t k = 0; k < pid.t.size() && k < prop.t.size(); k += 5) {
+    d << pid.t[k];
+    for (const auto& e : pid.error_deg) d << " " << e[k];
+    for (const auto& e : prop.error_deg) d << " " << e[k];
+    d << "\n";
+  }
+  io::write_file_atomic(data, d.str());
+  const int n = cfg.dofs;
+  std::ostringstream s;
+  s << "set terminal pngcairo size 1100,700 font 'Sans,10'\nset output '" << png << "'\n"
+    << "set multiplot layout " << n
+    << ",1 title 'Patient-passive task: joint error (Ugurlu Fig. 12), "
+       "sine 5 deg at 0.3 Hz'\nset grid\nset xlabel 't [s]'\nset ylabel 'error [deg]'\n"
+    << "set xrange [" << pid.eval_from_s << ":*]\n";  // the scored part (Fig. 12 starts at 3 s)
+  for (int j = n - 1; j >= 0; --j) {
+    const double red =
+        100.0 * (1.0 - prop.peak_to_peak_error_deg[j] / pid.peak_to_peak_error_deg[j]);
+    s << "set title sprintf('" << cfg.joint_names[j] << ": peak-to-peak error %.0f %% lower', "
+      << red << ")\nplot '" << data << "' using 1:" << 2 + j
+      << " with lines lw 1.5 lc rgb '#2ca02c' title 'PID', '' using 1:" << 2 + n + j
+      << " with lines lw 1.5 dt 2 lc rgb '#6a3d9a' title 'proposed'\n";
+  }
+  s << "unset multiplot\n";
+  io::run_gnuplot(s.str(), work + "/fig12.gp");
+}
+
+// ---------------------------------------------------------------- patient-active
+
+ActiveRun run_active(const model::Device& dev, uint64_t seed, bool stiff,
+                     const identification::IdentifiedFriction& friction) {
+  require_exo(dev);
+  const auto& p = dev.params;
+  const auto& cfg = dev.config;
+  const int n = cfg.dofs, m = static_cast<int>(cfg.task_axes.size());
+  sim::SimulatedRobot plant(cfg, seed);
+  model::RobotModel model(cfg);
+  human::Wearer wearer(human::WearerParams::from_params(p, cfg), seed);
+  wearer.attach(plant);
+  const MetronomeExercise ex(deg_list(p, "exercise.active.rest_deg", n),
+                             deg_list(p, "exercise.active.amplitude_deg", n),
+                             p.positive("exercise.active.period_s"),
+                             static_cast<int>(p.positive("exercise.active.cycles")), m);
+  wearer.set_active([&ex](double t, VecJ& q, VecJ& qd) {
+    VecJ qdd(q.size());
+    ex.joint(t, q, qd, qdd);
+  });
+  auto o = control::JointControlOptions::from_params(p, n);
+  o.input = control::JointControlOptions::Input::kSpring;
+  o.spring_k = num_list(p, stiff ? "controller.spring.stiff_k" : "controller.spring.soft_k", n);
+  o.spring_b = num_list(p, "controller.spring.b", n);
+  o.dob_feedback = false;  // force control: the DOB only estimates (sec. III-C)
+  control::JointController ctl(model, cfg.reflected_inertia, friction, o);
+  const size_t ticks = ticks_of(cfg, ex.duration());
+  ctl.reserve(ticks);
+  wearer.reset(ticks);
+  run_checked(plant, model, ctl, ex, &wearer, dev, "active task");
+  ActiveRun out;
+  out.est.resize(n);
+  out.truth.resize(n);
+  const auto& cr = ctl.records();
+  const auto& wr = wearer.records();
+  const size_t N = std::min(cr.size(), wearer.complete());
+  const double T = cfg.control_period_s;
+  std::vector<std::vector<double>> err(n);
+  for (size_t k = 0; k < N; ++k) {
+    if (std::abs(cr[k].t - wr[k].t) > 0.5 * T) throw RunFailure("active task: records out of step");
+    out.t.push_back(cr[k].t);
+    for (int j = 0; j < n; ++j) {
+      out.est[j].push_back(cr[k].dob[j]);
+      out.truth[j].push_back(wr[k].interaction[j]);
+    }
+  }
+  // Scored after 0.5 s (DOB and filters start from rest).
+  for (int j = 0; j < n; ++j) {
+    std::vector<double> e, est, tr;
+    for (size_t k = 0; k < out.t.size(); ++k) {
+      if (out.t[k] < 0.5) continue;
+      e.push_back(out.est[j][k] - out.truth[j][k]);
+      est.push_back(out.est[j][k]);
+      tr.push_back(out.truth[j][k]);
+    }
+    out.error_pct.push_back(100.0 * rms(e) / rms(tr));
+    out.rms_est.push_back(rms(est));
+    out.p2p_est.push_back(p2p(est));
+    out.rms_true.push_back(rms(tr));
+    out.p2p_true.push_back(p2p(tr));
+  }
+  return out;
+}
+
+nlohmann::ordered_json active_json(const ActiveRun& r) {
+  return {{"torque_estimate_error_pct", r.error_pct},
+          {"human_torque_rms_nm", r.rms_est},
+          {"human_torque_p2p_nm", r.p2p_est},
+          {"human_torque_true_rms_nm", r.rms_true},
+          {"human_torque_true_p2p_nm", r.p2p_true}};
+}
+
+void plot_active(const ActiveRun& stiff, const ActiveRun& soft, const model::Device& dev,
+                 const std::string& png, const std::string& work) {
+  const auto& cfg = dev.config;
+  const int n = cfg.dofs;
+  std::ostringstream s;
+  s << "set terminal pngcairo size 1100,800 font 'Sans,10'\nset output '" << png << "'\n"
+    << "set multiplot layout 2," << n
+    << " title 'Patient-active task: DOB estimate vs true wearer torque (Ugurlu Fig. 11)'\n"
+    << "set grid\nset xlabel 't [s]'\nset ylabel 'human torque [N m]'\n";
+  int idx = 0;
+  for (const ActiveRun* r : {&stiff, &soft}) {
+    const std::string name = idx == 0 ? "stiff" : "soft";
+    const std::string data = work + "/active_" + name + ".dat";
+    std::ostringstream d;
+    for (size_t k = 0; k < r->t.size(); k += 5) {
+      d << r->t[k];
+      for (int j = 0; j < n; ++j) d << " " << r->est[j][k] << " " << r->truth[j][k];
+      d << "\n";
+    }
+    io::write_file_atomic(data, d.str());
+    for (int j = n - 1; j >= 0; --j)
+      s << "set title sprintf('" << cfg.joint_names[j] << ", " << name
+        << " spring (error %.1f %%)', " << r->error_pct[j] << ")\nplot '" << data
+        << "' using 1:" << 2 + 2 * j
+        << " with lines lw 1.5 lc rgb '#17becf' title 'DOB', '' using 1:" << 3 + 2 * j
+        << " with lines lw 1.5 dt 2 lc rgb '#6a3d9a' title 'true (strap torque)'\n";
+    ++idx;
+  }
+  s << "unset multiplot\n";
+  io::run_gnuplot(s.str(), work + "/fig11.gp");
+}
+
+// ---------------------------------------------------------------- power assistance
+
+AssistMode parse_assist_mode(const std::string& s) {
+  if (s == "no-exo") return AssistMode::kNoExo;
+  if (s == "gravity") return AssistMode::kGravity;
+  if (s == "full") return AssistMode::kFull;
+  throw ConfigError("", "--mode", "expected no-exo, gravity or full, got '" + s + "'");
+}
+
+std::string assist_mode_name(AssistMode m) {
+  switch (m) {
+    case AssistMode::kNoExo:
+      return "no-exo";
+    case AssistMode::kGravity:
+      return "gravity";
+    case AssistMode::kFull:
+      return "full";
+  }
+  return "?";
+}
+
+double weigh_load(const model::Device& dev, uint64_t seed, double true_load_kg,
+                  const identification::IdentifiedFriction& friction) {
+  require_exo(dev);
+  const auto& p = dev.params;
+  const auto& cfg = dev.config;
+  const int n = cfg.dofs, m = static_cast<int>(cfg.task_axes.size());
+  const VecJ hold = deg_list(p, "exercise.weigh.hold_deg", n);
+  const double settle = p.non_negative("exercise.weigh.settle_s");
+  const double avg = p.positive("exercise.weigh.average_s");
+  const DitherHoldExercise ex(hold, p.non_negative("exercise.weigh.dither_deg") * kDeg,
+                              p.positive("exercise.weigh.dither_hz"), settle + avg, m);
+  VecJ residual[2];
+  for (int phase = 0; phase < 2; ++phase) {
+    // Tare (empty hand), then the same hold with the load in the hand.
+    sim::SimulatedRobot plant(cfg, seed);
+    model::RobotModel model(cfg);
+    human::Wearer wearer(human::WearerParams::from_params(p, cfg), seed);
+    wearer.attach(plant);
+    wearer.set_passive();
+    if (phase == 1)
+      plant.add_body_mass(n - 1, true_load_kg, plant.ee_site_local(), Eigen::Vector3d::Zero());
+    auto o = control::JointControlOptions::from_params(p, n);
+    o.input = control::JointControlOptions::Input::kPid;
+    o.dob_feedback = true;
+    o.friction_on_reference = true;
+    control::JointController ctl(model, cfg.reflected_inertia, friction, o);
+    const size_t ticks = ticks_of(cfg, ex.duration());
+    ctl.reserve(ticks);
+    wearer.reset(ticks);
+    run_checked(plant, model, ctl, ex, &wearer, dev, "load weighing");
+    residual[phase].setZero(n);
+    int cnt = 0;
+    for (const auto& r : ctl.records()) {
+      if (r.t < settle || r.t >= settle + avg) continue;
+      residual[phase] += r.cmd - r.model;  // u = T_inp - T^_d: what the model does not explain
+      ++cnt;
+    }
+    if (cnt == 0) throw RunFailure("load weighing: empty averaging window");
+    residual[phase] /= cnt;
+  }
+  // A point mass m at the hand needs tau = m J^T g (g = +9.81 along world z).
+  model::RobotModel model(cfg);
+  model.update(hold, VecJ::Zero(n));
+  VecT g = VecT::Zero(m);
+  for (int r = 0; r < m; ++r)
+    if (cfg.task_axes[r] == 2) g[r] = kGravity;
+  const VecJ jtg = model.jacobian().transpose() * g;
+  const VecJ d = residual[1] - residual[0];
+  return jtg.dot(d) / jtg.squaredNorm();
+}
+
+AssistRun run_assist(const model::Device& dev, uint64_t seed, AssistMode mode, double load_kg,
+                     bool estimate_load, const identification::IdentifiedFriction& friction) {
+  require_exo(dev);
+  if (!(load_kg >= 0.0 && load_kg <= 10.0))
+    throw ConfigError("", "--load-kg", "expected 0 to 10 kg (5 kg continuous payload, Table I)");
+  const auto& p = dev.params;
+  const auto& cfg = dev.config;
+  const int n = cfg.dofs, m = static_cast<int>(cfg.task_axes.size());
+  AssistRun out;
+  out.mode = mode;
+  out.load_kg = load_kg;
+  out.estimated = estimate_load;
+  out.load_estimate_kg = estimate_load ? weigh_load(dev, seed, load_kg, friction) : load_kg;
+
+  const model::DeviceConfig plant_cfg = mode == AssistMode::kNoExo ? arm_only(cfg) : cfg;
+  sim::SimulatedRobot plant(plant_cfg, seed);
+  model::RobotModel model(cfg);
+  const auto wp = human::WearerParams::from_params(p, cfg);
+  human::Wearer wearer(wp, seed);
+  wearer.attach(plant);
+  if (load_kg > 0.0)
+    plant.add_body_mass(n - 1, load_kg, plant.ee_site_local(), Eigen::Vector3d::Zero());
+  const DumbbellExercise ex(
+      deg_list(p, "exercise.assist.low_deg", n), deg_list(p, "exercise.assist.high_deg", n),
+      p.positive("exercise.assist.move_time_s"), p.non_negative("exercise.assist.hold_time_s"),
+      static_cast<int>(p.positive("exercise.assist.cycles")), m);
+  wearer.set_active([&ex](double t, VecJ& q, VecJ& qd) {
+    VecJ qdd(q.size());
+    ex.joint(t, q, qd, qdd);
+  });
+  auto o = control::JointControlOptions::from_params(p, n);
+  o.input = control::JointControlOptions::Input::kNone;  // torque control: follow the wearer
+  o.dob_feedback = false;
+  o.friction_on_reference = false;
+  o.inertia = o.coriolis = mode == AssistMode::kFull;
+  o.friction = mode == AssistMode::kFull;
+  o.gravity = mode != AssistMode::kNoExo;
+  control::JointController ctl(model, cfg.reflected_inertia, friction, o);
+  // The tip weight (known, or the weighed estimate) is part of the compensated dynamics
+  // (sec. IV-B3); the exoskeleton also carries the weight of the strapped arm, taken from the
+  // population table at the stated body mass (the individual differs), in both modes.
+  const human::TwoLinkArm nominal = wp.nominal_arm();
+  ctl.compensation().set_segments(&nominal, true);
+  ctl.compensation().set_tip_load(std::max(out.load_estimate_kg, 0.0));
+  const size_t ticks = ticks_of(cfg, ex.duration());
+  ctl.reserve(ticks);
+  wearer.reset(ticks);
+  run_checked(plant, model, ctl, ex, &wearer, dev, "assistance task");
+  const VecJ e = wearer.effort_rms(0.5, ex.duration() + 1.0);
+  out.effort_per_joint.assign(e.data(), e.data() + e.size());
+  out.effort_rms = std::sqrt(e.squaredNorm() / n);
+  out.effort.resize(n);
+  for (const auto& s : wearer.records()) {
+    out.t.push_back(s.t);
+    for (int j = 0; j < n; ++j)
+      out.effort[j].push_back(std::abs(s.muscle[j]) / wearer.max_voluntary_torque()[j]);
+  }
+  return out;
+}
+
+nlohmann::ordered_json assist_json(const AssistRun& r) {
+  nlohmann::ordered_json j = {{"effort_rms", r.effort_rms},
+                              {"effort_rms_per_joint", r.effort_per_joint}};
+  if (r.estimated) j["load_estimate_kg"] = r.load_estimate_kg;
+  return j;
+}
+
+void plot_assist(const std::vector<AssistRun>& runs, const std::string& png,
+                 const std::string& work) {
+  if (runs.empty()) return;
+  const std::string data = work + "/assist_effort.dat";
+  std::ostringstream d;
+  const size_t N = runs.front().t.size();
+  const int n = static_cast<int>(runs.front().effort.size());
+  for (size_t k = 0; k < N; k += 5) {
+    d << runs.front().t[k];
+    for (const auto& r : runs)
+      for (int j = 0; j < n; ++j) d << " " << (k < r.t.size() ? r.effort[j][k] : 0.0);
+    d << "\n";
+  }
+  io::write_file_atomic(data, d.str());
+  const char* colors[3] = {"#2ca02c", "#1f77b4", "#6a3d9a"};
+  const char* dashes[3] = {"1", "3", "2"};
+  std::ostringstream s;
+  s << "set terminal pngcairo size 1100,700 font 'Sans,10'\nset output '" << png << "'\n"
+    << "set multiplot layout " << n << ",1 title sprintf('Power assistance, "
+    << runs.front().load_kg
+    << " kg dumbbell: normalized muscle torque (Ugurlu Fig. 13)')\nset grid\nset xlabel 't [s]'\n"
+    << "set ylabel '|muscle torque| / MVT'\n";
+  const char* jn[2] = {"shoulder", "elbow"};
+  for (int j = n - 1; j >= 0; --j) {
+    s << "set title '" << (j < 2 ? jn[j] : "joint") << "'\nplot ";
+    for (size_t c = 0; c < runs.size(); ++c) {
+      s << (c ? ", " : "") << "'" << data << "' using 1:" << 2 + c * n + j
+        << " with lines lw 1.5 lc rgb '" << colors[c % 3] << "' dt " << dashes[c % 3]
+        << " title sprintf('" << assist_mode_name(runs[c].mode) << " (RMS %.3f)', "
+        << runs[c].effort_per_joint[j] << ")";
+    }
+    s << "\n";
+  }
+  s << "unset multiplot\n";
+  io::run_gnuplot(s.str(), work + "/fig13.gp");
+}
+
+}  // namespace rehab::experiments
