@@ -20,24 +20,6 @@ VecJ list(const core::ParamTree& p, const std::string& key, int n) {
 
 }  // namespace
 
-void ApproximateDifferentiator::reset(int n, double cutoff_hz, double period_s) {
-  lp_.reset(n, cutoff_hz, period_s);
-  prev_.setZero(n);
-  raw_.setZero(n);
-  T_ = period_s;
-  primed_ = false;
-}
-
-const VecJ& ApproximateDifferentiator::update(const VecJ& v) {
-  if (primed_) {
-    raw_ = (v - prev_) / T_;
-    lp_.update(raw_);
-  }
-  prev_ = v;
-  primed_ = true;
-  return lp_.value();
-}
-
 DynamicsCompensation::DynamicsCompensation(model::RobotModel& model, const VecJ& jm)
     : model_(model), jm_(jm) {
   const int n = model.dofs();

@@ -14,7 +14,7 @@ const VecJ& LowPass::update(const VecJ& u) {
   return y_;
 }
 
-void VelocityEstimator::reset(int n, double cutoff_hz, double period_s) {
+void FilteredDifferentiator::reset(int n, double cutoff_hz, double period_s) {
   lp_.reset(n, cutoff_hz, period_s);
   q_prev_.setZero(n);
   raw_.setZero(n);
@@ -22,7 +22,7 @@ void VelocityEstimator::reset(int n, double cutoff_hz, double period_s) {
   primed_ = false;
 }
 
-const VecJ& VelocityEstimator::update(const VecJ& q) {
+const VecJ& FilteredDifferentiator::update(const VecJ& q) {
   if (primed_) {
     raw_ = (q - q_prev_) / period_;
     lp_.update(raw_);

@@ -92,6 +92,20 @@ int col(const core::TrialLog& log, const std::string& name) {
   return c;
 }
 
+/// The exoskeleton plant, the controller's model and the device's wearer strapped to it: what
+/// every TTI-Exo task with a person builds first.
+struct ExoRig {
+  sim::SimulatedRobot plant;
+  model::RobotModel model;
+  human::Wearer wearer;
+  ExoRig(const model::Device& dev, uint64_t seed)
+      : plant(dev.config, seed),
+        model(dev.config),
+        wearer(human::WearerParams::from_params(dev.params, dev.config), seed) {
+    wearer.attach(plant);
+  }
+};
+
 }  // namespace
 
 // ---------------------------------------------------------------- exercises
@@ -357,10 +371,8 @@ PassiveRun run_passive(const model::Device& dev, uint64_t seed, bool proposed,
   const auto& p = dev.params;
   const auto& cfg = dev.config;
   const int n = cfg.dofs, m = static_cast<int>(cfg.task_axes.size());
-  sim::SimulatedRobot plant(cfg, seed);
-  model::RobotModel model(cfg);
-  human::Wearer wearer(human::WearerParams::from_params(p, cfg), seed);
-  wearer.attach(plant);
+  ExoRig rig(dev, seed);
+  auto& [plant, model, wearer] = rig;
   wearer.set_passive();
   auto o = control::JointControlOptions::from_params(p, n);
   o.input = control::JointControlOptions::Input::kPid;
@@ -451,10 +463,8 @@ ActiveRun run_active(const model::Device& dev, uint64_t seed, bool stiff,
   const auto& p = dev.params;
   const auto& cfg = dev.config;
   const int n = cfg.dofs, m = static_cast<int>(cfg.task_axes.size());
-  sim::SimulatedRobot plant(cfg, seed);
-  model::RobotModel model(cfg);
-  human::Wearer wearer(human::WearerParams::from_params(p, cfg), seed);
-  wearer.attach(plant);
+  ExoRig rig(dev, seed);
+  auto& [plant, model, wearer] = rig;
   const MetronomeExercise ex(deg_list(p, "exercise.active.rest_deg", n),
                              deg_list(p, "exercise.active.amplitude_deg", n),
                              p.positive("exercise.active.period_s"),
@@ -582,10 +592,8 @@ double weigh_load(const model::Device& dev, uint64_t seed, double true_load_kg,
   VecJ residual[2];
   for (int phase = 0; phase < 2; ++phase) {
     // Tare (empty hand), then the same hold with the load in the hand.
-    sim::SimulatedRobot plant(cfg, seed);
-    model::RobotModel model(cfg);
-    human::Wearer wearer(human::WearerParams::from_params(p, cfg), seed);
-    wearer.attach(plant);
+    ExoRig rig(dev, seed);
+    auto& [plant, model, wearer] = rig;
     wearer.set_passive();
     if (phase == 1)
       plant.add_body_mass(n - 1, true_load_kg, plant.ee_site_local(), Eigen::Vector3d::Zero());

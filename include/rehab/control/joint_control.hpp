@@ -27,20 +27,9 @@
 
 namespace rehab::control {
 
-/// Approximate differentiation a = s / (s / w + 1) v, discretized as a backward difference
-/// through the exact first-order low-pass.
-class ApproximateDifferentiator {
- public:
-  void reset(int n, double cutoff_hz, double period_s);
-  const VecJ& update(const VecJ& v);
-  const VecJ& value() const { return lp_.value(); }
-
- private:
-  estimation::LowPass lp_;
-  VecJ prev_, raw_;
-  double T_ = 1e-3;
-  bool primed_ = false;
-};
+/// Approximate differentiation a = s / (s / w + 1) v: the same filtered backward difference that
+/// estimates velocity from positions, applied to the velocity estimate.
+using ApproximateDifferentiator = estimation::FilteredDifferentiator;
 
 /// Feed-forward torques that cancel the rigid-body dynamics (Ugurlu Fig. 3).
 class DynamicsCompensation {

@@ -22,9 +22,10 @@ class LowPass {
   VecJ y_;
 };
 
-/// Velocity from positions: backward difference (q_k - q_{k-1}) / T through a first-order
-/// low-pass at `cutoff_hz`. The first call returns zero.
-class VelocityEstimator {
+/// Filtered derivative: backward difference (u_k - u_{k-1}) / T through a first-order low-pass at
+/// `cutoff_hz` (velocity from encoder positions; acceleration from a velocity estimate). The first
+/// call returns zero.
+class FilteredDifferentiator {
  public:
   void reset(int n, double cutoff_hz, double period_s);
   const VecJ& update(const VecJ& q);
@@ -36,5 +37,8 @@ class VelocityEstimator {
   double period_ = 1.0;
   bool primed_ = false;
 };
+
+/// Velocity from positions.
+using VelocityEstimator = FilteredDifferentiator;
 
 }  // namespace rehab::estimation
