@@ -21,18 +21,26 @@ void register_active(CLI::App& app) {
   o->device = "tti-exo";
   add_common(sub, *o);
   auto spring = std::make_shared<std::string>("stiff");
-  sub->add_option("--spring", *spring, "stiff | soft")->capture_default_str();
+  sub->add_option("--spring", *spring, "stiff | soft")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"stiff", "soft"}));
+  sub->add_option("--calibration", o->calibration,
+                  "calibration record (calibration.json from `rehab identify friction --device "
+                  "tti-exo`); without it the ramp identification runs first");
   sub->callback([o, spring] {
     if (*spring != "stiff" && *spring != "soft")
       throw ConfigError("", "--spring", "expected stiff or soft, got '" + *spring + "'");
     const auto dev = load(*o);
-    const auto fr = experiments::identify_exo_friction(dev, o->seed);
+    model::require_features(dev, {"velocity_estimate", "joint_control", "active", "wearer"},
+                            "active");
+    if (o->calibration.empty()) model::require_features(dev, {"ramp_identification"}, "active");
+    const auto out = open_output(*o);
+    const auto friction = experiments::obtain_exo_friction(dev, o->seed, o->calibration);
     const bool stiff = *spring == "stiff";
-    const auto run = experiments::run_active(dev, o->seed, stiff, fr.friction);
+    const auto run = experiments::run_active(dev, o->seed, stiff, friction);
     const auto j = experiments::active_json(run);
-    if (!o->out.empty()) {
-      io::ensure_dir(o->out);
-      const auto other = experiments::run_active(dev, o->seed, !stiff, fr.friction);
+    if (out) {
+      const auto other = experiments::run_active(dev, o->seed, !stiff, friction);
       std::ostringstream csv;
       csv << "t [s]";
       for (const auto& jn : dev.config.joint_names)
@@ -44,10 +52,11 @@ void register_active(CLI::App& app) {
           csv << "," << run.est[q][k] << "," << run.truth[q][k];
         csv << "\n";
       }
-      io::write_file_atomic(o->out + "/active.csv", csv.str());
+      io::write_file_atomic(out->path("active.csv"), csv.str());
       experiments::plot_active(stiff ? run : other, stiff ? other : run, dev,
-                               o->out + "/ugurlu_fig11_human_torque.png", o->out);
-      write_metadata(*o, dev, "active --spring " + *spring, j);
+                               out->path("ugurlu_fig11_human_torque.png"), out->dir());
+      write_metadata(out.get(), *o, dev, "active --spring " + *spring, j);
+      out->commit();
     }
     if (o->json) {
       print_json(j);

@@ -21,29 +21,37 @@ void register_assist(CLI::App& app) {
   o->device = "tti-exo";
   add_common(sub, *o);
   auto mode = std::make_shared<std::string>("full");
-  auto load_kg = std::make_shared<double>(-1.0);
+  auto load_kg = std::make_shared<std::optional<double>>();
   auto estimate = std::make_shared<bool>(false);
-  sub->add_option("--mode", *mode, "no-exo | gravity | full")->capture_default_str();
-  sub->add_option("--load-kg", *load_kg,
-                  "dumbbell mass [kg] (default exercise.assist.load_kg); with --estimate-load the "
-                  "true mass the person holds, hidden from the controller");
+  sub->add_option("--mode", *mode, "no-exo | gravity | full")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"no-exo", "gravity", "full"}));
+  add_number(sub, "--load-kg", *load_kg,
+             "dumbbell mass [kg], 0 to 50 (default exercise.assist.load_kg); with "
+             "--estimate-load the true mass the person holds, hidden from the controller",
+             0.0, 50.0);
+  sub->add_option("--calibration", o->calibration,
+                  "calibration record (calibration.json from `rehab identify friction --device "
+                  "tti-exo`); without it the ramp identification runs first");
   sub->add_flag("--estimate-load", *estimate, "weigh the load first and assist with the estimate");
   sub->callback([o, mode, load_kg, estimate] {
     const auto m = experiments::parse_assist_mode(*mode);
     const auto dev = load(*o);
+    model::require_features(dev, {"velocity_estimate", "joint_control", "assist", "wearer"},
+                            "assist");
+    if (o->calibration.empty()) model::require_features(dev, {"ramp_identification"}, "assist");
     const double load =
-        *load_kg >= 0.0 ? *load_kg : dev.params.non_negative("exercise.assist.load_kg");
-    const auto fr = experiments::identify_exo_friction(dev, o->seed);
-    const auto run = experiments::run_assist(dev, o->seed, m, load, *estimate, fr.friction);
+        load_kg->has_value() ? **load_kg : dev.params.non_negative("exercise.assist.load_kg");
+    const auto out = open_output(*o);
+    const auto friction = experiments::obtain_exo_friction(dev, o->seed, o->calibration);
+    const auto run = experiments::run_assist(dev, o->seed, m, load, *estimate, friction);
     const auto j = experiments::assist_json(run);
-    if (!o->out.empty()) {
-      io::ensure_dir(o->out);
+    if (out) {
       std::vector<experiments::AssistRun> runs;
       for (auto mm : {experiments::AssistMode::kNoExo, experiments::AssistMode::kGravity,
                       experiments::AssistMode::kFull})
         runs.push_back(
-            mm == m ? run
-                    : experiments::run_assist(dev, o->seed, mm, load, *estimate, fr.friction));
+            mm == m ? run : experiments::run_assist(dev, o->seed, mm, load, *estimate, friction));
       std::ostringstream csv;
       csv << "t [s]";
       for (const auto& r : runs)
@@ -56,9 +64,10 @@ void register_assist(CLI::App& app) {
           for (const auto& e : r.effort) csv << "," << (k < e.size() ? e[k] : 0.0);
         csv << "\n";
       }
-      io::write_file_atomic(o->out + "/assist.csv", csv.str());
-      experiments::plot_assist(runs, o->out + "/ugurlu_fig13_effort.png", o->out);
-      write_metadata(*o, dev, "assist --mode " + *mode, j);
+      io::write_file_atomic(out->path("assist.csv"), csv.str());
+      experiments::plot_assist(runs, out->path("ugurlu_fig13_effort.png"), out->dir());
+      write_metadata(out.get(), *o, dev, "assist --mode " + *mode, j);
+      out->commit();
     }
     if (o->json) {
       print_json(j);

@@ -27,15 +27,20 @@ void register_backdrive(CLI::App& app) {
                   "calibrating now");
   sub->callback([o, no_comp] {
     const auto dev = load(*o);
+    model::require_features(dev, {"velocity_estimate", "impedance", "endpoint_subject"},
+                            "backdrive");
+    if (o->calibration.empty()) model::require_features(dev, {"zollo_calibration"}, "backdrive");
+    const auto out = open_output(*o);
     const auto rec = experiments::obtain_calibration(dev, o->seed, o->calibration, false);
     const auto r = experiments::run_backdrive(dev, o->seed, rec.friction_model(), !*no_comp);
     const auto j = experiments::backdrive_json(r);
-    if (!o->out.empty()) {
-      io::ensure_dir(o->out);
+    if (out) {
       for (size_t i = 0; i < r.drags.size(); ++i)
-        io::write_csv(r.drags[i].log, o->out + "/backdrive_" + std::to_string(i) + ".csv");
-      if (o->calibration.empty()) experiments::write_calibration(rec, o->out + "/calibration.json");
-      write_metadata(*o, dev, "backdrive", j);
+        io::write_csv(r.drags[i].log, out->path("backdrive_" + std::to_string(i) + ".csv"));
+      if (o->calibration.empty())
+        experiments::write_calibration(rec, out->path("calibration.json"));
+      write_metadata(out.get(), *o, dev, "backdrive", j);
+      out->commit();
     }
     if (o->json) {
       print_json(j);

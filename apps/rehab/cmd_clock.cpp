@@ -19,36 +19,44 @@ void register_clock(CLI::App& app) {
   auto o = std::make_shared<CommonOptions>();
   add_common(sub, *o);
   auto no_comp = std::make_shared<bool>(false);
-  auto kp = std::make_shared<double>(-1.0);
-  auto kd = std::make_shared<double>(-1.0);
+  auto kp = std::make_shared<std::optional<double>>();
+  auto kd = std::make_shared<std::optional<double>>();
   sub->add_flag("--no-friction-comp", *no_comp, "switch friction compensation off");
   sub->add_option("--calibration", o->calibration,
                   "calibration record (calibration.json from `rehab identify`) whose identified "
                   "friction the compensation uses; without it the power-on friction calibration "
                   "runs first (Zollo sec. 4)");
-  sub->add_option("--kp", *kp, "task stiffness K_P [N/m] on every axis (default: device file)");
-  sub->add_option("--kd", *kd, "task damping K_D [N s/m] on every axis (default: device file)");
+  add_number(sub, "--kp", *kp,
+             "task stiffness K_P [N/m] on every axis, 0 to 10000 (default: controller.kp)", 0.0,
+             1e4);
+  add_number(sub, "--kd", *kd,
+             "task damping K_D [N s/m] on every axis, 0 to 1000 (default: controller.kd)", 0.0,
+             1e3);
   sub->callback([o, no_comp, kp, kd] {
-    std::vector<std::string> extra;
+    std::vector<model::Override> extra;
     auto probe = load(*o);
     const int m = static_cast<int>(probe.config.task_axes.size());
-    if (*kp >= 0) extra.push_back("controller.kp=" + repeat_list(*kp, m));
-    if (*kd >= 0) extra.push_back("controller.kd=" + repeat_list(*kd, m));
-    if (*no_comp) extra.push_back("controller.friction_compensation=false");
+    if (*kp) extra.push_back({"controller.kp=" + repeat_list(**kp, m), "--kp"});
+    if (*kd) extra.push_back({"controller.kd=" + repeat_list(**kd, m), "--kd"});
+    if (*no_comp) extra.push_back({"controller.friction_compensation=false", "--no-friction-comp"});
     const auto dev = load(*o, extra);
+    model::require_features(dev, {"velocity_estimate", "impedance", "clock"}, "clock");
+    if (o->calibration.empty()) model::require_features(dev, {"zollo_calibration"}, "clock");
+    const auto out = open_output(*o);
     // Friction compensation with the identified friction, as the robot does after power-on.
     const auto rec = experiments::obtain_calibration(dev, o->seed, o->calibration, false);
     const auto friction = rec.friction_model();
     const auto run = experiments::run_clock(dev, o->seed, &friction);
     const auto j = experiments::clock_json(run);
-    if (!o->out.empty()) {
-      io::ensure_dir(o->out);
-      io::write_csv(run.episode.log, o->out + "/clock.csv");
+    if (out) {
+      io::write_csv(run.episode.log, out->path("clock.csv"));
       experiments::plot_clock(
-          run, dev, o->out + "/clock.png", o->out,
+          run, dev, out->path("clock.png"), out->dir(),
           std::string("Clock exercise, friction compensation ") + (*no_comp ? "off" : "on"));
-      if (o->calibration.empty()) experiments::write_calibration(rec, o->out + "/calibration.json");
-      write_metadata(*o, dev, "clock", j);
+      if (o->calibration.empty())
+        experiments::write_calibration(rec, out->path("calibration.json"));
+      write_metadata(out.get(), *o, dev, "clock", j, run.episode.completed);
+      out->commit();
     }
     if (!run.episode.completed)
       throw RunFailure(run.episode.trip.describe(dev.config) + " (clock exercise aborted)");

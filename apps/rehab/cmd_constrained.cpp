@@ -20,25 +20,35 @@ void register_constrained(CLI::App& app) {
       "calibration runs first");
   auto o = std::make_shared<CommonOptions>();
   add_common(sub, *o);
-  auto mass = std::make_shared<double>(1.0);
-  auto kp = std::make_shared<double>(100.0);
-  auto kd = std::make_shared<double>(10.0);
-  sub->add_option("--mass", *mass, "hanging mass [kg]")->capture_default_str();
-  sub->add_option("--kp", *kp, "task stiffness K_P [N/m] on every axis")->capture_default_str();
-  sub->add_option("--kd", *kd, "task damping K_D [N s/m] on every axis")->capture_default_str();
+  auto mass_opt = std::make_shared<std::optional<double>>();
+  auto kp_opt = std::make_shared<std::optional<double>>();
+  auto kd_opt = std::make_shared<std::optional<double>>();
+  add_number(sub, "--mass", *mass_opt, "hanging mass [kg], 0 to 20 (default 1)", 0.0, 20.0);
+  add_number(sub, "--kp", *kp_opt,
+             "task stiffness K_P [N/m] on every axis, 0 to 10000 (default 100)", 0.0, 1e4);
+  add_number(sub, "--kd", *kd_opt, "task damping K_D [N s/m] on every axis, 0 to 1000 (default 10)",
+             0.0, 1e3);
   sub->add_option("--calibration", o->calibration,
                   "calibration record (calibration.json from `rehab identify force-current`)");
-  sub->callback([o, mass, kp, kd] {
+  sub->callback([o, mass_opt, kp_opt, kd_opt] {
+    // Table 3's conditions: 1 kg, K_P = 100 N/m, K_D = 10 N s/m unless given.
+    const auto mass = std::make_shared<double>(mass_opt->value_or(1.0));
+    const auto kp = std::make_shared<double>(kp_opt->value_or(100.0));
+    const auto kd = std::make_shared<double>(kd_opt->value_or(10.0));
     const auto dev = load(*o);
+    model::require_features(dev, {"velocity_estimate", "impedance", "clock"}, "constrained");
+    if (o->calibration.empty()) model::require_features(dev, {"zollo_calibration"}, "constrained");
+    const auto out = open_output(*o);
     const auto rec = experiments::obtain_calibration(dev, o->seed, o->calibration, true);
     const auto r = experiments::run_constrained(dev, o->seed, rec, *mass, *kp, *kd);
     const auto j = experiments::constrained_json(r);
-    if (!o->out.empty()) {
-      io::ensure_dir(o->out);
-      io::write_csv(r.episode.log, o->out + "/constrained.csv");
-      experiments::plot_constrained(r, dev, o->out + "/fig10_constrained.png", o->out);
-      if (o->calibration.empty()) experiments::write_calibration(rec, o->out + "/calibration.json");
-      write_metadata(*o, dev, "constrained", j);
+    if (out) {
+      io::write_csv(r.episode.log, out->path("constrained.csv"));
+      experiments::plot_constrained(r, dev, out->path("fig10_constrained.png"), out->dir());
+      if (o->calibration.empty())
+        experiments::write_calibration(rec, out->path("calibration.json"));
+      write_metadata(out.get(), *o, dev, "constrained", j, r.completed);
+      out->commit();
     }
     if (!r.completed)
       throw RunFailure(r.episode.trip.describe(dev.config) + " (constrained task aborted)");

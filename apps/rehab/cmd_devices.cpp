@@ -2,6 +2,7 @@
 #include <iostream>
 
 #include "common.hpp"
+#include "rehab/core/error.hpp"
 
 namespace rehab::cli {
 namespace {
@@ -42,7 +43,10 @@ void register_devices(CLI::App& app) {
 }
 
 void register_params(CLI::App& app) {
-  auto* sub = app.add_subcommand("params", "print the full parameter tree of a device");
+  auto* sub = app.add_subcommand(
+      "params",
+      "print the full parameter tree of a device (after --set), validated exactly as every "
+      "experiment validates it (see `rehab check`)");
   auto o = std::make_shared<CommonOptions>();
   sub->add_option("--device", o->device, "built-in device name or path")->capture_default_str();
   sub->add_option("--set", o->sets, "override a parameter (dotted path = value)");
@@ -55,6 +59,54 @@ void register_params(CLI::App& app) {
     }
     std::cout << "# " << dev.config.yaml_path << "\n";
     print_tree(dev.params.json(), "");
+  });
+}
+
+void register_check(CLI::App& app) {
+  auto* sub = app.add_subcommand(
+      "check",
+      "validate a device folder (device.yaml against the schema of docs/CONFIG.md, model.xml, "
+      "cross-key rules) and list every problem found; exit 0 if none, 2 otherwise. "
+      "--config-reference prints docs/CONFIG.md");
+  auto o = std::make_shared<CommonOptions>();
+  auto reference = std::make_shared<bool>(false);
+  sub->add_option("--device", o->device, "built-in device name or path")->capture_default_str();
+  sub->add_option("--set", o->sets, "override a parameter (dotted path = value)");
+  sub->add_flag("--json", o->json, "print exactly one JSON object on stdout");
+  sub->add_flag("--config-reference", *reference,
+                "print the device.yaml reference (Markdown) generated from the schema");
+  sub->callback([o, reference] {
+    if (*reference) {
+      std::cout << model::config_reference_markdown();
+      return;
+    }
+    std::vector<model::Override> overrides;
+    for (const auto& s : o->sets) overrides.push_back({s, ""});
+    model::Device dev;
+    std::vector<core::Problem> problems;
+    model::validate_device(o->device, overrides, dev, problems);
+    nlohmann::ordered_json list = nlohmann::ordered_json::array();
+    for (const auto& p : problems)
+      list.push_back({{"source", p.source}, {"key", p.key}, {"reason", p.reason}});
+    if (!problems.empty()) {
+      std::cerr << "rehab: configuration error: " << problems.size() << " problem"
+                << (problems.size() == 1 ? "" : "s") << " in device '" << o->device << "':\n";
+      for (const auto& p : problems) std::cerr << "  " << p.describe() << "\n";
+      throw CheckFailed();
+    }
+    const auto features = model::device_schema().features_present(dev.params);
+    if (o->json) {
+      print_json({{"device", dev.config.name},
+                  {"path", dev.config.dir},
+                  {"ok", true},
+                  {"blocks", features},
+                  {"problems", list}});
+      return;
+    }
+    std::cout << dev.config.name << ": ok (" << dev.config.yaml_path << ", " << dev.config.dofs
+              << " joints; blocks:";
+    for (const auto& f : features) std::cout << " " << f;
+    std::cout << ")\n";
   });
 }
 

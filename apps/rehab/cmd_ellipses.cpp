@@ -17,12 +17,14 @@ void register_ellipses(CLI::App& app) {
   add_common(sub, *o);
   sub->callback([o] {
     const auto dev = load(*o);
+    model::require_features(dev, {"clock"}, "ellipses");
+    const auto out = open_output(*o);
     const auto pts = experiments::ellipses_at_clock_points(dev);
     const auto j = experiments::ellipses_json(pts);
-    if (!o->out.empty()) {
-      io::ensure_dir(o->out);
-      experiments::plot_ellipses(pts, o->out + "/ellipses.png", o->out);
-      write_metadata(*o, dev, "ellipses", j);
+    if (out) {
+      experiments::plot_ellipses(pts, out->path("ellipses.png"), out->dir());
+      write_metadata(out.get(), *o, dev, "ellipses", j);
+      out->commit();
     }
     if (o->json) {
       print_json(j);

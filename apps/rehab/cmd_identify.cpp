@@ -13,15 +13,6 @@
 namespace rehab::cli {
 namespace {
 
-void write_record(const CommonOptions& o, const model::Device& dev,
-                  const experiments::CalibrationRecord& rec, const std::string& command,
-                  const nlohmann::ordered_json& result) {
-  if (o.out.empty()) return;
-  io::ensure_dir(o.out);
-  experiments::write_calibration(rec, o.out + "/calibration.json");
-  write_metadata(o, dev, command, result);
-}
-
 void print_vec(const std::string& label, const std::vector<double>& v, const std::string& unit) {
   std::cout << std::left << std::setw(34) << label;
   for (double x : v) std::cout << std::setw(10) << std::setprecision(4) << x;
@@ -40,7 +31,8 @@ void register_identify(CLI::App& app) {
       "power-on calibration (Zollo 2011): `friction` (static friction from current ramps, eq. "
       "9-11; viscous friction by least squares, eq. 12-16) or `force-current` (force from motor "
       "current with hanging masses and an F/T sensor, eq. 22-23, thresholds of sec. 6.2). "
-      "--out DIR writes DIR/calibration.json for --calibration");
+      "--out DIR writes DIR/calibration.json for --calibration (on the TTI-Exo: the ramp friction "
+      "identification of Ugurlu 2015 sec. III-D, read by passive, active and assist)");
   sub->require_subcommand(1);
 
   auto* fr = sub->add_subcommand(
@@ -53,11 +45,38 @@ void register_identify(CLI::App& app) {
   add_common(fr, *fo);
   fr->callback([fo] {
     const auto dev = load(*fo);
-    if (dev.config.command == model::CommandInterface::kJointTorque)
-      return experiments::run_exo_friction_command(dev, fo->seed, fo->out, fo->json);
+    if (dev.config.command == model::CommandInterface::kJointTorque) {
+      // Ugurlu 2015 sec. III-D: ramp identification of a torque-controlled exoskeleton.
+      model::require_features(dev, {"velocity_estimate", "ramp_identification"},
+                              "identify friction");
+      const auto out = open_output(*fo);
+      const auto r = experiments::identify_exo_friction(dev, fo->seed);
+      const auto j = experiments::exo_friction_json(r, dev);
+      if (out) {
+        io::write_file_atomic(out->path("friction_samples.csv"),
+                              experiments::exo_friction_samples_csv(r, dev));
+        experiments::plot_exo_friction(r, dev, out->path("ugurlu_fig5_friction.png"),
+                                       out->path("ugurlu_fig6_residual.png"), out->dir());
+        io::write_file_atomic(out->path("calibration.json"),
+                              experiments::exo_calibration_json(r, dev, fo->seed).dump(2) + "\n");
+        write_metadata(out.get(), *fo, dev, "identify friction", j);
+        out->commit();
+      }
+      if (fo->json)
+        print_json(j);
+      else
+        experiments::print_exo_friction_table(r, dev, fo->seed);
+      return;
+    }
+    model::require_features(dev, {"velocity_estimate", "zollo_calibration"}, "identify friction");
+    const auto out = open_output(*fo);
     const auto rec = experiments::run_calibration(dev, fo->seed, false);
     const auto j = experiments::identify_friction_json(rec, dev);
-    write_record(*fo, dev, rec, "identify friction", j);
+    if (out) {
+      experiments::write_calibration(rec, out->path("calibration.json"));
+      write_metadata(out.get(), *fo, dev, "identify friction", j);
+      out->commit();
+    }
     if (fo->json) {
       print_json(j);
       return;
@@ -90,12 +109,18 @@ void register_identify(CLI::App& app) {
   add_common(fc, *co);
   fc->callback([co] {
     const auto dev = load(*co);
+    model::require_features(dev, {"velocity_estimate", "zollo_calibration"},
+                            "identify force-current");
+    const auto out = open_output(*co);
     const auto rec = experiments::run_calibration(dev, co->seed, true);
     const auto j = experiments::identify_force_current_json(rec);
-    write_record(*co, dev, rec, "identify force-current", j);
-    if (!co->out.empty())
-      experiments::plot_force_current(rec, co->out + "/fig7_regressions.png",
-                                      co->out + "/fig8_force_error.png", co->out);
+    if (out) {
+      experiments::write_calibration(rec, out->path("calibration.json"));
+      experiments::plot_force_current(rec, out->path("fig7_regressions.png"),
+                                      out->path("fig8_force_error.png"), out->dir());
+      write_metadata(out.get(), *co, dev, "identify force-current", j);
+      out->commit();
+    }
     if (co->json) {
       print_json(j);
       return;

@@ -21,17 +21,26 @@ void register_passive(CLI::App& app) {
   o->device = "tti-exo";
   add_common(sub, *o);
   auto ctl = std::make_shared<std::string>("proposed");
-  sub->add_option("--controller", *ctl, "pid | proposed")->capture_default_str();
+  sub->add_option("--controller", *ctl, "pid | proposed")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"pid", "proposed"}));
+  sub->add_option("--calibration", o->calibration,
+                  "calibration record (calibration.json from `rehab identify friction --device "
+                  "tti-exo`) whose identified friction the controller uses; without it the ramp "
+                  "identification runs first (Ugurlu sec. III-D)");
   sub->callback([o, ctl] {
     if (*ctl != "pid" && *ctl != "proposed")
       throw ConfigError("", "--controller", "expected pid or proposed, got '" + *ctl + "'");
     const auto dev = load(*o);
-    const auto fr = experiments::identify_exo_friction(dev, o->seed);
-    const auto run = experiments::run_passive(dev, o->seed, *ctl == "proposed", fr.friction);
+    model::require_features(dev, {"velocity_estimate", "joint_control", "passive", "wearer"},
+                            "passive");
+    if (o->calibration.empty()) model::require_features(dev, {"ramp_identification"}, "passive");
+    const auto out = open_output(*o);
+    const auto friction = experiments::obtain_exo_friction(dev, o->seed, o->calibration);
+    const auto run = experiments::run_passive(dev, o->seed, *ctl == "proposed", friction);
     const auto j = experiments::passive_json(run);
-    if (!o->out.empty()) {
-      io::ensure_dir(o->out);
-      const auto other = experiments::run_passive(dev, o->seed, *ctl != "proposed", fr.friction);
+    if (out) {
+      const auto other = experiments::run_passive(dev, o->seed, *ctl != "proposed", friction);
       const auto& pid = *ctl == "pid" ? run : other;
       const auto& prop = *ctl == "pid" ? other : run;
       std::ostringstream csv;
@@ -45,9 +54,11 @@ void register_passive(CLI::App& app) {
         for (const auto& e : prop.error_deg) csv << "," << e[k];
         csv << "\n";
       }
-      io::write_file_atomic(o->out + "/passive.csv", csv.str());
-      experiments::plot_passive(pid, prop, dev, o->out + "/ugurlu_fig12_passive_error.png", o->out);
-      write_metadata(*o, dev, "passive --controller " + *ctl, j);
+      io::write_file_atomic(out->path("passive.csv"), csv.str());
+      experiments::plot_passive(pid, prop, dev, out->path("ugurlu_fig12_passive_error.png"),
+                                out->dir());
+      write_metadata(out.get(), *o, dev, "passive --controller " + *ctl, j);
+      out->commit();
     }
     if (o->json) {
       print_json(j);

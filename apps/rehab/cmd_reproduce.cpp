@@ -11,18 +11,22 @@ void register_reproduce(CLI::App& app) {
       "reproduce",
       "run every implemented experiment of the reference papers on the simulated devices and "
       "write OUT/RESULTS.md (paper beside ours) with the plots in OUT/fig/");
-  auto out = std::make_shared<std::string>("out");
-  auto seed = std::make_shared<uint64_t>(1);
-  auto json = std::make_shared<bool>(false);
-  sub->add_option("--out", *out, "output folder")->capture_default_str();
-  sub->add_option("--seed", *seed, "random seed")->capture_default_str();
-  sub->add_flag("--json", *json, "print the headline figures as one JSON object");
-  sub->callback([out, seed, json] {
-    const auto summary = experiments::reproduce(*out, *seed);
-    if (*json)
+  auto o = std::make_shared<CommonOptions>();
+  o->out = "out";
+  sub->add_option("--out", o->out, "output folder (all or nothing: a failed run leaves no files)")
+      ->capture_default_str();
+  add_seed(sub, o->seed);
+  sub->add_flag("--keep-plot-data", o->keep_plot_data,
+                "keep gnuplot's scripts and data (.gp, .dat) under OUT/work");
+  sub->add_flag("--json", o->json, "print the headline figures as one JSON object");
+  sub->callback([o] {
+    const auto out = open_output(*o);
+    const auto summary = experiments::reproduce(out->dir(), o->seed, o->out);
+    out->commit();
+    if (o->json)
       print_json(summary);
     else
-      std::cout << "wrote " << *out << "/RESULTS.md and " << *out << "/fig/\n";
+      std::cout << "wrote " << o->out << "/RESULTS.md and " << o->out << "/fig/\n";
   });
 }
 

@@ -1,15 +1,23 @@
 // Shared command-line plumbing of the `rehab` subcommands: the common options (--device, --set,
-// --seed, --out, --json), device loading with overrides, and output helpers.
+// --seed, --out, --json, --keep-plot-data), strict number options (finite, in range, absent when
+// not given), device loading with overrides, the staged output folder and output helpers.
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "rehab/io/output_folder.hpp"
 #include "rehab/model/device.hpp"
+#include "rehab/model/device_schema.hpp"
 
 namespace rehab::cli {
+
+/// Thrown by `rehab check` after it has printed its problems itself: exit 2, nothing more.
+struct CheckFailed {};
 
 struct CommonOptions {
   std::string device = "cbm-motus";
@@ -17,24 +25,39 @@ struct CommonOptions {
   uint64_t seed = 1;
   std::string out;
   bool json = false;
+  bool keep_plot_data = false;
   std::string calibration;  ///< --calibration FILE (experiments that use identified values)
 };
 
-/// Adds --device, --set, --seed, --out, --json to a subcommand.
+/// Adds --device, --set, --seed, --out, --keep-plot-data, --json to a subcommand.
 void add_common(CLI::App* app, CommonOptions& o);
-/// Loads the device with the --set overrides (and `extra` overrides applied after them).
-model::Device load(const CommonOptions& o, const std::vector<std::string>& extra = {});
-/// Prints exactly one JSON object on stdout.
+/// Adds --seed alone (whole number 0 .. 2^64-1, digits only).
+void add_seed(CLI::App* app, uint64_t& seed);
+/// A number option: when given it must parse whole, be finite and lie in [lo, hi] (exit 2
+/// naming the option otherwise); when not given it stays std::nullopt.
+CLI::Option* add_number(CLI::App* app, const std::string& name, std::optional<double>& value,
+                        const std::string& help, double lo, double hi);
+/// Loads the device with the --set overrides, then `extra` (overrides made from other options,
+/// each naming its option in errors).
+model::Device load(const CommonOptions& o, const std::vector<model::Override>& extra = {});
+/// The run's staged --out folder (checked now, before the run), or null without --out.
+std::unique_ptr<io::OutputFolder> open_output(const CommonOptions& o);
+/// Prints exactly one JSON object on stdout; throws RunFailure if stdout cannot be written.
 void print_json(const nlohmann::ordered_json& j);
-/// Writes metadata.json under --out (if given) for a run.
-void write_metadata(const CommonOptions& o, const model::Device& dev, const std::string& command,
-                    const nlohmann::ordered_json& result);
+/// Writes metadata.json into the output folder (if any): device, parameters, seed, version,
+/// command, result, and whether the run completed.
+void write_metadata(io::OutputFolder* out, const CommonOptions& o, const model::Device& dev,
+                    const std::string& command, const nlohmann::ordered_json& result,
+                    bool completed = true);
 /// "[a, a]" for a scalar applied to every task axis.
 std::string repeat_list(double v, int n);
+/// Names of every registered subcommand (for the unknown-subcommand message).
+std::vector<std::string> subcommand_names(const CLI::App& app);
 
 /// Registration of each subcommand (one file each).
 void register_devices(CLI::App& app);
 void register_params(CLI::App& app);
+void register_check(CLI::App& app);
 void register_ellipses(CLI::App& app);
 void register_clock(CLI::App& app);
 void register_reproduce(CLI::App& app);

@@ -1,18 +1,24 @@
 // rehab: command-line tool for physical human-robot interaction in upper-limb rehabilitation
 // robotics. Exit codes: 0 success, 2 bad usage or configuration, 1 run-time failure (including a
-// safety stop that aborted an experiment). Errors go to stderr.
+// safety stop that aborted an experiment, and a failed write to standard output). Errors go to
+// stderr; with --json, stdout holds exactly one JSON object on success and nothing on failure.
+#include <cstring>
 #include <iostream>
 
 #include "common.hpp"
 #include "rehab/core/error.hpp"
 #include "rehab/io/output.hpp"
+#include "rehab/model/mujoco_util.hpp"
 
-int main(int argc, char** argv) {
+namespace {
+
+int run(int argc, char** argv) {
   CLI::App app{"rehab: simulated and real upper-limb rehabilitation robots (pHRI)"};
   app.set_version_flag("--version", rehab::io::version());
   app.require_subcommand(1);
   rehab::cli::register_devices(app);
   rehab::cli::register_params(app);
+  rehab::cli::register_check(app);
   rehab::cli::register_ellipses(app);
   rehab::cli::register_clock(app);
   rehab::cli::register_passive(app);
@@ -22,6 +28,23 @@ int main(int argc, char** argv) {
   rehab::cli::register_identify(app);
   rehab::cli::register_backdrive(app);
   rehab::cli::register_constrained(app);
+  if (argc > 1 && argv[1][0] != '-') {
+    const auto names = rehab::cli::subcommand_names(app);
+    bool known = false;
+    std::string list;
+    for (const auto& n : names) {
+      known = known || n == argv[1];
+      list += (list.empty() ? "" : ", ") + n;
+    }
+    if (!known) {
+      std::string name = argv[1];
+      if (name.size() > 60) name = name.substr(0, 40) + "...";
+      std::cerr << "rehab: unknown subcommand '" << name << "'; the subcommands are: " << list
+                << " (rehab --help)" << std::endl;
+      return 2;
+    }
+  }
+  rehab::model::install_mujoco_handlers();
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -33,15 +56,32 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     app.exit(e);
     return 2;
+  } catch (const rehab::cli::CheckFailed&) {
+    return 2;
   } catch (const rehab::ConfigError& e) {
     std::cerr << "rehab: configuration error: " << e.what() << std::endl;
     return 2;
   } catch (const rehab::RunFailure& e) {
     std::cerr << "rehab: " << e.what() << std::endl;
     return 1;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "rehab: out of memory" << std::endl;
+    return 1;
   } catch (const std::exception& e) {
     std::cerr << "rehab: error: " << e.what() << std::endl;
     return 1;
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int rc = run(argc, argv);
+  std::cout.flush();
+  if (!std::cout && rc == 0) {
+    std::cerr << "rehab: cannot write to standard output" << std::endl;
+    return 1;
+  }
+  return rc;
 }

@@ -1,54 +1,13 @@
 #include "rehab/core/params.hpp"
 
-#include <yaml-cpp/yaml.h>
-
 #include <cmath>
 #include <sstream>
 
 #include "rehab/core/error.hpp"
+#include "rehab/core/yaml.hpp"
 
 namespace rehab::core {
 namespace {
-
-nlohmann::ordered_json scalar_to_json(const YAML::Node& node) {
-  const std::string& s = node.Scalar();
-  if (node.Tag() == "!") return s;  // quoted: always a string
-  if (s == "null" || s == "~" || s.empty()) return nullptr;
-  if (s == "true" || s == "True") return true;
-  if (s == "false" || s == "False") return false;
-  // A number only if the whole scalar parses as one.
-  char* end = nullptr;
-  const double v = std::strtod(s.c_str(), &end);
-  if (end != s.c_str() && *end == '\0') return v;
-  return s;
-}
-
-nlohmann::ordered_json yaml_to_json(const YAML::Node& node) {
-  switch (node.Type()) {
-    case YAML::NodeType::Map: {
-      nlohmann::ordered_json obj = nlohmann::ordered_json::object();
-      for (const auto& kv : node) obj[kv.first.as<std::string>()] = yaml_to_json(kv.second);
-      return obj;
-    }
-    case YAML::NodeType::Sequence: {
-      nlohmann::ordered_json arr = nlohmann::ordered_json::array();
-      for (const auto& item : node) arr.push_back(yaml_to_json(item));
-      return arr;
-    }
-    case YAML::NodeType::Scalar:
-      return scalar_to_json(node);
-    default:
-      return nullptr;
-  }
-}
-
-std::vector<std::string> split_key(const std::string& key) {
-  std::vector<std::string> parts;
-  std::stringstream ss(key);
-  std::string part;
-  while (std::getline(ss, part, '.')) parts.push_back(part);
-  return parts;
-}
 
 const char* type_name(const nlohmann::ordered_json& v) {
   if (v.is_number()) return "number";
@@ -61,80 +20,76 @@ const char* type_name(const nlohmann::ordered_json& v) {
 
 }  // namespace
 
-nlohmann::ordered_json parse_yaml_value(const std::string& text, const std::string& key) {
+std::vector<std::string> split_key(const std::string& key) {
+  std::vector<std::string> parts;
+  std::stringstream ss(key);
+  std::string part;
+  while (std::getline(ss, part, '.')) parts.push_back(part);
+  return parts;
+}
+
+nlohmann::ordered_json parse_override_value(const std::string& text, const std::string& origin,
+                                            const std::string& key) {
   try {
-    return yaml_to_json(YAML::Load(text));
-  } catch (const YAML::Exception& e) {
-    throw ConfigError("--set", key, "cannot parse value '" + text + "': " + e.msg);
+    YamlDocument doc = parse_yaml_strict(text, origin);
+    return std::move(doc.root);
+  } catch (const ConfigError& e) {
+    throw ConfigError(origin, key, "cannot read the value '" + text + "': " + e.reason());
   }
 }
 
 ParamTree ParamTree::from_yaml_file(const std::string& path) {
-  try {
-    YAML::Node node = YAML::LoadFile(path);
-    if (!node.IsMap()) throw ConfigError(path, "", "top level must be a mapping");
-    return ParamTree(yaml_to_json(node), path);
-  } catch (const YAML::BadFile&) {
-    throw ConfigError(path, "", "cannot open file");
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(path, "",
-                      "YAML error at line " + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  YamlDocument doc = read_yaml_file(path);
+  return ParamTree(std::move(doc.root), path, std::move(doc.key_lines));
+}
+
+std::string ParamTree::origin(const std::string& key) const {
+  const std::string full = prefix_.empty() ? key : prefix_ + "." + key;
+  // The nearest overridden key on the path (an override of a table covers its leaves).
+  for (std::string k = full;;) {
+    auto it = override_origin_.find(k);
+    if (it != override_origin_.end()) return it->second;
+    const auto dot = k.rfind('.');
+    if (dot == std::string::npos) break;
+    k = k.substr(0, dot);
   }
+  auto line = key_lines_.find(full);
+  if (line != key_lines_.end()) return source_ + ":" + std::to_string(line->second);
+  return source_;
 }
 
 void ParamTree::fail(const std::string& key, const std::string& reason) const {
-  throw ConfigError(source_, key, reason);
+  throw ConfigError(origin(key), prefix_.empty() ? key : prefix_ + "." + key, reason);
+}
+
+const nlohmann::ordered_json* ParamTree::find(const std::string& key) const {
+  const nlohmann::ordered_json* node = &root_;
+  for (const auto& part : split_key(key)) {
+    if (!node->is_object() || !node->contains(part)) return nullptr;
+    node = &(*node)[part];
+  }
+  return node;
 }
 
 const nlohmann::ordered_json& ParamTree::at(const std::string& key) const {
-  const nlohmann::ordered_json* node = &root_;
-  for (const auto& part : split_key(key)) {
-    if (!node->is_object() || !node->contains(part)) fail(key, "missing");
-    node = &(*node)[part];
-  }
+  const auto* node = find(key);
+  if (!node) fail(key, "missing");
   return *node;
 }
 
 bool ParamTree::has(const std::string& key) const {
-  const nlohmann::ordered_json* node = &root_;
-  for (const auto& part : split_key(key)) {
-    if (!node->is_object() || !node->contains(part)) return false;
-    node = &(*node)[part];
-  }
-  return true;
+  return find(key) != nullptr;
 }
 
-void ParamTree::set(const std::string& assignment) {
-  const auto eq = assignment.find('=');
-  if (eq == std::string::npos || eq == 0)
-    throw ConfigError("--set", assignment, "expected key=value");
-  const std::string key = assignment.substr(0, eq);
-  const std::string text = assignment.substr(eq + 1);
+void ParamTree::assign(const std::string& key, nlohmann::ordered_json value,
+                       const std::string& origin) {
   nlohmann::ordered_json* node = &root_;
   for (const auto& part : split_key(key)) {
-    if (!node->is_object() || !node->contains(part))
-      throw ConfigError("--set", key, "unknown parameter (see `rehab params`)");
+    if (!node->is_object()) *node = nlohmann::ordered_json::object();
     node = &(*node)[part];
   }
-  if (node->is_object()) throw ConfigError("--set", key, "is a table, not a value");
-  nlohmann::ordered_json value = parse_yaml_value(text, key);
-  const bool same_kind = (node->is_number() && value.is_number()) ||
-                         (node->is_boolean() && value.is_boolean()) ||
-                         (node->is_string() && value.is_string()) ||
-                         (node->is_array() && value.is_array()) || node->is_null();
-  if (!same_kind)
-    throw ConfigError("--set", key,
-                      std::string("expected a ") + type_name(*node) + ", got '" + text + "'");
-  if (node->is_array()) {
-    if (value.size() != node->size())
-      throw ConfigError("--set", key,
-                        "expected a list of " + std::to_string(node->size()) + " entries, got " +
-                            std::to_string(value.size()));
-    for (size_t i = 0; i < value.size(); ++i)
-      if ((*node)[i].is_number() != value[i].is_number())
-        throw ConfigError("--set", key, "entry " + std::to_string(i) + " has the wrong type");
-  }
   *node = std::move(value);
+  override_origin_[prefix_.empty() ? key : prefix_ + "." + key] = origin;
 }
 
 double ParamTree::number(const std::string& key) const {
@@ -186,7 +141,10 @@ std::vector<double> ParamTree::numbers(const std::string& key, int size) const {
 }
 
 ParamTree ParamTree::subtree(const std::string& key) const {
-  return ParamTree(at(key), source_);
+  ParamTree t(at(key), source_, key_lines_);
+  t.prefix_ = prefix_.empty() ? key : prefix_ + "." + key;
+  t.override_origin_ = override_origin_;
+  return t;
 }
 
 }  // namespace rehab::core

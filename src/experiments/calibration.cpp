@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "rehab/core/error.hpp"
+#include "rehab/io/json_record.hpp"
 #include "rehab/io/output.hpp"
 
 namespace rehab::experiments {
@@ -29,69 +30,6 @@ std::string utc_now() {
   std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", &tm);
   return buf;
 }
-
-/// Strict reader of a record: every failure names the file and the dotted key.
-class Reader {
- public:
-  Reader(const nlohmann::json& root, std::string file) : root_(root), file_(std::move(file)) {}
-
-  const nlohmann::json& at(const std::string& key) const {
-    const nlohmann::json* node = &root_;
-    size_t pos = 0;
-    while (pos <= key.size()) {
-      const size_t dot = key.find('.', pos);
-      const std::string part =
-          key.substr(pos, dot == std::string::npos ? std::string::npos : dot - pos);
-      if (!node->is_object() || !node->contains(part)) fail(key, "missing");
-      node = &(*node)[part];
-      if (dot == std::string::npos) break;
-      pos = dot + 1;
-    }
-    return *node;
-  }
-  double number(const std::string& key) const {
-    const auto& v = at(key);
-    if (!v.is_number()) fail(key, "expected a number");
-    const double d = v.get<double>();
-    if (!std::isfinite(d)) fail(key, "must be finite");
-    return d;
-  }
-  double positive(const std::string& key) const {
-    const double d = number(key);
-    if (!(d > 0.0)) fail(key, "must be > 0");
-    return d;
-  }
-  std::string text(const std::string& key) const {
-    const auto& v = at(key);
-    if (!v.is_string()) fail(key, "expected a string");
-    return v.get<std::string>();
-  }
-  VecJ vec(const std::string& key, int n) const {
-    const auto& v = at(key);
-    if (!v.is_array() || static_cast<int>(v.size()) != n)
-      fail(key, "expected a list of " + std::to_string(n) + " numbers");
-    VecJ out(n);
-    for (int i = 0; i < n; ++i) {
-      if (!v[i].is_number()) fail(key, "entry " + std::to_string(i) + " is not a number");
-      out[i] = v[i].get<double>();
-      if (!std::isfinite(out[i])) fail(key, "entry " + std::to_string(i) + " must be finite");
-    }
-    return out;
-  }
-  VecJ non_negative_vec(const std::string& key, int n) const {
-    VecJ v = vec(key, n);
-    for (int i = 0; i < n; ++i)
-      if (!(v[i] >= 0.0)) fail(key, "entry " + std::to_string(i) + " must be >= 0");
-    return v;
-  }
-  [[noreturn]] void fail(const std::string& key, const std::string& reason) const {
-    throw ConfigError(file_, key, reason);
-  }
-
- private:
-  const nlohmann::json& root_;
-  std::string file_;
-};
 
 }  // namespace
 
@@ -257,16 +195,7 @@ void write_calibration(const CalibrationRecord& rec, const std::string& path) {
 }
 
 CalibrationRecord read_calibration(const std::string& path, const model::Device& dev) {
-  std::ifstream f(path);
-  if (!f) throw ConfigError(path, "", "cannot open the calibration file");
-  nlohmann::json root;
-  try {
-    root = nlohmann::json::parse(f);
-  } catch (const nlohmann::json::exception& e) {
-    throw ConfigError(path, "", std::string("not valid JSON: ") + e.what());
-  }
-  if (!root.is_object()) throw ConfigError(path, "", "expected a JSON object");
-  Reader r(root, path);
+  const io::JsonRecord r = io::JsonRecord::read(path);
   if (r.text("format") != kFormat) r.fail("format", std::string("expected '") + kFormat + "'");
   const auto& cfg = dev.config;
   const int n = cfg.dofs;
@@ -295,8 +224,8 @@ CalibrationRecord read_calibration(const std::string& path, const model::Device&
   vf.coulomb_pos = r.vec("friction.coulomb_pos_n", n);
   vf.coulomb_neg = r.vec("friction.coulomb_neg_n", n);
   vf.residual_rms = r.non_negative_vec("friction.residual_rms_n", n);
-  vf.samples = static_cast<int>(r.number("friction.samples_per_joint"));
-  if (root.contains("force_current")) {
+  vf.samples = static_cast<int>(r.count("friction.samples_per_joint", 0, 100000000));
+  if (r.has("force_current")) {
     rec.has_force_current = true;
     auto& fc = rec.force_current;
     auto& m = fc.model;
@@ -317,7 +246,7 @@ CalibrationRecord read_calibration(const std::string& path, const model::Device&
     m.motion_band = r.positive("force_current.motion_band_mps");
     fc.mean_abs_error_n = r.number("force_current.mean_abs_error_n");
     fc.mean_abs_error_truth_n = r.number("force_current.mean_abs_error_truth_n");
-    fc.moves = static_cast<int>(r.number("force_current.moves"));
+    fc.moves = static_cast<int>(r.count("force_current.moves", 0, 100000000));
     for (int j = 0; j < n; ++j) {
       // A line that does not fall with the current cannot be inverted into a force.
       if (!(m.slope_pos[j] < 0.0)) r.fail("force_current.slope_pos_n_per_a", "slopes must be < 0");

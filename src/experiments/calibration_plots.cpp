@@ -22,7 +22,8 @@ void plot_force_current(const CalibrationRecord& rec, const std::string& fig7_pn
   };
   // Fig. 7: one panel per line, points (mean over the moves of one load) and the fitted line.
   std::ostringstream s7;
-  s7 << "set terminal pngcairo size 1100,900 font 'Sans,10'\nset output '" << fig7_png << "'\n"
+  s7 << "set terminal pngcairo size 1100,900 font 'Sans,10'\nset output " << io::gp(fig7_png)
+     << "\n"
      << "set multiplot layout 2,2 title 'Force/current regressions (Zollo Fig. 7), " << fc.moves
      << " moves'\nset grid\nset xlabel 'corrected current I_c [A]'\nset ylabel 'F/T force [N]'\n";
   for (int j = 0; j < n; ++j)
@@ -38,7 +39,7 @@ void plot_force_current(const CalibrationRecord& rec, const std::string& fig7_pn
       const double r = dir > 0 ? fc.r_pos[j] : fc.r_neg[j];
       s7 << "set title sprintf('" << name(j, dir) << ": h = %.2f I %+.2f,  R = %.4f', " << sl
          << ", " << ic << ", " << r << ")\n"
-         << "plot '" << dat << "' using 1:2 with points pt 7 ps 1.2 lc rgb '#1f77b4' title "
+         << "plot " << io::gp(dat) << " using 1:2 with points pt 7 ps 1.2 lc rgb '#1f77b4' title "
          << "'mean of moves per load', " << sl << "*x+(" << ic
          << ") with lines lw 2 lc rgb '#d62728' title 'fit'\n";
     }
@@ -47,7 +48,7 @@ void plot_force_current(const CalibrationRecord& rec, const std::string& fig7_pn
 
   // Fig. 8: mean |F/T - h(I)| against the hanging mass, one line per direction.
   std::ostringstream s8;
-  s8 << "set terminal pngcairo size 900,600 font 'Sans,10'\nset output '" << fig8_png << "'\n"
+  s8 << "set terminal pngcairo size 900,600 font 'Sans,10'\nset output " << io::gp(fig8_png) << "\n"
      << "set grid\nset xlabel 'hanging mass [kg]'\nset ylabel 'mean |F_{F/T} - h(I)| [N]'\n"
      << "set title sprintf('Force estimate error per direction (Zollo Fig. 8); overall %.3f N', "
      << fc.mean_abs_error_n << ")\nset key top left\nplot ";
@@ -60,7 +61,7 @@ void plot_force_current(const CalibrationRecord& rec, const std::string& fig7_pn
       for (const auto& e : fc.errors)
         if (e.joint == j && e.direction == dir) d << e.mass_kg << " " << e.vs_sensor_n << "\n";
       io::write_file_atomic(dat, d.str());
-      s8 << (first ? "" : ", ") << "'" << dat << "' using 1:2 with linespoints lw 2 title '"
+      s8 << (first ? "" : ", ") << "" << io::gp(dat) << " using 1:2 with linespoints lw 2 title '"
          << name(j, dir) << "'";
       first = false;
     }
@@ -92,11 +93,11 @@ void plot_constrained(const ConstrainedResult& r, const model::Device& dev, cons
   }
   io::write_file_atomic(dat, d.str());
   std::ostringstream s;
-  s << "set terminal pngcairo size 1200,900 font 'Sans,10'\nset output '" << png << "'\n"
+  s << "set terminal pngcairo size 1200,900 font 'Sans,10'\nset output " << io::gp(png) << "\n"
     << "set grid\nset multiplot layout 2,2 title sprintf('Constrained task (Zollo Fig. 10): "
     << "%.1f kg, K_P = %.0f, K_D = %.0f', " << r.mass_kg << ", " << r.kp << ", " << r.kd << ")\n"
     << "set title 'Desired and actual path'\nset size ratio -1\nset xlabel 'x [m]'\n"
-    << "set ylabel 'y [m]'\nplot '" << dat << "' using 2:3 with lines lc rgb '#888888' title "
+    << "set ylabel 'y [m]'\nplot " << io::gp(dat) << " using 2:3 with lines lc rgb '#888888' title "
     << "'desired', '' using 4:5 with lines lw 1.5 lc rgb '#1f77b4' title 'actual'\n"
     << "set size noratio\nset title 'Position error norm'\nset xlabel 't [s]'\n"
     << "set ylabel '|x_d - x| [m]'\nplot '' using 1:6 with lines lc rgb '#d62728' notitle\n"

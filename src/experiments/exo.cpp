@@ -10,6 +10,7 @@
 
 #include "rehab/core/error.hpp"
 #include "rehab/human/wearer.hpp"
+#include "rehab/io/json_record.hpp"
 #include "rehab/io/output.hpp"
 #include "rehab/runtime/safety.hpp"
 #include "rehab/sim/friction.hpp"
@@ -274,10 +275,10 @@ void plot_exo_friction(const ExoFrictionResult& r, const model::Device& dev,
   const auto& cfg = dev.config;
   const auto& f = r.friction;
   std::ostringstream s5, s6;
-  s5 << "set terminal pngcairo size 1100,450 font 'Sans,10'\nset output '" << png5 << "'\n"
+  s5 << "set terminal pngcairo size 1100,450 font 'Sans,10'\nset output " << io::gp(png5) << "\n"
      << "set multiplot layout 1,2 title 'Friction identification (Ugurlu Fig. 5)'\nset grid\n"
      << "set xlabel 'angular velocity [rad/s]'\nset ylabel 'frictional torque [N m]'\n";
-  s6 << "set terminal pngcairo size 1100,450 font 'Sans,10'\nset output '" << png6 << "'\n"
+  s6 << "set terminal pngcairo size 1100,450 font 'Sans,10'\nset output " << io::gp(png6) << "\n"
      << "set multiplot layout 1,2 title 'Friction remaining after compensation with eq. (9)-(12) "
         "(Ugurlu Fig. 6)'\nset grid\nset yrange [-0.6:0.6]\n"
      << "set xlabel 'angular velocity [rad/s]'\nset ylabel 'remaining torque [N m]'\n";
@@ -303,11 +304,14 @@ void plot_exo_friction(const ExoFrictionResult& r, const model::Device& dev,
     io::write_file_atomic(data, d.str());
     io::write_file_atomic(model, mo.str());
     s5 << "set title '" << cfg.joint_names[j] << " joint'\n"
-       << "plot '" << data << "' using 1:2 with points pt 7 ps 0.3 lc rgb '#6a3d9a' title 'data', '"
-       << model << "' using 1:2 with lines lw 2 lc rgb '#17becf' title 'identified eq. (9)-(10)', '"
-       << model << "' using 1:3 with lines lw 1 dt 2 lc rgb '#333333' title 'fit incl. Stribeck'\n";
+       << "plot " << io::gp(data)
+       << " using 1:2 with points pt 7 ps 0.3 lc rgb '#6a3d9a' title 'data', " << io::gp(model)
+       << " using 1:2 with lines lw 2 lc rgb '#17becf' title 'identified eq. (9)-(10)', "
+       << io::gp(model)
+       << " using 1:3 with lines lw 1 dt 2 lc rgb '#333333' title 'fit incl. Stribeck'\n";
     s6 << "set title '" << cfg.joint_names[j] << " joint'\n"
-       << "plot '" << data << "' using 1:3 with points pt 7 ps 0.3 lc rgb '#6a3d9a' notitle\n";
+       << "plot " << io::gp(data)
+       << " using 1:3 with points pt 7 ps 0.3 lc rgb '#6a3d9a' notitle\n";
   }
   s5 << "unset multiplot\n";
   s6 << "unset multiplot\n";
@@ -315,28 +319,80 @@ void plot_exo_friction(const ExoFrictionResult& r, const model::Device& dev,
   io::run_gnuplot(s6.str(), work + "/fig6.gp");
 }
 
-void run_exo_friction_command(const model::Device& dev, uint64_t seed, const std::string& out,
-                              bool json) {
-  const auto r = identify_exo_friction(dev, seed);
+namespace {
+constexpr const char* kExoFormat = "rehab-exo-friction/1";
+
+nlohmann::ordered_json vec_list(const VecJ& v) {
+  nlohmann::ordered_json a = nlohmann::ordered_json::array();
+  for (int i = 0; i < v.size(); ++i) a.push_back(v[i]);
+  return a;
+}
+}  // namespace
+
+nlohmann::ordered_json exo_calibration_json(const ExoFrictionResult& r, const model::Device& dev,
+                                            uint64_t seed) {
+  const auto& f = r.friction;
+  nlohmann::ordered_json fits = nlohmann::ordered_json::array();
+  for (const auto& fit : r.fits) fits.push_back({{"rms_residual_nm", fit.rms_residual}});
+  return {{"format", kExoFormat},
+          {"device", dev.config.name},
+          {"seed", seed},
+          {"joint_names", dev.config.joint_names},
+          {"friction",
+           {{"stiction_pos_nm", vec_list(f.stiction_pos)},
+            {"viscous_pos_nms_per_rad", vec_list(f.viscous_pos)},
+            {"stiction_neg_nm", vec_list(f.stiction_neg)},
+            {"viscous_neg_nms_per_rad", vec_list(f.viscous_neg)},
+            {"stribeck_excess_pos_nm", vec_list(f.stribeck_excess_pos)},
+            {"stribeck_excess_neg_nm", vec_list(f.stribeck_excess_neg)},
+            {"stribeck_velocity_pos_rad_s", vec_list(f.stribeck_velocity_pos)},
+            {"stribeck_velocity_neg_rad_s", vec_list(f.stribeck_velocity_neg)},
+            {"gravity_error", vec_list(f.gravity_error)}}},
+          {"fits", fits}};
+}
+
+identification::IdentifiedFriction read_exo_calibration(const std::string& path,
+                                                        const model::Device& dev) {
+  const io::JsonRecord r = io::JsonRecord::read(path);
+  if (r.text("format") != kExoFormat)
+    r.fail("format", std::string("expected '") + kExoFormat +
+                         "' (a record of `rehab identify friction` on this device)");
+  if (r.text("device") != dev.config.name)
+    r.fail("device", "the record is for '" + r.text("device") + "', not '" + dev.config.name + "'");
+  const int n = dev.config.dofs;
+  identification::IdentifiedFriction f;
+  f.stiction_pos = r.non_negative_vec("friction.stiction_pos_nm", n);
+  f.viscous_pos = r.non_negative_vec("friction.viscous_pos_nms_per_rad", n);
+  f.stiction_neg = r.non_negative_vec("friction.stiction_neg_nm", n);
+  f.viscous_neg = r.non_negative_vec("friction.viscous_neg_nms_per_rad", n);
+  f.stribeck_excess_pos = r.vec("friction.stribeck_excess_pos_nm", n);
+  f.stribeck_excess_neg = r.vec("friction.stribeck_excess_neg_nm", n);
+  f.stribeck_velocity_pos = r.non_negative_vec("friction.stribeck_velocity_pos_rad_s", n);
+  f.stribeck_velocity_neg = r.non_negative_vec("friction.stribeck_velocity_neg_rad_s", n);
+  f.gravity_error = r.vec("friction.gravity_error", n);
+  for (int j = 0; j < n; ++j)
+    if (!(std::abs(f.gravity_error[j]) < 1.0))
+      r.fail("friction.gravity_error", "entries must lie in (-1, 1)");
+  return f;
+}
+
+identification::IdentifiedFriction obtain_exo_friction(const model::Device& dev, uint64_t seed,
+                                                       const std::string& path) {
+  if (path.empty()) return identify_exo_friction(dev, seed).friction;
+  return read_exo_calibration(path, dev);
+}
+
+std::string exo_friction_samples_csv(const ExoFrictionResult& r, const model::Device& dev) {
+  std::ostringstream csv;
+  csv << "joint [-],v [rad/s],residual [N m],g_model [N m]\n";
+  for (int k = 0; k < dev.config.dofs; ++k)
+    for (const auto& s : r.samples[k])
+      csv << k << "," << s.v << "," << s.residual << "," << s.g_model << "\n";
+  return csv.str();
+}
+
+void print_exo_friction_table(const ExoFrictionResult& r, const model::Device& dev, uint64_t seed) {
   const auto j = exo_friction_json(r, dev);
-  if (!out.empty()) {
-    io::ensure_dir(out);
-    std::ostringstream csv;
-    csv << "joint [-],v [rad/s],residual [N m],g_model [N m]\n";
-    for (int k = 0; k < dev.config.dofs; ++k)
-      for (const auto& s : r.samples[k])
-        csv << k << "," << s.v << "," << s.residual << "," << s.g_model << "\n";
-    io::write_file_atomic(out + "/friction_samples.csv", csv.str());
-    plot_exo_friction(r, dev, out + "/ugurlu_fig5_friction.png", out + "/ugurlu_fig6_residual.png",
-                      out);
-    auto meta = io::run_metadata(dev, seed, "identify friction");
-    meta["result"] = j;
-    io::write_file_atomic(out + "/metadata.json", meta.dump(2) + "\n");
-  }
-  if (json) {
-    std::cout << j.dump(2) << std::endl;
-    return;
-  }
   // Paper eq. (9)-(10).
   const double paper[2][4] = {{0.368, 0.067, 0.236, 0.056}, {0.355, 0.078, 0.225, 0.068}};
   std::cout << "Ramp friction identification on " << dev.config.name
@@ -438,7 +494,7 @@ void plot_passive(const PassiveRun& pid, const PassiveRun& prop, const model::De
   io::write_file_atomic(data, d.str());
   const int n = cfg.dofs;
   std::ostringstream s;
-  s << "set terminal pngcairo size 1100,700 font 'Sans,10'\nset output '" << png << "'\n"
+  s << "set terminal pngcairo size 1100,700 font 'Sans,10'\nset output " << io::gp(png) << "\n"
     << "set multiplot layout " << n
     << ",1 title 'Patient-passive task: joint error (Ugurlu Fig. 12), "
        "sine 5 deg at 0.3 Hz'\nset grid\nset xlabel 't [s]'\nset ylabel 'error [deg]'\n"
@@ -447,7 +503,7 @@ void plot_passive(const PassiveRun& pid, const PassiveRun& prop, const model::De
     const double red =
         100.0 * (1.0 - prop.peak_to_peak_error_deg[j] / pid.peak_to_peak_error_deg[j]);
     s << "set title sprintf('" << cfg.joint_names[j] << ": peak-to-peak error %.0f %% lower', "
-      << red << ")\nplot '" << data << "' using 1:" << 2 + j
+      << red << ")\nplot " << io::gp(data) << " using 1:" << 2 + j
       << " with lines lw 1.5 lc rgb '#2ca02c' title 'PID', '' using 1:" << 2 + n + j
       << " with lines lw 1.5 dt 2 lc rgb '#6a3d9a' title 'proposed'\n";
   }
@@ -530,7 +586,7 @@ void plot_active(const ActiveRun& stiff, const ActiveRun& soft, const model::Dev
   const auto& cfg = dev.config;
   const int n = cfg.dofs;
   std::ostringstream s;
-  s << "set terminal pngcairo size 1100,800 font 'Sans,10'\nset output '" << png << "'\n"
+  s << "set terminal pngcairo size 1100,800 font 'Sans,10'\nset output " << io::gp(png) << "\n"
     << "set multiplot layout 2," << n
     << " title 'Patient-active task: DOB estimate vs true wearer torque (Ugurlu Fig. 11)'\n"
     << "set grid\nset xlabel 't [s]'\nset ylabel 'human torque [N m]'\n";
@@ -547,8 +603,8 @@ void plot_active(const ActiveRun& stiff, const ActiveRun& soft, const model::Dev
     io::write_file_atomic(data, d.str());
     for (int j = n - 1; j >= 0; --j)
       s << "set title sprintf('" << cfg.joint_names[j] << ", " << name
-        << " spring (error %.1f %%)', " << r->error_pct[j] << ")\nplot '" << data
-        << "' using 1:" << 2 + 2 * j
+        << " spring (error %.1f %%)', " << r->error_pct[j] << ")\nplot " << io::gp(data)
+        << " using 1:" << 2 + 2 * j
         << " with lines lw 1.5 lc rgb '#17becf' title 'DOB', '' using 1:" << 3 + 2 * j
         << " with lines lw 1.5 dt 2 lc rgb '#6a3d9a' title 'true (strap torque)'\n";
     ++idx;
@@ -711,7 +767,7 @@ void plot_assist(const std::vector<AssistRun>& runs, const std::string& png,
   const char* colors[3] = {"#2ca02c", "#1f77b4", "#6a3d9a"};
   const char* dashes[3] = {"1", "3", "2"};
   std::ostringstream s;
-  s << "set terminal pngcairo size 1100,700 font 'Sans,10'\nset output '" << png << "'\n"
+  s << "set terminal pngcairo size 1100,700 font 'Sans,10'\nset output " << io::gp(png) << "\n"
     << "set multiplot layout " << n << ",1 title sprintf('Power assistance, "
     << runs.front().load_kg
     << " kg dumbbell: normalized muscle torque (Ugurlu Fig. 13)')\nset grid\nset xlabel 't [s]'\n"
@@ -720,7 +776,7 @@ void plot_assist(const std::vector<AssistRun>& runs, const std::string& png,
   for (int j = n - 1; j >= 0; --j) {
     s << "set title '" << (j < 2 ? jn[j] : "joint") << "'\nplot ";
     for (size_t c = 0; c < runs.size(); ++c) {
-      s << (c ? ", " : "") << "'" << data << "' using 1:" << 2 + c * n + j
+      s << (c ? ", " : "") << "" << io::gp(data) << " using 1:" << 2 + c * n + j
         << " with lines lw 1.5 lc rgb '" << colors[c % 3] << "' dt " << dashes[c % 3]
         << " title sprintf('" << assist_mode_name(runs[c].mode) << " (RMS %.3f)', "
         << runs[c].effort_per_joint[j] << ")";

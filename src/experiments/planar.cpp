@@ -88,17 +88,17 @@ void plot_ellipses(const std::vector<EllipsePoint>& pts, const std::string& png,
            << " font ',9'\n";
   std::ostringstream s;
   s << "set terminal pngcairo size 1100,520 font 'Sans,10'\n"
-    << "set output '" << png << "'\n"
+    << "set output " << io::gp(png) << "\n"
     << "set multiplot layout 1,2\n"
     << "set size ratio -1\nset grid\nset xlabel 'x [m]'\nset ylabel 'y [m]'\n"
     << labels.str()
     << "set title sprintf('Inertia ellipses u^T {/Symbol L} u (||{/Symbol L}|| = %.3f kg, k = "
        "%.4f)', "
     << pts[0].e.inertia_norm << ", " << pts[0].e.inertia_condition << ")\n"
-    << "plot '" << din << "' with lines lw 2 lc rgb '#1f77b4' notitle\n"
+    << "plot " << io::gp(din) << " with lines lw 2 lc rgb '#1f77b4' notitle\n"
     << "set title sprintf('Acceleration ellipses (||E_v|| = %.4f s^2, k = %.4f)', "
     << pts[0].e.accel_norm << ", " << pts[0].e.accel_condition << ")\n"
-    << "plot '" << dacc << "' with lines lw 2 lc rgb '#d62728' notitle\n"
+    << "plot " << io::gp(dacc) << " with lines lw 2 lc rgb '#d62728' notitle\n"
     << "unset multiplot\n";
   io::run_gnuplot(s.str(), work_dir + "/ellipses.gp");
 }
@@ -152,12 +152,12 @@ void plot_clock(const ClockRun& run, const model::Device& dev, const std::string
   const double k1 = cfg.torque_constant[1] * cfg.transmission_ratio[1];
   std::ostringstream s;
   s << "set terminal pngcairo size 1200,900 font 'Sans,10'\n"
-    << "set output '" << png << "'\n"
+    << "set output " << io::gp(png) << "\n"
     << "set datafile separator ','\nset key autotitle columnhead\nset grid\n"
-    << "set multiplot layout 2,2 title '" << title << "'\n"
+    << "set multiplot layout 2,2 title " << io::gp(title) << "\n"
     << "set title 'Desired and actual path'\nset size ratio -1\nset xlabel 'x [m]'\n"
     << "set ylabel 'y [m]'\n"
-    << "plot '" << csv << "' using " << col("x_des_x") << ":" << col("x_des_y")
+    << "plot " << io::gp(csv) << " using " << col("x_des_x") << ":" << col("x_des_y")
     << " with lines lw 1 lc rgb '#888888' title 'desired', '' using " << col("x_x") << ":"
     << col("x_y") << " with lines lw 1.5 lc rgb '#1f77b4' title 'actual'\n"
     << "set size noratio\nset title 'Position error norm'\nset xlabel 't [s]'\n"
@@ -165,7 +165,7 @@ void plot_clock(const ClockRun& run, const model::Device& dev, const std::string
     << "plot '' using 1:" << col("error_norm") << " with lines lc rgb '#d62728' notitle\n"
     << "set title 'Measured motor currents'\nset ylabel 'I [A]'\n"
     << "plot '' using 1:" << col("i_meas_" + j0) << " with lines title '" << j0
-    << "', '' using 1:" << col("i_meas_" + j1) << " with lines title '" << j1 << "'\n"
+    << "', '' using 1:" << col("i_meas_" + j1) << " with lines title " << io::gp(j1) << "\n"
     << "set title 'Force from currents (K_t I / R)'\nset ylabel 'F [N]'\n"
     << "plot '' using 1:($" << col("i_meas_" + j0) << "*" << k0 << ") with lines title '" << j0
     << "', '' using 1:($" << col("i_meas_" + j1) << "*" << k1 << ") with lines title '" << j1

@@ -1,13 +1,16 @@
 #include "rehab/io/output.hpp"
 
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
 
 #include "rehab/core/error.hpp"
+#include "rehab/io/process.hpp"
 
 namespace fs = std::filesystem;
 
@@ -24,13 +27,22 @@ void write_file_atomic(const std::string& path, const std::string& content) {
   const std::string tmp = path + ".tmp";
   {
     std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw RunFailure("cannot write " + tmp);
+    if (!f) throw RunFailure("cannot write " + tmp + ": " + std::strerror(errno));
     f << content;
-    if (!f) throw RunFailure("cannot write " + tmp);
+    f.flush();
+    if (!f) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw RunFailure("cannot write " + tmp + " (disk full?)");
+    }
   }
   std::error_code ec;
   fs::rename(tmp, path, ec);
-  if (ec) throw RunFailure("cannot rename " + tmp + " to " + path + ": " + ec.message());
+  if (ec) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    throw RunFailure("cannot rename " + tmp + " to " + path + ": " + ec.message());
+  }
 }
 
 void write_csv(const core::TrialLog& log, const std::string& path) {
@@ -53,17 +65,27 @@ nlohmann::ordered_json run_metadata(const model::Device& dev, uint64_t seed,
           {"version", version()},      {"parameters", dev.params.json()}};
 }
 
+std::string gp(const std::string& text) {
+  std::string q = "'";
+  for (char c : text) {
+    if (c == '\'')
+      q += "''";
+    else if (c == '\n' || c == '\r')
+      q += ' ';  // a newline would end the command
+    else
+      q += c;
+  }
+  return q + "'";
+}
+
 void run_gnuplot(const std::string& script, const std::string& script_path) {
   write_file_atomic(script_path, script);
-  const std::string cmd = "gnuplot '" + script_path + "' 2>'" + script_path + ".log'";
-  const int rc = std::system(cmd.c_str());
-  if (rc != 0) {
-    std::ifstream f(script_path + ".log");
-    std::stringstream ss;
-    ss << f.rdbuf();
-    throw RunFailure("gnuplot failed on " + script_path + ": " + ss.str());
-  }
-  fs::remove(script_path + ".log");
+  // An argument vector, never a shell: the path may hold quotes, $, ; or anything else.
+  const ProcessResult r = run_process({"gnuplot", script_path}, {"", 120.0, true, true, ""});
+  if (!r.started) throw RunFailure("cannot run gnuplot: " + r.error);
+  if (r.timed_out) throw RunFailure("gnuplot did not finish within 120 s on " + script_path);
+  if (r.exit_code != 0)
+    throw RunFailure("gnuplot failed on " + script_path + ": " + r.err.substr(0, 2000));
 }
 
 }  // namespace rehab::io

@@ -1,11 +1,14 @@
 #include "rehab/model/device.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 
 #include "rehab/core/error.hpp"
+#include "rehab/core/schema.hpp"
+#include "rehab/model/device_schema.hpp"
 #include "rehab/model/mujoco_util.hpp"
 
 namespace fs = std::filesystem;
@@ -55,10 +58,12 @@ std::string builtin_devices_dir() {
 std::vector<std::string> builtin_device_names() {
   std::vector<std::string> names;
   const fs::path dir(builtin_devices_dir());
-  if (!fs::is_directory(dir)) return names;
-  for (const auto& entry : fs::directory_iterator(dir))
-    if (entry.is_directory() && fs::exists(entry.path() / "device.yaml"))
-      names.push_back(entry.path().filename().string());
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return names;
+  for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator();
+       it.increment(ec))
+    if (it->is_directory(ec) && fs::exists(it->path() / "device.yaml", ec))
+      names.push_back(it->path().filename().string());
   std::sort(names.begin(), names.end());
   return names;
 }
@@ -68,6 +73,10 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
   c.dir = dir;
   c.yaml_path = p.source();
   c.name = p.text("name");
+  if (c.name.empty() || c.name.size() > 64 ||
+      c.name.find_first_not_of(
+          "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_.-") != std::string::npos)
+    p.fail("name", "must be a plain name (letters, digits, '_', '.', '-'; at most 64)");
   c.model_path = (fs::path(dir) / p.text("kinematics.model")).string();
   c.ee_site = p.text("kinematics.ee_site");
   const std::string axes = p.text("kinematics.task_axes");
@@ -93,9 +102,30 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
     c.joint_types.push_back(type == mjJNT_SLIDE ? JointType::kPrismatic : JointType::kRevolute);
     const char* nm = mj_id2name(m.get(), mjOBJ_JOINT, j);
     c.joint_names.push_back(nm ? nm : "joint" + std::to_string(j));
+    // Joint names become CSV column names and plot labels: keep them plain.
+    const std::string& jn = c.joint_names.back();
+    if (jn.empty() || jn.size() > 40 ||
+        jn.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-") !=
+            std::string::npos)
+      throw ConfigError(c.model_path, "",
+                        "joint " + std::to_string(j) +
+                            " needs a plain name (letters, digits, _ and -, at most 40)");
     if (m->actuator_trntype[j] != mjTRN_JOINT || m->actuator_trnid[2 * j] != j)
       throw ConfigError(c.model_path, "",
                         "actuator " + std::to_string(j) + " must drive joint " + std::to_string(j));
+    // The transmission lives in device.yaml; a second one in the MJCF would scale every
+    // command silently (gear="2") or reverse it (gear="-1").
+    const mjtNum* gear = m->actuator_gear + 6 * j;
+    if (gear[0] != 1.0 || gear[1] != 0.0 || gear[2] != 0.0 || gear[3] != 0.0 || gear[4] != 0.0 ||
+        gear[5] != 0.0)
+      throw ConfigError(c.model_path, "",
+                        "actuator " + std::to_string(j) + " must have gear=\"1\" (got " +
+                            std::to_string(gear[0]) +
+                            "): the transmission is declared in device.yaml (actuation.*)");
+    if (m->actuator_gaintype[j] != mjGAIN_FIXED || m->actuator_gainprm[10 * j] != 1.0 ||
+        m->actuator_biastype[j] != mjBIAS_NONE || m->actuator_dyntype[j] != mjDYN_NONE)
+      throw ConfigError(c.model_path, "",
+                        "actuator " + std::to_string(j) + " must be a plain <motor>");
   }
   if (mj_name2id(m.get(), mjOBJ_SITE, c.ee_site.c_str()) < 0)
     p.fail("kinematics.ee_site", "no site named '" + c.ee_site + "' in " + c.model_path);
@@ -186,27 +216,120 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
   return c;
 }
 
-Device load_device(const std::string& name_or_path, const std::vector<std::string>& overrides) {
-  fs::path dir(name_or_path);
-  if (!fs::is_directory(dir)) {
+namespace {
+
+std::string plain_fs_reason(const std::error_code& ec) {
+  switch (ec.value()) {
+    case ENOENT:
+      return "does not exist";
+    case EACCES:
+      return "permission denied";
+    case ELOOP:
+      return "too many levels of symbolic links (a symlink loop?)";
+    case ENAMETOOLONG:
+      return "the path is too long";
+    case ENOTDIR:
+      return "a part of the path is not a folder";
+    default:
+      return ec.message();
+  }
+}
+
+std::string shorten(const std::string& s) {
+  return s.size() <= 200 ? s
+                         : s.substr(0, 120) + "... (" + std::to_string(s.size()) + " characters)";
+}
+
+fs::path resolve_device_dir(const std::string& name_or_path) {
+  if (name_or_path.empty()) throw ConfigError("--device", "", "the device name is empty");
+  if (name_or_path.size() > 4096)
+    throw ConfigError("--device", "", "'" + shorten(name_or_path) + "' is too long for a path");
+  std::error_code ec;
+  const fs::path dir(name_or_path);
+  const auto st = fs::status(dir, ec);
+  if (!ec && fs::is_directory(st)) return dir;
+  if (ec && ec.value() != ENOENT)
+    throw ConfigError("--device", "", "'" + shorten(name_or_path) + "': " + plain_fs_reason(ec));
+  if (!ec && fs::exists(st))
+    throw ConfigError("--device", "",
+                      "'" + shorten(name_or_path) +
+                          "' is a file; a device is a folder holding "
+                          "model.xml and device.yaml");
+  if (name_or_path.find('/') == std::string::npos) {
     const fs::path builtin = fs::path(builtin_devices_dir()) / name_or_path;
-    if (name_or_path.find('/') == std::string::npos && fs::is_directory(builtin)) {
-      dir = builtin;
-    } else {
-      std::string known;
-      for (const auto& nm : builtin_device_names()) known += (known.empty() ? "" : ", ") + nm;
-      throw ConfigError("", "--device",
-                        "'" + name_or_path + "' is neither a built-in device (" + known +
-                            ") nor a folder with model.xml and device.yaml");
+    if (fs::is_directory(builtin, ec)) return builtin;
+  }
+  std::string known;
+  for (const auto& nm : builtin_device_names()) known += (known.empty() ? "" : ", ") + nm;
+  throw ConfigError("--device", "",
+                    "'" + shorten(name_or_path) + "' is neither a built-in device (" + known +
+                        ") nor a folder with model.xml and device.yaml");
+}
+
+void apply_override(core::ParamTree& params, const Override& o) {
+  const auto eq = o.assignment.find('=');
+  const std::string label = o.option.empty() ? "--set" : o.option;
+  if (eq == std::string::npos || eq == 0)
+    throw ConfigError(label, shorten(o.assignment), "expected key=value");
+  const std::string key = o.assignment.substr(0, eq);
+  const std::string text = o.assignment.substr(eq + 1);
+  const std::string origin = o.option.empty() ? "--set " + key : o.option;
+  const auto& schema = device_schema();
+  if (!schema.find(key)) {
+    if (schema.is_table(key))
+      throw ConfigError(origin, key, "is a table of parameters; set one of its keys");
+    throw ConfigError(origin, shorten(key),
+                      "unknown parameter (see `rehab params` and docs/CONFIG.md)");
+  }
+  params.assign(key, core::parse_override_value(text, origin, key), origin);
+}
+
+}  // namespace
+
+Device load_device(const std::string& name_or_path, const std::vector<std::string>& overrides) {
+  std::vector<Override> all;
+  for (const auto& o : overrides) all.push_back({o, ""});
+  return load_device_with(name_or_path, all);
+}
+
+Device load_device_with(const std::string& name_or_path, const std::vector<Override>& overrides) {
+  Device dev;
+  std::vector<core::Problem> problems;
+  validate_device(name_or_path, overrides, dev, problems);
+  core::throw_if_any(problems);
+  return dev;
+}
+
+void validate_device(const std::string& name_or_path, const std::vector<Override>& overrides,
+                     Device& dev, std::vector<core::Problem>& problems) {
+  const fs::path dir = resolve_device_dir(name_or_path);
+  dev.params = core::ParamTree::from_yaml_file((dir / "device.yaml").string());
+  for (const auto& o : overrides) apply_override(dev.params, o);
+  const auto& schema = device_schema();
+  // Lengths per joint need the MJCF; check everything else even when the MJCF is broken.
+  core::SchemaDims dims;
+  const auto* model = dev.params.find("kinematics.model");
+  const auto* axes = dev.params.find("kinematics.task_axes");
+  if (axes && axes->is_string()) dims.task_axes = static_cast<int>(axes->get<std::string>().size());
+  if (model && model->is_string()) {
+    try {
+      const std::string path = (dir / model->get<std::string>()).string();
+      MjModelPtr m = load_mjcf(path);
+      dims.joints = m->njnt;
+    } catch (const ConfigError& e) {
+      problems.push_back({e.file(), e.key(), e.reason()});
     }
   }
-  const fs::path yaml = dir / "device.yaml";
-  if (!fs::exists(yaml)) throw ConfigError(yaml.string(), "", "file not found");
-  Device dev;
-  dev.params = core::ParamTree::from_yaml_file(yaml.string());
-  for (const auto& o : overrides) dev.params.set(o);
-  dev.config = parse_device_config(dev.params, dir.string());
-  return dev;
+  const size_t before = problems.size();
+  schema.validate(dev.params, dims, problems);
+  if (problems.size() > before || dims.joints == 0) return;
+  try {
+    dev.config = parse_device_config(dev.params, dir.string());
+  } catch (const ConfigError& e) {
+    problems.push_back({e.file(), e.key(), e.reason()});
+    return;
+  }
+  check_cross_key_rules(dev, problems);
 }
 
 }  // namespace rehab::model

@@ -23,7 +23,9 @@ class ConfigError : public std::runtime_error {
                             const std::string& reason) {
     std::string s;
     if (!file.empty()) s += file + ": ";
-    if (!key.empty()) s += "key '" + key + "': ";
+    // "--set KEY" already names the key.
+    const bool option_names_key = file.rfind("--", 0) == 0 && file.find(key) != std::string::npos;
+    if (!key.empty() && !option_names_key) s += "key '" + key + "': ";
     return s + reason;
   }
   std::string file_, key_, reason_;

@@ -96,10 +96,21 @@ nlohmann::ordered_json exo_friction_json(const ExoFrictionResult& r, const model
 void plot_exo_friction(const ExoFrictionResult& r, const model::Device& dev,
                        const std::string& png_fig5, const std::string& png_fig6,
                        const std::string& work_dir);
-/// `rehab identify friction` for torque-controlled exoskeletons: JSON or table on stdout, and
-/// under `out` (if not empty) the samples CSV, metadata.json and the Fig. 5/6 plots.
-void run_exo_friction_command(const model::Device& dev, uint64_t seed, const std::string& out,
-                              bool json);
+/// The identified friction as a calibration record (`calibration.json`, format
+/// "rehab-exo-friction/1"): what `rehab identify friction --device tti-exo --out D` writes and
+/// passive, active and assist read with --calibration.
+nlohmann::ordered_json exo_calibration_json(const ExoFrictionResult& r, const model::Device& dev,
+                                            uint64_t seed);
+/// Reads and validates a record for `dev`; ConfigError(path, key, reason) on any problem.
+identification::IdentifiedFriction read_exo_calibration(const std::string& path,
+                                                        const model::Device& dev);
+/// `path` empty: runs the ramp identification now (as at power-on), else reads the record.
+identification::IdentifiedFriction obtain_exo_friction(const model::Device& dev, uint64_t seed,
+                                                       const std::string& path);
+/// The friction samples as CSV (joint, v, residual, model gravity; units in the header).
+std::string exo_friction_samples_csv(const ExoFrictionResult& r, const model::Device& dev);
+/// The table printed by `rehab identify friction` on a torque-controlled exoskeleton.
+void print_exo_friction_table(const ExoFrictionResult& r, const model::Device& dev, uint64_t seed);
 
 // ---------------------------------------------------------------- patient-passive
 

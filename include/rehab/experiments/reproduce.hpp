@@ -29,7 +29,10 @@ void reproduce_zollo_calibration(ReproduceContext& ctx);
 void reproduce_ugurlu(ReproduceContext& ctx);
 
 /// Writes OUT/RESULTS.md and OUT/fig/*.png; returns the headline figures as JSON.
-nlohmann::ordered_json reproduce(const std::string& out_dir, uint64_t seed);
+/// `shown_out` is the folder name printed in RESULTS.md (the files go to `out_dir`, a staging
+/// folder); empty: `out_dir`.
+nlohmann::ordered_json reproduce(const std::string& out_dir, uint64_t seed,
+                                 const std::string& shown_out = "");
 
 /// Fixed-point number for tables.
 std::string fixed(double v, int precision = 4);

@@ -24,6 +24,10 @@ nlohmann::ordered_json run_metadata(const model::Device& dev, uint64_t seed,
 /// Version string of this build.
 std::string version();
 
+/// A gnuplot string literal of `text` (single quotes, ' doubled): gnuplot does no backquote
+/// command substitution inside single quotes, so any path is safe in a script.
+std::string gp(const std::string& text);
+
 /// Runs gnuplot on `script` (which must `set output` itself). Throws RunFailure on failure.
 void run_gnuplot(const std::string& script, const std::string& script_path);
 

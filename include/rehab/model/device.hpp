@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "rehab/core/params.hpp"
+#include "rehab/core/schema.hpp"
 #include "rehab/core/types.hpp"
 
 namespace rehab::model {
@@ -104,9 +105,25 @@ std::string builtin_devices_dir();
 /// Names of the built-in devices.
 std::vector<std::string> builtin_device_names();
 
+/// One `key=value` override; `option` names it in errors (empty: "--set KEY"; or e.g. "--kp"
+/// when a CLI option was turned into an override).
+struct Override {
+  std::string assignment;
+  std::string option;
+};
+
 /// Loads a device by built-in name or by path to a folder with model.xml and device.yaml,
-/// applies `key=value` overrides in order, and validates. Throws ConfigError.
+/// applies `key=value` overrides in order (each key must be in the device schema), and validates
+/// every key (model/device_schema.hpp) and the cross-key rules. Throws ConfigError (listing every
+/// problem found).
 Device load_device(const std::string& name_or_path, const std::vector<std::string>& overrides = {});
+Device load_device_with(const std::string& name_or_path, const std::vector<Override>& overrides);
+
+/// The same checks, collecting every problem instead of throwing (for `rehab check`). Errors
+/// that stop the reading itself (no folder, unreadable or malformed YAML, a bad override) still
+/// throw ConfigError. `dev.config` is filled only when there is no problem.
+void validate_device(const std::string& name_or_path, const std::vector<Override>& overrides,
+                     Device& dev, std::vector<core::Problem>& problems);
 
 /// Builds the typed config from a parameter tree (validation included).
 DeviceConfig parse_device_config(const core::ParamTree& params, const std::string& dir);

@@ -21,7 +21,13 @@ struct MjDataDeleter {
 using MjModelPtr = std::unique_ptr<mjModel, MjModelDeleter>;
 using MjDataPtr = std::unique_ptr<mjData, MjDataDeleter>;
 
-/// Loads an MJCF file. Throws ConfigError with MuJoCo's message.
+/// Routes MuJoCo's warnings to stderr and its fatal errors to a RunFailure exception, so that
+/// nothing is printed on stdout and no MUJOCO_LOG.TXT is written. Called by load_mjcf; idempotent.
+void install_mujoco_handlers();
+
+/// Loads an MJCF file (at most kMaxModelBytes). Refuses, with ConfigError naming the file (and
+/// line): an unreadable file, a non-finite number in any attribute or in the compiled model,
+/// MuJoCo's load errors and warnings.
 MjModelPtr load_mjcf(const std::string& path);
 
 /// Loads the device's MJCF, scales every body mass and inertia and the MJCF armature by

@@ -1,0 +1,39 @@
+// Strict reading of a JSON record file (calibration records): the file is size-checked and read
+// with plain-worded errors, parsed, and every value is fetched by dotted key with its type,
+// finiteness, length and range checked. Every failure is a ConfigError naming the file and key.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "rehab/core/types.hpp"
+
+namespace rehab::io {
+
+inline constexpr size_t kMaxRecordBytes = 16 << 20;
+
+class JsonRecord {
+ public:
+  /// Reads and parses `path`; the top level must be an object.
+  static JsonRecord read(const std::string& path);
+  JsonRecord(nlohmann::json root, std::string file)
+      : root_(std::move(root)), file_(std::move(file)) {}
+
+  bool has(const std::string& key) const;
+  const nlohmann::json& at(const std::string& key) const;
+  double number(const std::string& key) const;
+  double positive(const std::string& key) const;
+  /// A whole number in [lo, hi].
+  long count(const std::string& key, long lo, long hi) const;
+  std::string text(const std::string& key) const;
+  VecJ vec(const std::string& key, int n) const;
+  VecJ non_negative_vec(const std::string& key, int n) const;
+  const std::string& file() const { return file_; }
+  [[noreturn]] void fail(const std::string& key, const std::string& reason) const;
+
+ private:
+  nlohmann::json root_;
+  std::string file_;
+};
+
+}  // namespace rehab::io

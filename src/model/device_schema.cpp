@@ -1,0 +1,525 @@
+#include "rehab/model/device_schema.hpp"
+
+#include <cmath>
+
+#include "rehab/core/error.hpp"
+#include "rehab/model/device.hpp"
+
+namespace rehab::model {
+namespace {
+
+using core::KeySpec;
+using core::LengthRule;
+using core::Range;
+using core::ValueKind;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+KeySpec number(std::string key, std::string feature, Range r, std::string unit, std::string doc) {
+  KeySpec k;
+  k.key = std::move(key);
+  k.feature = std::move(feature);
+  k.kind = ValueKind::kNumber;
+  k.range = r;
+  k.unit = std::move(unit);
+  k.doc = std::move(doc);
+  return k;
+}
+KeySpec whole(std::string key, std::string feature, Range r, std::string doc) {
+  KeySpec k = number(std::move(key), std::move(feature), r, "-", std::move(doc));
+  k.kind = ValueKind::kInteger;
+  return k;
+}
+KeySpec list(std::string key, std::string feature, LengthRule len, Range r, std::string unit,
+             std::string doc) {
+  KeySpec k = number(std::move(key), std::move(feature), r, std::move(unit), std::move(doc));
+  k.kind = ValueKind::kNumberList;
+  k.length = len;
+  return k;
+}
+KeySpec joints(std::string key, std::string feature, Range r, std::string unit, std::string doc) {
+  return list(std::move(key), std::move(feature), LengthRule::kPerJoint, r, std::move(unit),
+              std::move(doc));
+}
+KeySpec axes(std::string key, std::string feature, Range r, std::string unit, std::string doc) {
+  return list(std::move(key), std::move(feature), LengthRule::kPerTaskAxis, r, std::move(unit),
+              std::move(doc));
+}
+KeySpec bounded(std::string key, std::string feature, int lo, int hi, Range r, std::string unit,
+                std::string doc) {
+  KeySpec k = list(std::move(key), std::move(feature), LengthRule::kBounded, r, std::move(unit),
+                   std::move(doc));
+  k.min_len = lo;
+  k.max_len = hi;
+  return k;
+}
+KeySpec text(std::string key, std::string feature, std::string doc) {
+  KeySpec k = number(std::move(key), std::move(feature), Range::any(), "", std::move(doc));
+  k.kind = ValueKind::kText;
+  return k;
+}
+KeySpec choice(std::string key, std::string feature, std::vector<std::string> choices,
+               std::string doc) {
+  KeySpec k = text(std::move(key), std::move(feature), std::move(doc));
+  k.kind = ValueKind::kChoice;
+  k.choices = std::move(choices);
+  return k;
+}
+KeySpec flag(std::string key, std::string feature, std::string doc) {
+  KeySpec k = text(std::move(key), std::move(feature), std::move(doc));
+  k.kind = ValueKind::kBoolean;
+  return k;
+}
+KeySpec optional(KeySpec k) {
+  k.required = false;
+  return k;
+}
+
+const Range kPos = Range::positive(kInf);
+const Range kNonNeg = Range::non_negative(kInf);
+const Range kUnit = Range::open(0.0, 1.0);
+const Range kAsym = Range::open(-1.0, 1.0);
+const Range kFreq = Range::positive(1e5);        // [Hz]
+const Range kDuration = Range::positive(600.0);  // [s] one phase of an exercise
+const Range kPause = Range::non_negative(600.0);
+const Range kAngleDeg = Range::closed(-360.0, 360.0);
+const Range kAngleRad = Range::closed(-2.0 * 3.141592653589793, 2.0 * 3.141592653589793);
+const Range kPosition = Range::closed(-10.0, 10.0);  // [m] or [rad]
+
+std::vector<KeySpec> build_keys() {
+  const std::string D = "device";
+  std::vector<KeySpec> k = {
+      text("name", D, "device name, as used by --device"),
+      text("description", D, "one line shown by `rehab devices`"),
+      text("kinematics.model", D, "MJCF file, relative to the device folder"),
+      text("kinematics.ee_site", D, "MJCF site at the handle (end effector)"),
+      text("kinematics.task_axes", D, "world axes of the task plane: two or three of x, y, z"),
+      choice("actuation.command", D, {"current", "torque"},
+             "what the controller commands: motor current [A] or joint torque (drive with an "
+             "inner torque loop)"),
+      joints("actuation.torque_constant_nm_per_a", D, Range::positive(100.0), "N m/A",
+             "motor torque constant Kt (datasheet)"),
+      choice("actuation.transmission", D, {"pulley", "gear"},
+             "pulley (prismatic joint, force = torque / R) or gear (torque x N)"),
+      optional(joints("actuation.pulley_radius_m", D, Range::positive(1.0), "m",
+                      "pulley radius R (needed with transmission: pulley)")),
+      optional(joints("actuation.gear_ratio", D, Range::closed(1.0, 10000.0), "-",
+                      "gear reduction N (needed with transmission: gear)")),
+      joints("actuation.rotor_inertia_kgm2", D, Range::non_negative(1.0), "kg m^2",
+             "motor-side inertia (rotor + pulleys); reflected to the joint as I N^2 or I/R^2"),
+      joints("actuation.rated_torque_nm", D, Range::positive(1000.0), "N m",
+             "continuous motor torque"),
+      joints("actuation.peak_torque_nm", D, Range::positive(1000.0), "N m",
+             "peak motor torque; the drive saturates here"),
+      joints("actuation.current_loop_bandwidth_hz", D, kFreq, "Hz",
+             "first-order bandwidth of the drive's current (or torque) loop"),
+      {},  // encoder counts: whole numbers, filled below
+      choice("sensing.encoder_location", D, {"motor", "joint"},
+             "encoder on the motor shaft (counts divided by the transmission) or on the joint"),
+      joints("sensing.current_noise_std_a", D, Range::non_negative(10.0), "A",
+             "current measurement noise, 1 sigma"),
+      joints("sensing.current_resolution_a", D, Range::non_negative(10.0), "A",
+             "current measurement quantization step (0 = none)"),
+      number("sensing.control_period_s", D, Range::closed(1e-4, 0.05), "s",
+             "controller period (a whole multiple of the physics step)"),
+      number("sensing.physics_timestep_s", D, Range::closed(1e-5, 1e-3), "s",
+             "simulation step (at most 1 ms, at least 10 us)"),
+      number("plant.mass_scale", D, Range::closed(0.1, 10.0), "-",
+             "the simulated robot's masses = MJCF masses x this (truth; no controller reads it)"),
+      joints("plant.friction.coulomb", D, Range::non_negative(1000.0), "N or N m",
+             "LuGre Coulomb level, mean of both directions (truth)"),
+      joints("plant.friction.viscous", D, Range::non_negative(1000.0), "N s/m or N m s/rad",
+             "viscous friction, mean of both directions (truth)"),
+      joints("plant.friction.direction_asymmetry", D, kAsym, "-",
+             "Coulomb level x (1 + a) moving positive, x (1 - a) negative (truth)"),
+      joints("plant.friction.viscous_direction_asymmetry", D, kAsym, "-",
+             "viscous level x (1 + a) moving positive, x (1 - a) negative (truth)"),
+      joints("plant.friction.stribeck_ratio", D, Range::closed(1.0, 10.0), "-",
+             "breakaway / Coulomb level (1 = no Stribeck dip)"),
+      joints("plant.friction.stribeck_velocity", D, Range::positive(10.0), "m/s or rad/s",
+             "Stribeck velocity"),
+      joints("plant.friction.bristle_stiffness", D, Range::positive(1e9), "N/m or N m/rad",
+             "LuGre sigma0"),
+      joints("plant.friction.bristle_damping", D, Range::non_negative(1e7), "N s/m or N m s/rad",
+             "LuGre sigma1"),
+      number("model.mass_scale", D, Range::closed(0.1, 10.0), "-",
+             "the controller's model masses = MJCF masses x this"),
+      joints("model.friction.coulomb", D, Range::non_negative(1000.0), "N or N m",
+             "nominal friction the controller is given when no calibration is used"),
+      joints("model.friction.viscous", D, Range::non_negative(1000.0), "N s/m or N m s/rad",
+             "nominal viscous friction for the controller"),
+      number("safety.max_force_n", D, Range::positive(1e5), "N",
+             "supervisor trip level of commanded force (prismatic joints)"),
+      number("safety.max_torque_nm", D, Range::positive(1e5), "N m",
+             "supervisor trip level of commanded torque (revolute joints)"),
+      joints("safety.max_joint_velocity", D, Range::positive(100.0), "m/s or rad/s",
+             "supervisor trip level of joint speed"),
+      joints("safety.joint_position_min", D, kPosition, "m or rad", "workspace lower bound"),
+      joints("safety.joint_position_max", D, kPosition, "m or rad", "workspace upper bound"),
+
+      number("controller.velocity_filter_hz", "velocity_estimate", kFreq, "Hz",
+             "low-pass of the encoder velocity (below Nyquist of the control rate)"),
+
+      axes("controller.kp", "impedance", Range::non_negative(1e5), "N/m",
+           "task stiffness K_P (Zollo eq. 20)"),
+      axes("controller.kd", "impedance", Range::non_negative(1e4), "N s/m",
+           "task damping K_D (Zollo eq. 20)"),
+      number("controller.desired_mass_kg", "impedance", Range::non_negative(1000.0), "kg",
+             "M_d of Zollo eq. (20); 0 = the model's own apparent mass"),
+      flag("controller.friction_compensation", "impedance", "compensate friction (Zollo eq. 18)"),
+      number("controller.friction_sign_band_mps", "impedance", Range::positive(1.0), "m/s",
+             "ramp of sign() on the reference velocity"),
+      number("controller.friction_velocity_deadband_mps", "impedance", Range::positive(1.0), "m/s",
+             "no Coulomb push from the velocity estimate below this speed"),
+
+      axes("exercise.clock.centre_m", "clock", kPosition, "m", "P1, the clock's centre"),
+      number("exercise.clock.radius_m", "clock", Range::positive(1.0), "m",
+             "distance P1 to P2..P9"),
+      number("exercise.clock.move_time_s", "clock", Range::positive(60.0), "s",
+             "duration of one point-to-point move"),
+      number("exercise.clock.hold_time_s", "clock", Range::non_negative(60.0), "s",
+             "pause at each target"),
+
+      axes("subject.stiffness_n_per_m", "endpoint_subject", Range::non_negative(1e5), "N/m",
+           "hand endpoint stiffness of the simulated person"),
+      axes("subject.damping_ns_per_m", "endpoint_subject", Range::non_negative(1e4), "N s/m",
+           "hand endpoint damping"),
+      number("subject.hand_mass_kg", "endpoint_subject", Range::non_negative(50.0), "kg",
+             "mass added at the handle"),
+  };
+  KeySpec counts = list("sensing.encoder_counts_per_rev", D, LengthRule::kPerJoint,
+                        Range::closed(4.0, 1e9), "counts/rev", "encoder counts per revolution");
+  counts.kind = ValueKind::kIntegerList;
+  for (auto& s : k)
+    if (s.key.empty()) s = counts;
+
+  const std::string C = "zollo_calibration";
+  const std::string st = "calibration.static_friction.", vi = "calibration.viscous_friction.",
+                    fc = "calibration.force_current.", fs = "calibration.force_sensor.";
+  std::vector<KeySpec> cal = {
+      whole(st + "trials", C, Range::closed(2, 200), "trials per axis and direction (eq. 9-11)"),
+      number(st + "confidence", C, kUnit, "-", "confidence level of the Student-t interval"),
+      number(st + "workspace_fraction", C, kUnit, "-", "trial points in this central fraction"),
+      number(st + "coarse_rate_a_per_s", C, Range::positive(100.0), "A/s", "first current ramp"),
+      number(st + "fine_start_fraction", C, Range::closed(0.0, 0.99), "-",
+             "second ramp starts at this fraction of the first result"),
+      number(st + "fine_rate_a_per_s", C, Range::positive(100.0), "A/s", "second current ramp"),
+      number(st + "motion_speed_mps", C, Range::positive(1.0), "m/s",
+             "speed that counts as motion"),
+      whole(vi + "trials", C, Range::closed(4, 500), "constant-velocity trials (eq. 12-16)"),
+      number(vi + "window_s", C, Range::positive(30.0), "s", "length of each trial's window"),
+      number(vi + "speed_min_mps", C, Range::positive(5.0), "m/s", "slowest trial speed"),
+      number(vi + "speed_max_mps", C, Range::positive(5.0), "m/s", "fastest trial speed"),
+      number(vi + "ramp_s", C, Range::positive(10.0), "s", "acceleration to the trial speed"),
+      number(vi + "settle_s", C, Range::non_negative(10.0), "s", "wait before the window"),
+      whole(fc + "moves", C, Range::closed(8, 5000), "point-to-point moves (eq. 22-23)"),
+      bounded(fc + "masses_kg", C, 2, 10, Range::non_negative(50.0), "kg",
+              "hanging masses; the first is 0 (free motion)"),
+      whole(fc + "directions", C, Range::closed(4, 64), "radial move directions"),
+      number(fc + "move_distance_m", C, Range::positive(1.0), "m", "length of each move"),
+      number(fc + "move_time_s", C, Range::positive(10.0), "s", "duration of each move"),
+      number(fc + "pause_s", C, Range::non_negative(10.0), "s", "rest between moves"),
+      number(fc + "settle_s", C, Range::non_negative(10.0), "s", "settling before the first move"),
+      number(fc + "current_filter_hz", C, kFreq, "Hz", "low-pass of the estimator's current"),
+      number(fc + "motion_band_mps", C, Range::positive(1.0), "m/s", "speed that counts as motion"),
+      number("calibration.tracking.bandwidth_hz", C, Range::positive(100.0), "Hz",
+             "joint PD bandwidth of the calibration moves"),
+      number("calibration.tracking.damping_ratio", C, Range::positive(10.0), "-",
+             "joint PD damping ratio"),
+      number(fs + "resolution_n", C, Range::non_negative(10.0), "N", "F/T sensor resolution"),
+      number(fs + "full_scale_n", C, Range::positive(1e4), "N", "F/T sensor full scale"),
+      number(fs + "noise_std_n", C, Range::non_negative(10.0), "N", "F/T sensor noise, 1 sigma"),
+      number(fs + "filter_hz", C, kFreq, "Hz", "F/T sensor low-pass"),
+      number(fs + "mass_kg", C, Range::non_negative(10.0), "kg", "F/T sensor mass on the handle"),
+  };
+  k.insert(k.end(), cal.begin(), cal.end());
+
+  const std::string J = "joint_control";
+  std::vector<KeySpec> jc = {
+      number("controller.accel_filter_hz", J, kFreq, "Hz",
+             "approximate differentiation for acceleration (Ugurlu sec. III-B)"),
+      number("controller.dob_cutoff_hz", J, kFreq, "Hz", "DOB filter f as a torque estimator"),
+      number("controller.dob_noise_filter_hz", J, Range::non_negative(1e5), "Hz",
+             "second pole of the torque estimator (0 = plain first-order DOB)"),
+      number("controller.friction_deadband_rad_s", J, Range::non_negative(10.0), "rad/s",
+             "no friction compensation below this speed"),
+      number("controller.pid.dob_cutoff_hz", J, kFreq, "Hz", "DOB filter when fed back"),
+      joints("controller.pid.kp", J, Range::non_negative(1e6), "N m/rad", "PID proportional"),
+      joints("controller.pid.ki", J, Range::non_negative(1e7), "N m/(rad s)", "PID integral"),
+      joints("controller.pid.kd", J, Range::non_negative(1e5), "N m s/rad", "PID derivative"),
+      joints("controller.spring.stiff_k", J, Range::non_negative(1e4), "N m/rad",
+             "virtual spring, stiff setting (Ugurlu eq. 13)"),
+      joints("controller.spring.soft_k", J, Range::non_negative(1e4), "N m/rad",
+             "virtual spring, soft setting"),
+      joints("controller.spring.b", J, Range::non_negative(1e3), "N m s/rad", "virtual damper"),
+  };
+  k.insert(k.end(), jc.begin(), jc.end());
+
+  const std::string I = "ramp_identification", id = "identification.";
+  std::vector<KeySpec> ri = {
+      bounded(id + "speeds_rad_s", I, 1, 32, Range::positive(20.0), "rad/s",
+              "sweep speeds (Ugurlu sec. III-D)"),
+      number(id + "min_travel_rad", I, Range::positive(6.3), "rad", "least travel of a sweep"),
+      number(id + "sweep_time_s", I, Range::positive(60.0), "s", "longest time at speed"),
+      number(id + "max_travel_rad", I, Range::positive(6.3), "rad", "largest travel of a sweep"),
+      number(id + "accel_rad_s2", I, Range::positive(1e4), "rad/s^2", "speed changes"),
+      number(id + "settle_s", I, Range::non_negative(10.0), "s", "samples start after this"),
+      joints(id + "sweep_centre_rad", I, kAngleRad, "rad", "centre of each joint's sweeps"),
+      joints(id + "held_at_rad", I, kAngleRad, "rad", "where each joint is held"),
+      joints(id + "kp", I, Range::non_negative(1e6), "N m/rad", "ramp controller proportional"),
+      joints(id + "ki", I, Range::non_negative(1e7), "N m/(rad s)", "ramp controller integral"),
+      joints(id + "kd", I, Range::non_negative(1e5), "N m s/rad", "ramp controller derivative"),
+  };
+  k.insert(k.end(), ri.begin(), ri.end());
+
+  const std::string pa = "exercise.passive.", ac = "exercise.active.", as = "exercise.assist.",
+                    we = "exercise.weigh.";
+  std::vector<KeySpec> ex = {
+      number(pa + "amplitude_deg", "passive", Range::positive(90.0), "deg", "sine amplitude"),
+      number(pa + "frequency_hz", "passive", Range::positive(10.0), "Hz", "sine frequency"),
+      joints(pa + "centre_deg", "passive", kAngleDeg, "deg", "sine centre per joint"),
+      number(pa + "duration_s", "passive", kDuration, "s", "length of the task"),
+      joints(ac + "rest_deg", "active", kAngleDeg, "deg", "virtual spring rest"),
+      joints(ac + "amplitude_deg", "active", Range::non_negative(180.0), "deg",
+             "intended motion amplitude"),
+      number(ac + "period_s", "active", Range::positive(60.0), "s", "metronome period"),
+      whole(ac + "cycles", "active", Range::closed(1, 100), "up-down cycles"),
+      joints(as + "low_deg", "assist", kAngleDeg, "deg", "lift start posture"),
+      joints(as + "high_deg", "assist", kAngleDeg, "deg", "lift end posture"),
+      number(as + "move_time_s", "assist", Range::positive(60.0), "s", "duration of a lift"),
+      number(as + "hold_time_s", "assist", Range::non_negative(60.0), "s", "hold at each end"),
+      whole(as + "cycles", "assist", Range::closed(1, 100), "lift cycles"),
+      number(as + "load_kg", "assist", Range::non_negative(50.0), "kg", "dumbbell mass"),
+      joints(we + "hold_deg", "assist", kAngleDeg, "deg", "posture while weighing"),
+      number(we + "dither_deg", "assist", Range::non_negative(10.0), "deg", "dither amplitude"),
+      number(we + "dither_hz", "assist", Range::positive(10.0), "Hz", "dither frequency"),
+      number(we + "settle_s", "assist", kPause, "s", "settling before averaging"),
+      number(we + "average_s", "assist", kDuration, "s", "averaging time"),
+  };
+  k.insert(k.end(), ex.begin(), ex.end());
+
+  const std::string W = "wearer", su = "subject.";
+  std::vector<KeySpec> we_keys = {
+      number(su + "body_mass_kg", W, Range::closed(30.0, 200.0), "kg",
+             "stated body mass (an adult's)"),
+  };
+  for (const std::string seg : {"upper_arm", "forearm_hand"}) {
+    we_keys.push_back(number(su + seg + ".mass_fraction", W, Range::open(0.0, 0.2), "-",
+                             "segment mass / body mass (Winter)"));
+    we_keys.push_back(number(su + seg + ".com_fraction", W, kUnit, "-",
+                             "CoM / segment length from the proximal joint"));
+    we_keys.push_back(number(su + seg + ".gyration_fraction", W, Range::positive(1.0), "-",
+                             "radius of gyration / segment length"));
+  }
+  std::vector<KeySpec> we_rest = {
+      number(su + "variation.segment_mass", W, Range::non_negative(0.5), "-",
+             "1-sigma relative spread by seed"),
+      number(su + "variation.segment_com", W, Range::non_negative(0.5), "-", "1-sigma spread"),
+      number(su + "variation.impedance", W, Range::non_negative(1.0), "-", "1-sigma spread"),
+      number(su + "variation.strength", W, Range::non_negative(1.0), "-", "1-sigma spread"),
+      joints(su + "passive_stiffness_nm_per_rad", W, Range::non_negative(1e3), "N m/rad",
+             "relaxed arm joint stiffness"),
+      joints(su + "passive_damping_nms_per_rad", W, Range::non_negative(100.0), "N m s/rad",
+             "relaxed arm joint damping"),
+      joints(su + "rest_deg", W, kAngleDeg, "deg", "relaxed posture"),
+      joints(su + "active_stiffness_nm_per_rad", W, Range::positive(1e4), "N m/rad",
+             "voluntary tracking stiffness"),
+      joints(su + "active_damping_nms_per_rad", W, Range::positive(1e3), "N m s/rad",
+             "voluntary tracking damping"),
+      joints(su + "feedforward_gain_nm_per_rad_s", W, Range::non_negative(1e4), "N m/(rad s)",
+             "learned feedforward (integral of the error)"),
+      joints(su + "max_voluntary_torque_nm", W, Range::positive(1000.0), "N m",
+             "maximum voluntary torque (effort normalization)"),
+  };
+  we_keys.insert(we_keys.end(), we_rest.begin(), we_rest.end());
+  k.insert(k.end(), we_keys.begin(), we_keys.end());
+  return k;
+}
+
+std::vector<std::string> feature_docs() {
+  return {
+      "device: Keys every device file has: kinematics, actuation (datasheet), sensing, the "
+      "simulated plant's truth (`plant.*`, read only by the simulator), the controller's own "
+      "model (`model.*`) and the safety supervisor's limits.",
+      "velocity_estimate: The encoder velocity filter every controller uses.",
+      "impedance: Task-space impedance control of an end-effector robot (Zollo 2011 eq. 18-20): "
+      "`clock`, `backdrive`, `constrained`.",
+      "clock: The clock exercise (Zollo 2011 sec. 6.2): `clock`, `ellipses` (its points).",
+      "endpoint_subject: A simulated person holding the handle of an end-effector robot.",
+      "zollo_calibration: The power-on calibration of Zollo 2011 sec. 4 and 6.1: `identify`.",
+      "joint_control: Joint-space PID, DOB and virtual spring of an exoskeleton (Ugurlu 2015).",
+      "ramp_identification: Ramp friction identification of Ugurlu 2015 sec. III-D.",
+      "passive: Patient-passive sine task (Ugurlu 2015 sec. IV-C).",
+      "active: Patient-active task against a virtual spring (Ugurlu 2015 sec. IV-B1).",
+      "assist: Power assistance with a dumbbell, and the load weighing (Ugurlu 2015 sec. IV-B3).",
+      "wearer: A simulated person wearing an exoskeleton arm (Winter's segments).",
+  };
+}
+
+void add(std::vector<core::Problem>& problems, const core::ParamTree& p, const std::string& key,
+         const std::string& reason) {
+  problems.push_back({p.origin(key), key, reason});
+}
+
+bool has_all(const core::ParamTree& p, std::initializer_list<const char*> keys) {
+  for (const char* k : keys)
+    if (!p.has(k)) return false;
+  return true;
+}
+
+}  // namespace
+
+const core::Schema& device_schema() {
+  static const core::Schema schema(build_keys(), feature_docs());
+  return schema;
+}
+
+void check_cross_key_rules(const Device& dev, std::vector<core::Problem>& problems) {
+  const auto& p = dev.params;
+  const auto& c = dev.config;
+  const int n = c.dofs;
+  const double T = c.control_period_s;
+  const double nyquist = 0.5 / T;
+
+  const double steps = T / c.physics_timestep_s;
+  if (std::abs(steps - std::round(steps)) > 1e-9 * steps || steps < 1.0 - 1e-9)
+    add(problems, p, "sensing.control_period_s",
+        "must be a whole multiple of sensing.physics_timestep_s (" +
+            std::to_string(c.physics_timestep_s) + " s)");
+  else if (std::round(steps) > kMaxPhysicsStepsPerTick)
+    add(problems, p, "sensing.physics_timestep_s",
+        "gives " + std::to_string(static_cast<long>(std::round(steps))) +
+            " physics steps per control tick; at most " + std::to_string(kMaxPhysicsStepsPerTick) +
+            " are allowed");
+
+  // Limits within the hardware: a supervisor limit above what the drive can produce never trips.
+  const VecJ peak = c.peak_joint_effort();
+  for (int j = 0; j < n; ++j) {
+    if (!(c.rated_torque[j] <= c.peak_torque[j]))
+      add(problems, p, "actuation.rated_torque_nm",
+          "joint " + std::to_string(j) + ": rated torque above the peak torque");
+    const bool prismatic = c.joint_types[j] == JointType::kPrismatic;
+    const double limit = prismatic ? c.safety.max_force_n : c.safety.max_torque_nm;
+    if (!(limit <= peak[j] * (1.0 + 1e-9)))
+      add(problems, p, prismatic ? "safety.max_force_n" : "safety.max_torque_nm",
+          "above joint " + std::to_string(j) + "'s peak effort " + std::to_string(peak[j]) +
+              " (peak torque x transmission): the supervisor would never trip");
+  }
+
+  if (p.has("controller.velocity_filter_hz") &&
+      !(p.number("controller.velocity_filter_hz") < nyquist))
+    add(problems, p, "controller.velocity_filter_hz",
+        "must be below the control rate's Nyquist frequency " + std::to_string(nyquist) + " Hz");
+  for (const char* key : {"controller.accel_filter_hz", "controller.dob_cutoff_hz",
+                          "controller.dob_noise_filter_hz", "controller.pid.dob_cutoff_hz"})
+    if (p.has(key) && !(p.number(key) < nyquist))
+      add(problems, p, key,
+          "must be below the control rate's Nyquist frequency " + std::to_string(nyquist) + " Hz");
+
+  if (has_all(p, {"calibration.viscous_friction.speed_min_mps",
+                  "calibration.viscous_friction.speed_max_mps"}) &&
+      !(p.number("calibration.viscous_friction.speed_max_mps") >
+        p.number("calibration.viscous_friction.speed_min_mps")))
+    add(problems, p, "calibration.viscous_friction.speed_max_mps",
+        "must exceed calibration.viscous_friction.speed_min_mps");
+  if (p.has("calibration.force_current.masses_kg") &&
+      p.numbers("calibration.force_current.masses_kg")[0] != 0.0)
+    add(problems, p, "calibration.force_current.masses_kg",
+        "the first entry must be 0 (free motion)");
+  if (has_all(p, {"identification.min_travel_rad", "identification.max_travel_rad"}) &&
+      !(p.number("identification.max_travel_rad") >= p.number("identification.min_travel_rad")))
+    add(problems, p, "identification.max_travel_rad",
+        "must be at least identification.min_travel_rad");
+
+  // Episode sizes: simulated time and ticks of the longest episode each block describes.
+  auto episode = [&](const std::string& key, double seconds) {
+    const double ticks = seconds / T;
+    if (!(seconds <= kMaxEpisodeSeconds && ticks <= static_cast<double>(kMaxEpisodeTicks) &&
+          ticks * std::round(steps) <= static_cast<double>(kMaxPhysicsStepsPerEpisode)))
+      add(problems, p, key,
+          "makes an episode of " + std::to_string(seconds) + " s (" +
+              std::to_string(static_cast<long long>(ticks)) + " ticks); the limits are " +
+              std::to_string(static_cast<long>(kMaxEpisodeSeconds)) + " s, " +
+              std::to_string(kMaxEpisodeTicks) + " ticks and " +
+              std::to_string(kMaxPhysicsStepsPerEpisode) + " physics steps");
+  };
+  if (has_all(p, {"exercise.clock.move_time_s", "exercise.clock.hold_time_s"}))
+    episode("exercise.clock.move_time_s", 18.0 * (p.number("exercise.clock.move_time_s") +
+                                                  p.number("exercise.clock.hold_time_s")));
+  if (p.has("exercise.passive.duration_s"))
+    episode("exercise.passive.duration_s", p.number("exercise.passive.duration_s"));
+  if (has_all(p, {"exercise.active.period_s", "exercise.active.cycles"}))
+    episode("exercise.active.cycles",
+            p.number("exercise.active.period_s") * p.number("exercise.active.cycles"));
+  if (has_all(p, {"exercise.assist.move_time_s", "exercise.assist.hold_time_s",
+                  "exercise.assist.cycles"}))
+    episode("exercise.assist.cycles", 2.0 * p.number("exercise.assist.cycles") *
+                                          (p.number("exercise.assist.move_time_s") +
+                                           p.number("exercise.assist.hold_time_s")));
+  if (has_all(p, {"calibration.force_current.moves", "calibration.force_current.move_time_s",
+                  "calibration.force_current.pause_s"}))
+    episode("calibration.force_current.moves",
+            p.number("calibration.force_current.moves") *
+                (p.number("calibration.force_current.move_time_s") +
+                 p.number("calibration.force_current.pause_s")));
+}
+
+void require_features(const Device& dev, const std::vector<std::string>& features,
+                      const std::string& subcommand) {
+  const auto present = device_schema().features_present(dev.params);
+  std::vector<std::string> missing;
+  for (const auto& f : features) {
+    bool have = f == "device";
+    for (const auto& q : present) have = have || q == f;
+    if (!have) missing.push_back(f);
+  }
+  if (missing.empty()) return;
+  std::string blocks, supported;
+  for (const auto& f : missing) blocks += (blocks.empty() ? "" : ", ") + f;
+  for (const auto& name : builtin_device_names()) {
+    try {
+      const auto other = load_device(name);
+      const auto have = device_schema().features_present(other.params);
+      bool all = true;
+      for (const auto& f : features) {
+        bool h = f == "device";
+        for (const auto& q : have) h = h || q == f;
+        all = all && h;
+      }
+      if (all) supported += (supported.empty() ? "" : ", ") + name;
+    } catch (const ConfigError&) {
+    }
+  }
+  throw ConfigError(
+      "--device", "",
+      "device '" + dev.config.name + "' does not support `rehab " + subcommand +
+          "`: its device.yaml has no " + blocks + " block (see docs/CONFIG.md)" +
+          (supported.empty() ? std::string() : "; built-in devices that do: " + supported));
+}
+
+std::string config_reference_markdown() {
+  return device_schema().markdown(
+      "device.yaml reference",
+      "Generated from the schema in src/model/device_schema.cpp by `rehab check "
+      "--config-reference`; a test checks that this file is current. Every key is declared "
+      "once, with its type, unit, allowed range and length. Unknown and duplicate keys, YAML "
+      "anchors and aliases, non-finite numbers and fractional counts are refused at load, and "
+      "`rehab check --device D` lists every problem of a device folder.\n\n"
+      "Lists marked *per joint* have one entry per MJCF joint (actuator order), *per task "
+      "axis* one per letter of `kinematics.task_axes`. Blocks other than `device` are optional, "
+      "but a block that is present must be complete; each subcommand names the blocks it "
+      "needs.\n\n"
+      "Limits that bound the size of a run (checked before anything is allocated): at most " +
+          std::to_string(kMaxPhysicsStepsPerTick) +
+          " physics steps per control tick; an "
+          "episode of at most " +
+          std::to_string(static_cast<long>(kMaxEpisodeSeconds)) + " s of simulated time, " +
+          std::to_string(kMaxEpisodeTicks) +
+          " control ticks (log "
+          "rows) and " +
+          std::to_string(kMaxPhysicsStepsPerEpisode) +
+          " physics steps; "
+          "device.yaml at most 1 MiB, model.xml at most 4 MiB.");
+}
+
+}  // namespace rehab::model
