@@ -1,32 +1,29 @@
 #include "test_util.hpp"
 
-#include <sys/wait.h>
-#include <unistd.h>
-
-#include <cstdio>
-#include <fstream>
 #include <sstream>
+
+#include "rehab/io/process.hpp"
 
 namespace rehab::test {
 
 int run_cli(const std::string& args, std::string* out, std::string* err) {
-  static int counter = 0;
-  const std::string err_file =
-      "/tmp/rehab_test_stderr_" + std::to_string(::getpid()) + "_" + std::to_string(counter++);
-  const std::string cmd = std::string(REHAB_CLI_PATH) + " " + args + " 2>" + err_file;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  std::string o;
-  char buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof(buf), p)) > 0) o.append(buf, n);
-  const int status = ::pclose(p);
-  std::ifstream f(err_file);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  std::remove(err_file.c_str());
-  if (out) *out = o;
-  if (err) *err = ss.str();
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  // Split on white space into an argument vector: no shell sees the arguments.
+  std::vector<std::string> argv = {REHAB_CLI_PATH};
+  std::istringstream in(args);
+  std::string a;
+  while (in >> a) argv.push_back(a);
+  return run_cli(argv, out, err);
+}
+
+int run_cli(const std::vector<std::string>& argv, std::string* out, std::string* err) {
+  std::vector<std::string> full = argv;
+  if (full.empty() || full[0] != REHAB_CLI_PATH) full.insert(full.begin(), REHAB_CLI_PATH);
+  io::ProcessOptions opt;
+  opt.timeout_s = 600.0;  // catches a hang; never a speed assertion
+  const auto r = io::run_process(full, opt);
+  if (out) *out = r.out;
+  if (err) *err = r.err + r.error;
+  return r.started && !r.timed_out && r.signal == 0 ? r.exit_code : -1;
 }
 
 }  // namespace rehab::test

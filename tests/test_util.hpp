@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "rehab/core/types.hpp"
 
@@ -30,7 +31,11 @@ inline std::string data_path(const std::string& rel) {
   return std::string(REHAB_TEST_DATA_DIR) + "/" + rel;
 }
 
-/// Runs the CLI; returns the exit code, fills stdout and stderr.
+/// Runs the CLI with `args` split on white space (no shell); returns the exit code (-1 if it
+/// was killed), fills stdout and stderr.
 int run_cli(const std::string& args, std::string* out = nullptr, std::string* err = nullptr);
+/// The same with an explicit argument vector (arguments may hold spaces); the CLI path is added.
+int run_cli(const std::vector<std::string>& argv, std::string* out = nullptr,
+            std::string* err = nullptr);
 
 }  // namespace rehab::test

@@ -4,6 +4,7 @@
 
 #include "rehab/core/error.hpp"
 #include "rehab/estimation/filters.hpp"
+#include "rehab/model/device_schema.hpp"
 
 namespace rehab::task {
 namespace {
@@ -48,6 +49,18 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
   const int m = static_cast<int>(cfg.task_axes.size());
   const double T = cfg.control_period_s;
   const double duration = options.duration >= 0 ? options.duration : exercise.duration();
+  // Every size that follows from input is bounded before anything is allocated or run.
+  const double substeps = std::round(T / cfg.physics_timestep_s);
+  if (!(duration >= 0.0 && duration <= model::kMaxEpisodeSeconds &&
+        duration / T <= static_cast<double>(model::kMaxEpisodeTicks) &&
+        duration / T * substeps <= static_cast<double>(model::kMaxPhysicsStepsPerEpisode)))
+    throw ConfigError(cfg.yaml_path, "exercise",
+                      "an episode of " + std::to_string(duration) + " s at a control period of " +
+                          std::to_string(T) + " s exceeds the limits (" +
+                          std::to_string(static_cast<long>(model::kMaxEpisodeSeconds)) + " s, " +
+                          std::to_string(model::kMaxEpisodeTicks) + " ticks, " +
+                          std::to_string(model::kMaxPhysicsStepsPerEpisode) +
+                          " physics steps; docs/CONFIG.md)");
   const auto ticks = static_cast<size_t>(std::llround(duration / T)) + 1;
 
   const VecJ q0 = exercise.start_configuration(model);
