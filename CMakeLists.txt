@@ -32,6 +32,8 @@ endif()
 
 configure_file(${CMAKE_SOURCE_DIR}/cmake/version.cpp.in ${CMAKE_BINARY_DIR}/generated/version.cpp)
 
+include(${CMAKE_SOURCE_DIR}/cmake/check_layers.cmake)
+
 file(GLOB_RECURSE REHAB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
 add_library(rehab_lib STATIC ${REHAB_SOURCES} ${CMAKE_BINARY_DIR}/generated/version.cpp)
 target_include_directories(rehab_lib PUBLIC ${CMAKE_SOURCE_DIR}/include)

@@ -42,7 +42,7 @@ void BM_ImpedanceUpdate(benchmark::State& st) {
 BENCHMARK(BM_ImpedanceUpdate);
 
 void BM_PlantStep(benchmark::State& st) {
-  rehab::sim::SimulatedRobot plant(device().config, 1);
+  rehab::sim::SimulatedRobot plant(device().config, rehab::sim::draw_unit(device(), 1), 1);
   rehab::Command cmd;
   cmd.value = rehab::VecJ::Constant(2, 0.3);
   plant.write(cmd);

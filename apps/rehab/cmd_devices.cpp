@@ -54,11 +54,11 @@ void register_params(CLI::App& app) {
   sub->callback([o] {
     const auto dev = load(*o);
     if (o->json) {
-      print_json(dev.params.json());
+      print_json(dev.full_params());
       return;
     }
     std::cout << "# " << dev.config.yaml_path << "\n";
-    print_tree(dev.params.json(), "");
+    print_tree(dev.full_params(), "");
   });
 }
 

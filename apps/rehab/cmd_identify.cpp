@@ -81,7 +81,7 @@ void register_identify(CLI::App& app) {
       print_json(j);
       return;
     }
-    const auto truth = experiments::friction_truth_json(dev);
+    const auto truth = experiments::friction_truth_json(dev, fo->seed);
     std::cout << "Friction identification on " << dev.config.name << " (Zollo 2011 sec. 4), seed "
               << fo->seed << "\n";
     std::cout << std::left << std::setw(34) << "axis";

@@ -67,5 +67,6 @@ void register_assist(CLI::App& app);
 void register_identify(CLI::App& app);     // cmd_identify.cpp (Zollo calibration)
 void register_backdrive(CLI::App& app);    // cmd_backdrive.cpp (Zollo Table 2)
 void register_constrained(CLI::App& app);  // cmd_constrained.cpp (Zollo Table 3)
+void register_sweep(CLI::App& app);        // cmd_sweep.cpp (any experiment over many units)
 
 }  // namespace rehab::cli

@@ -39,6 +39,10 @@ sensing:
   current_resolution_a: [0.0, 0.0]
   control_period_s: 0.001                 # [U] sec. II: 1 ms sampling time
   physics_timestep_s: 0.001               # simulation step (1 kHz)
+  # Measurement-to-actuation latency, a whole number of physics steps. [A] 0 (the zero-order
+  # hold only) is the setting the default results were established with; a real bus adds one
+  # or more cycles: e.g. --set sensing.latency_s=0.001. Not yet robust on this device at > 0.
+  latency_s: 0.0
 
 # The simulated robot's truth. Controllers never read this block.
 plant:

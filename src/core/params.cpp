@@ -92,6 +92,16 @@ void ParamTree::assign(const std::string& key, nlohmann::ordered_json value,
   override_origin_[prefix_.empty() ? key : prefix_ + "." + key] = origin;
 }
 
+void ParamTree::erase(const std::string& key) {
+  const auto parts = split_key(key);
+  nlohmann::ordered_json* node = &root_;
+  for (size_t i = 0; i + 1 < parts.size(); ++i) {
+    if (!node->is_object() || !node->contains(parts[i])) return;
+    node = &(*node)[parts[i]];
+  }
+  if (node->is_object()) node->erase(parts.back());
+}
+
 double ParamTree::number(const std::string& key) const {
   const auto& v = at(key);
   if (!v.is_number()) fail(key, std::string("expected a number, got a ") + type_name(v));

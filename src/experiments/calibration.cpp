@@ -10,6 +10,7 @@
 #include "rehab/core/error.hpp"
 #include "rehab/io/json_record.hpp"
 #include "rehab/io/output.hpp"
+#include "rehab/sim/plant_truth.hpp"
 
 namespace rehab::experiments {
 namespace {
@@ -267,11 +268,8 @@ CalibrationRecord obtain_calibration(const model::Device& dev, uint64_t seed,
   return rec;
 }
 
-nlohmann::ordered_json friction_truth_json(const model::Device& dev) {
-  const auto& f = dev.config.plant_friction;
-  // Breakaway by direction is Fc (1 +- a) x stribeck_ratio; the mean of both is Fc x ratio.
-  return {{"static_n", vec_json(f.coulomb.cwiseProduct(f.stribeck_ratio))},
-          {"viscous_ns_per_m", vec_json(f.viscous)}};
+nlohmann::ordered_json friction_truth_json(const model::Device& dev, uint64_t seed) {
+  return sim::friction_truth_json(sim::draw_unit(dev, seed));
 }
 
 nlohmann::ordered_json identify_friction_json(const CalibrationRecord& rec,
@@ -279,7 +277,7 @@ nlohmann::ordered_json identify_friction_json(const CalibrationRecord& rec,
   return {{"static_n", vec_json(rec.static_friction.static_n)},
           {"static_ci_n", vec_json(rec.static_friction.static_ci_n)},
           {"viscous_ns_per_m", vec_json(rec.viscous_friction.viscous)},
-          {"truth", friction_truth_json(dev)}};
+          {"truth", friction_truth_json(dev, rec.seed)}};
 }
 
 nlohmann::ordered_json identify_force_current_json(const CalibrationRecord& rec) {

@@ -81,7 +81,7 @@ BackdriveResult run_backdrive(const model::Device& dev, uint64_t seed,
         xd = e * vel;
         f.setZero(m);
       });
-      sim::SimulatedRobot plant(cfg, seed * 31ULL + 7ULL * (k + 1));
+      sim::SimulatedRobot plant(cfg, sim::draw_unit(dev, seed), seed * 31ULL + 7ULL * (k + 1));
       runtime::SafetySupervisor safety(cfg);
       task::EpisodeOptions opt;
       opt.velocity_filter_hz = dev.params.positive("controller.velocity_filter_hz");
@@ -108,7 +108,8 @@ BackdriveResult run_backdrive(const model::Device& dev, uint64_t seed,
       // Breakaway from rest: a push rising at kPushRate until the handle has moved.
       auto push = human::EndpointSubject::pushing(
           grip, [e](double t, VecT& f) { f = e * (kPushRate * t); });
-      sim::SimulatedRobot plant2(cfg, seed * 31ULL + 7ULL * (k + 1) + 3ULL);
+      sim::SimulatedRobot plant2(cfg, sim::draw_unit(dev, seed),
+                                 seed * 31ULL + 7ULL * (k + 1) + 3ULL);
       detail::FunctionExercise push_ex(task::inverse_kinematics(log_model, c, VecJ::Zero(cfg.dofs)),
                                        c, kPushTime, [c, m](double, control::Reference& r) {
                                          r.x = c;
@@ -199,7 +200,7 @@ ConstrainedResult run_constrained(const model::Device& dev, uint64_t seed,
   detail::RecordingForceSource recorder(source, ticks);
   control::ImpedanceController ctl(model, gains, rec.friction_model(), recorder);
 
-  sim::SimulatedRobot plant(cfg, seed);
+  sim::SimulatedRobot plant(cfg, sim::draw_unit(dev, seed), seed);
   VecT u = VecT::Zero(m);
   u[ay] = -1.0;
   if (mass_kg > 0.0) plant.attach_hanging_mass(mass_kg, u);

@@ -136,7 +136,7 @@ ForceCurrentResult identify_force_current(const model::Device& dev, uint64_t see
           r.qdd = r.xdd;
         });
     const uint64_t cseed = seed * 7919ULL + 101ULL * (ci + 1);
-    sim::SimulatedRobot plant(cfg, cseed);
+    sim::SimulatedRobot plant(cfg, sim::draw_unit(dev, seed), cseed);
     plant.add_ee_mass(s.sensor_mass);
     VecT u = VecT::Zero(n);
     u[run.c.axis] = run.c.sign;

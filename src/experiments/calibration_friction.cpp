@@ -73,7 +73,7 @@ StaticFrictionResult identify_static_friction(const model::Device& dev, uint64_t
   const int n = cfg.dofs;
   model::RobotModel model(cfg);
   model::RobotModel log_model(cfg);
-  sim::SimulatedRobot plant(cfg, seed);
+  sim::SimulatedRobot plant(cfg, sim::draw_unit(dev, seed), seed);
   core::RandomStream rng(seed, core::kStreamCalibrationTrials);
   const VecJ effort_per_amp = cfg.torque_constant.cwiseProduct(cfg.transmission_ratio);
   // The probe never asks for more than the software force limit allows.
@@ -176,7 +176,7 @@ ViscousFrictionResult identify_viscous_friction(const model::Device& dev, uint64
   model::RobotModel model(cfg);
   model::RobotModel log_model(cfg);
   model::RobotModel id_model(cfg);
-  sim::SimulatedRobot plant(cfg, seed + 0x9E37);
+  sim::SimulatedRobot plant(cfg, sim::draw_unit(dev, seed), seed + 0x9E37);
   const VecJ effort_per_amp = cfg.torque_constant.cwiseProduct(cfg.transmission_ratio);
   const VecJ mid = joint_mid(cfg), range = joint_range(cfg);
   const int levels = std::max(2, s.viscous_trials / 2);

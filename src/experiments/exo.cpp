@@ -67,12 +67,15 @@ task::EpisodeResult run_checked(sim::SimulatedRobot& plant, model::RobotModel& m
 /// negligible 1e-6), rotor inertia and joint friction; the drives command nothing.
 model::DeviceConfig arm_only(const model::DeviceConfig& c) {
   model::DeviceConfig a = c;
-  a.plant_mass_scale = 1e-6;
   a.rotor_inertia.setZero();
   a.reflected_inertia.setZero();
-  a.plant_friction.coulomb.setZero();
-  a.plant_friction.viscous.setZero();
   return a;
+}
+sim::PlantTruth arm_only(sim::PlantTruth u) {
+  u.mass_scale = 1e-6;
+  u.friction.coulomb.setZero();
+  u.friction.viscous.setZero();
+  return u;
 }
 
 double rms(const std::vector<double>& v) {
@@ -100,7 +103,7 @@ struct ExoRig {
   model::RobotModel model;
   human::Wearer wearer;
   ExoRig(const model::Device& dev, uint64_t seed)
-      : plant(dev.config, seed),
+      : plant(dev.config, sim::draw_unit(dev, seed), seed),
         model(dev.config),
         wearer(human::WearerParams::from_params(dev.params, dev.config), seed) {
     wearer.attach(plant);
@@ -219,9 +222,10 @@ ExoFrictionResult identify_exo_friction(const model::Device& dev, uint64_t seed)
   const VecJ kp = num_list(p, "identification.kp", n), ki = num_list(p, "identification.ki", n),
              kd = num_list(p, "identification.kd", n);
   ExoFrictionResult out;
+  out.unit = sim::draw_unit(dev, seed);
   for (int j = 0; j < n; ++j) {
     const auto sch = control::RampSchedule::from_params(p, j, n);
-    sim::SimulatedRobot plant(cfg, seed);
+    sim::SimulatedRobot plant(cfg, out.unit, seed);
     model::RobotModel model(cfg);
     control::RampFrictionController ctl(model, cfg.reflected_inertia, sch, kp, ki, kd,
                                         p.positive("controller.accel_filter_hz"));
@@ -247,7 +251,7 @@ ExoFrictionResult identify_exo_friction(const model::Device& dev, uint64_t seed)
 
 nlohmann::ordered_json exo_friction_json(const ExoFrictionResult& r, const model::Device& dev) {
   const auto& cfg = dev.config;
-  sim::LuGreFriction truth(cfg.plant_friction);
+  sim::LuGreFriction truth(r.unit.friction);
   nlohmann::ordered_json id = nlohmann::ordered_json::array(), tr = nlohmann::ordered_json::array();
   for (int j = 0; j < cfg.dofs; ++j) {
     const auto& f = r.fits[j];
@@ -698,7 +702,8 @@ AssistRun run_assist(const model::Device& dev, uint64_t seed, AssistMode mode, d
   out.load_estimate_kg = estimate_load ? weigh_load(dev, seed, load_kg, friction) : load_kg;
 
   const model::DeviceConfig plant_cfg = mode == AssistMode::kNoExo ? arm_only(cfg) : cfg;
-  sim::SimulatedRobot plant(plant_cfg, seed);
+  const sim::PlantTruth unit = sim::draw_unit(dev, seed);
+  sim::SimulatedRobot plant(plant_cfg, mode == AssistMode::kNoExo ? arm_only(unit) : unit, seed);
   model::RobotModel model(cfg);
   const auto wp = human::WearerParams::from_params(p, cfg);
   human::Wearer wearer(wp, seed);

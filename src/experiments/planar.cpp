@@ -113,7 +113,7 @@ ClockRun run_clock(const model::Device& dev, uint64_t seed, const model::Frictio
   control::ImpedanceController controller(model, gains, friction ? *friction : cfg.model_friction,
                                           no_force);
   task::ClockExercise clock(task::ClockParams::from_params(dev.params, m));
-  sim::SimulatedRobot plant(cfg, seed);
+  sim::SimulatedRobot plant(cfg, sim::draw_unit(dev, seed), seed);
   runtime::SafetySupervisor safety(cfg);
   task::EpisodeOptions opt;
   opt.velocity_filter_hz = dev.params.positive("controller.velocity_filter_hz");

@@ -22,7 +22,7 @@ void reproduce_ugurlu(ReproduceContext& ctx) {
   const auto fr = identify_exo_friction(dev, seed);
   plot_exo_friction(fr, dev, ctx.fig + "/ugurlu_fig5_friction.png",
                     ctx.fig + "/ugurlu_fig6_residual.png", ctx.work);
-  sim::LuGreFriction truth(cfg.plant_friction);
+  sim::LuGreFriction truth(fr.unit.friction);
   const double paper[2][4] = {{0.368, 0.067, 0.236, 0.056}, {0.355, 0.078, 0.225, 0.068}};
   md << "### Ramp friction identification (sec. III-D, eq. 9-10, Fig. 5-6)\n\n"
      << "Each joint swept alone at constant speeds 0.03-2 rad/s in both directions; Ceres fit of "

@@ -31,7 +31,7 @@ void reproduce_zollo_calibration(ReproduceContext& ctx) {
   const auto dev = model::load_device("cbm-motus");
   const auto rec = run_calibration(dev, ctx.seed, true);
   write_calibration(rec, ctx.out + "/calibration.json");
-  const auto truth = friction_truth_json(dev);
+  const auto truth = friction_truth_json(dev, ctx.seed);
   const auto& st = rec.static_friction;
   const auto& vf = rec.viscous_friction;
   const auto& fc = rec.force_current;

@@ -62,7 +62,7 @@ nlohmann::ordered_json run_metadata(const model::Device& dev, uint64_t seed,
                                     const std::string& command) {
   return {{"device", dev.config.name}, {"device_dir", dev.config.dir},
           {"command", command},        {"seed", seed},
-          {"version", version()},      {"parameters", dev.params.json()}};
+          {"version", version()},      {"parameters", dev.full_params()}};
 }
 
 std::string gp(const std::string& text) {

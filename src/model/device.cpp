@@ -38,6 +38,18 @@ VecJ non_negative_list(const core::ParamTree& p, const std::string& key, int n) 
 
 }  // namespace
 
+nlohmann::ordered_json Device::full_params() const {
+  nlohmann::ordered_json all = params.json();
+  nlohmann::ordered_json out = nlohmann::ordered_json::object();
+  // Keep device.yaml's order: the plant block goes back after sensing.
+  for (auto it = all.begin(); it != all.end(); ++it) {
+    out[it.key()] = *it;
+    if (it.key() == "sensing") out["plant"] = plant.json();
+  }
+  if (!out.contains("plant")) out["plant"] = plant.json();
+  return out;
+}
+
 VecJ DeviceConfig::peak_joint_effort() const {
   return peak_torque.cwiseProduct(transmission_ratio);
 }
@@ -175,31 +187,13 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
   c.current_resolution = non_negative_list(p, "sensing.current_resolution_a", n);
   c.control_period_s = p.positive("sensing.control_period_s");
   c.physics_timestep_s = p.positive("sensing.physics_timestep_s");
+  c.latency_s = p.non_negative("sensing.latency_s");
+  c.latency_steps = static_cast<int>(std::lround(c.latency_s / c.physics_timestep_s));
   const double ratio = c.control_period_s / c.physics_timestep_s;
   if (std::abs(ratio - std::round(ratio)) > 1e-9 || ratio < 1.0)
     p.fail("sensing.control_period_s", "must be a whole multiple of sensing.physics_timestep_s");
   if (c.physics_timestep_s > 0.001 + 1e-12)
     p.fail("sensing.physics_timestep_s", "physics must run at 1 kHz or faster");
-
-  c.plant_mass_scale = p.positive("plant.mass_scale");
-  auto& f = c.plant_friction;
-  f.coulomb = non_negative_list(p, "plant.friction.coulomb", n);
-  f.viscous = non_negative_list(p, "plant.friction.viscous", n);
-  f.direction_asymmetry = to_vec(p.numbers("plant.friction.direction_asymmetry", n));
-  for (int j = 0; j < n; ++j)
-    if (!(std::abs(f.direction_asymmetry[j]) < 1.0))
-      p.fail("plant.friction.direction_asymmetry", "entries must lie in (-1, 1)");
-  f.viscous_direction_asymmetry =
-      to_vec(p.numbers("plant.friction.viscous_direction_asymmetry", n));
-  for (int j = 0; j < n; ++j)
-    if (!(std::abs(f.viscous_direction_asymmetry[j]) < 1.0))
-      p.fail("plant.friction.viscous_direction_asymmetry", "entries must lie in (-1, 1)");
-  f.stribeck_ratio = positive_list(p, "plant.friction.stribeck_ratio", n);
-  for (int j = 0; j < n; ++j)
-    if (!(f.stribeck_ratio[j] >= 1.0)) p.fail("plant.friction.stribeck_ratio", "must be >= 1");
-  f.stribeck_velocity = positive_list(p, "plant.friction.stribeck_velocity", n);
-  f.bristle_stiffness = positive_list(p, "plant.friction.bristle_stiffness", n);
-  f.bristle_damping = non_negative_list(p, "plant.friction.bristle_damping", n);
 
   c.model_mass_scale = p.positive("model.mass_scale");
   c.model_friction.coulomb = non_negative_list(p, "model.friction.coulomb", n);
@@ -330,6 +324,10 @@ void validate_device(const std::string& name_or_path, const std::vector<Override
     return;
   }
   check_cross_key_rules(dev, problems);
+  if (!problems.empty()) return;
+  // The plant's truth leaves the tree that controllers can reach.
+  dev.plant = dev.params.subtree("plant");
+  dev.params.erase("plant");
 }
 
 }  // namespace rehab::model

@@ -124,6 +124,9 @@ std::vector<KeySpec> build_keys() {
              "controller period (a whole multiple of the physics step)"),
       number("sensing.physics_timestep_s", D, Range::closed(1e-5, 1e-3), "s",
              "simulation step (at most 1 ms, at least 10 us)"),
+      number("sensing.latency_s", D, Range::non_negative(0.1), "s",
+             "measurement-to-actuation latency: a command acts this long after the measurement "
+             "it was computed from (a whole number of physics steps)"),
       number("plant.mass_scale", D, Range::closed(0.1, 10.0), "-",
              "the simulated robot's masses = MJCF masses x this (truth; no controller reads it)"),
       joints("plant.friction.coulomb", D, Range::non_negative(1000.0), "N or N m",
@@ -391,6 +394,11 @@ void check_cross_key_rules(const Device& dev, std::vector<core::Problem>& proble
         "gives " + std::to_string(static_cast<long>(std::round(steps))) +
             " physics steps per control tick; at most " + std::to_string(kMaxPhysicsStepsPerTick) +
             " are allowed");
+
+  const double lat = c.latency_s / c.physics_timestep_s;
+  if (std::abs(lat - std::round(lat)) > 1e-6)
+    add(problems, p, "sensing.latency_s",
+        "must be a whole number of physics steps (" + std::to_string(c.physics_timestep_s) + " s)");
 
   // Limits within the hardware: a supervisor limit above what the drive can produce never trips.
   const VecJ peak = c.peak_joint_effort();

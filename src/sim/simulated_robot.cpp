@@ -7,12 +7,14 @@
 
 namespace rehab::sim {
 
-SimulatedRobot::SimulatedRobot(const model::DeviceConfig& cfg, uint64_t seed)
+SimulatedRobot::SimulatedRobot(const model::DeviceConfig& cfg, const PlantTruth& truth,
+                               uint64_t noise_seed)
     : cfg_(cfg),
-      m_(model::build_device_model(cfg, cfg.plant_mass_scale)),
+      unit_(truth),
+      m_(model::build_device_model(cfg, truth.mass_scale)),
       d_(mj_makeData(m_.get())),
-      friction_(cfg.plant_friction),
-      noise_(seed, core::kStreamCurrentNoise) {
+      friction_(truth.friction),
+      noise_(noise_seed, core::kStreamCurrentNoise) {
   n_ = cfg.dofs;
   site_ = mj_name2id(m_.get(), mjOBJ_SITE, cfg.ee_site.c_str());
   substeps_ = static_cast<int>(std::lround(cfg.control_period_s / cfg.physics_timestep_s));
@@ -20,6 +22,7 @@ SimulatedRobot::SimulatedRobot(const model::DeviceConfig& cfg, uint64_t seed)
   cmd_.mode = cfg.command == model::CommandInterface::kCurrent ? Command::Mode::kCurrent
                                                                : Command::Mode::kJointTorque;
   cmd_.value.setZero(n_);
+  delay_.assign(static_cast<size_t>(cfg.latency_steps) + 1, VecJ::Zero(n_));
   loop_state_.setZero(n_);
   loop_alpha_.resize(n_);
   for (int j = 0; j < n_; ++j)
@@ -58,6 +61,8 @@ void SimulatedRobot::reset(const VecJ& q) {
   friction_.reset();
   loop_state_.setZero();
   cmd_.value.setZero();
+  for (auto& slot : delay_) slot.setZero(n_);
+  step_count_ = 0;
   mj_forward(m_.get(), d_.get());
   update_truth();
 }
@@ -81,9 +86,16 @@ void SimulatedRobot::step() {
   const double dt = cfg_.physics_timestep_s;
   mj_step1(m_.get(), d_.get());
 
+  // Measurement-to-actuation latency: the command written latency_steps physics steps ago acts
+  // now (a ring of latency_steps + 1 slots; zero until the first command has travelled).
+  const int slots = static_cast<int>(delay_.size());
+  delay_[step_count_ % slots] = cmd_.value;
+  const VecJ& acting = delay_[(step_count_ + 1) % slots];
+  ++step_count_;
+
   // Inner current (torque) loop: first order, exact discretization, output saturated.
   for (int j = 0; j < n_; ++j) {
-    const double target = std::clamp(cmd_.value[j], -loop_limit_[j], loop_limit_[j]);
+    const double target = std::clamp(acting[j], -loop_limit_[j], loop_limit_[j]);
     loop_state_[j] += loop_alpha_[j] * (target - loop_state_[j]);
   }
   if (cmd_.mode == Command::Mode::kCurrent) {

@@ -61,7 +61,7 @@ StepResponse push_response(double desired_mass, double push_n) {
        "controller.friction_compensation=false",
        "controller.desired_mass_kg=" + std::to_string(desired_mass)});
   model::RobotModel model(dev.config), log_model(dev.config);
-  sim::SimulatedRobot plant(dev.config, 1);
+  sim::SimulatedRobot plant(dev.config, sim::draw_unit(dev, 1), 1);
   IdealForceSensor sensor(plant);
   control::ImpedanceController ctrl(model, control::TaskGains::from_params(dev.params, 2),
                                     dev.config.model_friction, sensor);

@@ -56,7 +56,7 @@ TEST(RealTime, ComplianceUpdateAllocatesNothing) {
 
 TEST(RealTime, PlantStepSafetyAndEstimatorAllocateNothing) {
   TickSetup s;
-  sim::SimulatedRobot plant(s.dev.config, 1);
+  sim::SimulatedRobot plant(s.dev.config, sim::draw_unit(s.dev, 1), 1);
   runtime::SafetySupervisor safety(s.dev.config);
   estimation::VelocityEstimator vel;
   vel.reset(2, 20.0, 0.01);

@@ -2,15 +2,19 @@
 
 #include "rehab/core/error.hpp"
 #include "rehab/model/device.hpp"
+#include "rehab/sim/plant_truth.hpp"
 
 using rehab::ConfigError;
 using rehab::model::load_device;
 
 TEST(Params, SetOverridesALeafAndKeepsItsType) {
   auto dev = load_device("cbm-motus", {"plant.friction.coulomb=[3.0,1.5]"});
-  EXPECT_DOUBLE_EQ(dev.config.plant_friction.coulomb[0], 3.0);
-  EXPECT_DOUBLE_EQ(dev.config.plant_friction.coulomb[1], 1.5);
-  EXPECT_DOUBLE_EQ(dev.params.numbers("plant.friction.coulomb")[1], 1.5);
+  EXPECT_DOUBLE_EQ(rehab::sim::nominal_unit(dev).friction.coulomb[0], 3.0);
+  EXPECT_DOUBLE_EQ(rehab::sim::nominal_unit(dev).friction.coulomb[1], 1.5);
+  EXPECT_DOUBLE_EQ(dev.plant.numbers("friction.coulomb")[1], 1.5);
+  // The plant's truth is not in the tree that controllers read, but metadata shows it.
+  EXPECT_FALSE(dev.params.has("plant"));
+  EXPECT_DOUBLE_EQ(dev.full_params()["plant"]["friction"]["coulomb"][1].get<double>(), 1.5);
 }
 
 TEST(Params, UnknownKeyIsAnErrorNamingTheKey) {

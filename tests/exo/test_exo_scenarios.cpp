@@ -21,7 +21,7 @@ const experiments::ExoFrictionResult& identified() {
 }
 
 void expect_within_10pct(const experiments::ExoFrictionResult& r, const model::Device& dev) {
-  sim::LuGreFriction truth(dev.config.plant_friction);
+  sim::LuGreFriction truth(sim::nominal_unit(dev).friction);
   for (int j = 0; j < 2; ++j) {
     EXPECT_TRUE(test::near(r.fits[j].stiction_pos, truth.coulomb(j, 1), 0, 0.10)) << j;
     EXPECT_TRUE(test::near(r.fits[j].stiction_neg, truth.coulomb(j, -1), 0, 0.10)) << j;

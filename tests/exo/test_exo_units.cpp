@@ -92,13 +92,14 @@ TEST(Wearer, ClosedFormArmDynamicsMatchMuJoCoWithTheSegmentsStrapped) {
   auto dev = tti();
   auto cfg = dev.config;
   // The arm alone: exoskeleton masses negligible, no rotor inertia, no friction.
-  cfg.plant_mass_scale = 1e-9;
+  auto unit = sim::nominal_unit(dev);
+  unit.mass_scale = 1e-9;
   cfg.rotor_inertia.setZero();
   cfg.reflected_inertia.setZero();
-  cfg.plant_friction.coulomb.setZero();
-  cfg.plant_friction.viscous.setZero();
+  unit.friction.coulomb.setZero();
+  unit.friction.viscous.setZero();
   cfg.current_loop_bandwidth_hz.setConstant(2, 1e6);
-  sim::SimulatedRobot plant(cfg, 1);
+  sim::SimulatedRobot plant(cfg, unit, 1);
   human::Wearer w(human::WearerParams::from_params(dev.params, cfg), 3);
   w.attach(plant);
   human::TwoLinkArm arm = w.arm();

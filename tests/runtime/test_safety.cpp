@@ -101,7 +101,7 @@ TEST(Safety, NaNInjectedIntoAMeasurementStopsTheEpisodeInThatTick) {
   control::NoForce none(2);
   control::ImpedanceController ctrl(model, gains, dev.config.model_friction, none);
   task::ClockExercise clock(task::ClockParams::from_params(dev.params, 2));
-  sim::SimulatedRobot plant(dev.config, 1);
+  sim::SimulatedRobot plant(dev.config, sim::draw_unit(dev, 1), 1);
   runtime::SafetySupervisor safety(dev.config);
   task::EpisodeOptions opt;
   opt.corrupt_measurement = [](Measurements& m) {

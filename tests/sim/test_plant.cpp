@@ -14,8 +14,8 @@ using namespace rehab;
 
 TEST(LuGre, SteadySlidingIsCoulombPlusViscousByDirection) {
   const auto dev = model::load_device("cbm-motus");
-  sim::LuGreFriction f(dev.config.plant_friction);
-  const auto& p = dev.config.plant_friction;
+  sim::LuGreFriction f(sim::nominal_unit(dev).friction);
+  const auto& p = sim::nominal_unit(dev).friction;
   for (double v : {0.05, -0.05, 0.3, -0.2}) {
     VecJ vel = VecJ::Constant(2, v);
     for (int k = 0; k < 20000; ++k) f.step(vel, 1e-3);
@@ -35,10 +35,11 @@ TEST(LuGre, StribeckCurveShowsTheBreakawayPeak) {
       model::load_device("cbm-motus", {"plant.friction.stribeck_ratio=[1.5,1.5]",
                                        "plant.friction.direction_asymmetry=[0.0,0.0]",
                                        "plant.friction.viscous_direction_asymmetry=[0.0,0.0]"});
-  sim::LuGreFriction f(dev.config.plant_friction);
-  const double fc = dev.config.plant_friction.coulomb[0];
+  sim::LuGreFriction f(sim::nominal_unit(dev).friction);
+  const double fc = sim::nominal_unit(dev).friction.coulomb[0];
   EXPECT_TRUE(test::near(f.steady_state(0, 1e-9), 1.5 * fc, 1e-6));
-  EXPECT_TRUE(test::near(f.steady_state(0, 1.0), fc + dev.config.plant_friction.viscous[0], 1e-9));
+  EXPECT_TRUE(
+      test::near(f.steady_state(0, 1.0), fc + sim::nominal_unit(dev).friction.viscous[0], 1e-9));
 }
 
 namespace {
@@ -59,9 +60,9 @@ TEST(SimulatedRobot, SticksBelowBreakawayWithoutCreep) {
   // Quasi-static loading of LuGre: with v > 0, dz = dx (1 - sigma0 z / g), so reaching
   // sigma0 z = F takes x = -(g / sigma0) ln(1 - F / g), and at constant F the joint stays put.
   const auto dev = model::load_device("cbm-motus");
-  sim::SimulatedRobot plant(dev.config, 1);
+  sim::SimulatedRobot plant(dev.config, sim::draw_unit(dev, 1), 1);
   const double g = plant.friction().breakaway(0, +1.0);
-  const double F = 0.9 * g, sigma0 = dev.config.plant_friction.bristle_stiffness[0];
+  const double F = 0.9 * g, sigma0 = sim::nominal_unit(dev).friction.bristle_stiffness[0];
   VecJ q0(2);
   q0 << -0.1, 0.0;
   plant.reset(q0);
@@ -89,7 +90,7 @@ TEST(SimulatedRobot, SticksBelowBreakawayWithoutCreep) {
 TEST(SimulatedRobot, SlidingMassFollowsTheFirstOrderClosedForm) {
   // Above breakaway: M v' = F - Fc - Fv v, so v(t) = v_inf (1 - exp(-t Fv / M)).
   const auto dev = model::load_device("cbm-motus");
-  sim::SimulatedRobot plant(dev.config, 1);
+  sim::SimulatedRobot plant(dev.config, sim::draw_unit(dev, 1), 1);
   const double F = 2.6, M = 2.026;
   const double fc = plant.friction().coulomb(0, +1), fv = plant.friction().viscous(0, +1);
   const double v_inf = (F - fc) / fv;
@@ -103,7 +104,7 @@ TEST(SimulatedRobot, SlidingMassFollowsTheFirstOrderClosedForm) {
 
 TEST(SimulatedRobot, CurrentLoopIsFirstOrderAndSaturates) {
   const auto dev = model::load_device("cbm-motus");
-  sim::SimulatedRobot plant(dev.config, 1);
+  sim::SimulatedRobot plant(dev.config, sim::draw_unit(dev, 1), 1);
   const double alpha = 1.0 - std::exp(-2 * kPi * dev.config.current_loop_bandwidth_hz[0] * 1e-3);
   Command cmd;
   cmd.mode = Command::Mode::kCurrent;
@@ -122,7 +123,7 @@ TEST(SimulatedRobot, CurrentLoopIsFirstOrderAndSaturates) {
 
 TEST(SimulatedRobot, EncoderQuantizationAndCurrentNoise) {
   const auto dev = model::load_device("cbm-motus");
-  sim::SimulatedRobot plant(dev.config, 7);
+  sim::SimulatedRobot plant(dev.config, sim::draw_unit(dev, 7), 7);
   VecJ q0(2);
   q0 << 0.012345678, -0.0987654;
   plant.reset(q0);
@@ -150,7 +151,8 @@ TEST(SimulatedRobot, EncoderQuantizationAndCurrentNoise) {
 
 TEST(SimulatedRobot, SameSeedSameNoiseOtherSeedOtherNoise) {
   const auto dev = model::load_device("cbm-motus");
-  sim::SimulatedRobot a(dev.config, 3), b(dev.config, 3), c(dev.config, 4);
+  sim::SimulatedRobot a(dev.config, sim::draw_unit(dev, 3), 3),
+      b(dev.config, sim::draw_unit(dev, 3), 3), c(dev.config, sim::draw_unit(dev, 4), 4);
   double diff_ab = 0, diff_ac = 0;
   for (int k = 0; k < 100; ++k) {
     const double ia = a.read().current[0], ib = b.read().current[0], ic = c.read().current[0];
@@ -164,7 +166,7 @@ TEST(SimulatedRobot, SameSeedSameNoiseOtherSeedOtherNoise) {
 TEST(SimulatedRobot, HangingMassAddsWeightAndInertiaAlongTheString) {
   const auto dev = model::load_device(
       "cbm-motus", {"plant.friction.coulomb=[0.0,0.0]", "plant.friction.viscous=[0.0,0.0]"});
-  sim::SimulatedRobot plant(dev.config, 1);
+  sim::SimulatedRobot plant(dev.config, sim::draw_unit(dev, 1), 1);
   VecT dir(2);
   dir << 1.0, 0.0;
   plant.attach_hanging_mass(1.0, dir);
@@ -175,4 +177,34 @@ TEST(SimulatedRobot, HangingMassAddsWeightAndInertiaAlongTheString) {
   VecT diag(2);
   diag << 1.0, 1.0;
   EXPECT_THROW(plant.attach_hanging_mass(1.0, diag), ConfigError);
+}
+
+// sensing.latency_s: a command step reaches the current loop exactly latency_s after it is
+// written, not one physics step earlier or later.
+TEST(SimulatedRobot, CommandStepActsExactlyLatencyLater) {
+  for (const double latency : {0.0, 0.003, 0.01}) {
+    const auto dev = model::load_device(
+        "cbm-motus", {"sensing.latency_s=" + std::to_string(latency),
+                      "plant.friction.coulomb=[0.0,0.0]", "plant.friction.viscous=[0.0,0.0]"});
+    sim::SimulatedRobot plant(dev.config, sim::draw_unit(dev, 1), 1);
+    plant.reset(VecJ::Zero(2));
+    Command cmd;
+    cmd.mode = Command::Mode::kCurrent;
+    cmd.value = VecJ::Constant(2, 1.0);
+    plant.write(cmd);
+    const int steps = static_cast<int>(std::lround(latency / dev.config.physics_timestep_s));
+    for (int k = 0; k < steps; ++k) {
+      plant.step();
+      EXPECT_EQ(plant.truth().motor_current[0], 0.0) << "latency " << latency << ", step " << k;
+    }
+    plant.step();
+    // First step of the first-order loop: i = alpha * 1 A.
+    const double alpha = 1.0 - std::exp(-2.0 * kPi * dev.config.current_loop_bandwidth_hz[0] *
+                                        dev.config.physics_timestep_s);
+    EXPECT_NEAR(plant.truth().motor_current[0], alpha, 1e-12) << "latency " << latency;
+  }
+}
+
+TEST(SimulatedRobot, LatencyMustBeWholePhysicsSteps) {
+  EXPECT_THROW(model::load_device("cbm-motus", {"sensing.latency_s=0.0015"}), ConfigError);
 }

@@ -21,9 +21,9 @@
 #include "rehab/core/params.hpp"
 #include "rehab/estimation/disturbance_observer.hpp"
 #include "rehab/estimation/filters.hpp"
-#include "rehab/human/wearer.hpp"
 #include "rehab/identification/ramp_friction.hpp"
 #include "rehab/model/robot_model.hpp"
+#include "rehab/model/two_link_arm.hpp"
 
 namespace rehab::control {
 
@@ -41,7 +41,7 @@ class DynamicsCompensation {
   /// Additional strapped segments (e.g. the wearer's arm from a population table); nullptr: none.
   /// gravity_only: only their weight is compensated (the exoskeleton carries the arm; its
   /// inertia stays the person's own).
-  void set_segments(const human::TwoLinkArm* arm, bool gravity_only) {
+  void set_segments(const model::TwoLinkArm* arm, bool gravity_only) {
     arm_ = arm;
     arm_gravity_only_ = gravity_only;
   }
@@ -61,7 +61,7 @@ class DynamicsCompensation {
   model::RobotModel& model_;
   VecJ jm_, kappa_, tm_, tcc_, tgr_, a_, b_, c_;
   VecT acc_, g_task_;
-  const human::TwoLinkArm* arm_ = nullptr;
+  const model::TwoLinkArm* arm_ = nullptr;
   bool arm_gravity_only_ = true;
   double tip_mass_ = 0.0;
 };

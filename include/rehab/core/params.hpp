@@ -28,6 +28,8 @@ class ParamTree {
   /// came from in error messages (e.g. "--set controller.kp" or "--kp").
   void assign(const std::string& key, nlohmann::ordered_json value, const std::string& origin);
 
+  /// Removes `key` (a value or a table) if present.
+  void erase(const std::string& key);
   bool has(const std::string& key) const;
   /// The raw value at `key`, or nullptr if absent.
   const nlohmann::ordered_json* find(const std::string& key) const;

@@ -136,7 +136,7 @@ CalibrationRecord obtain_calibration(const model::Device& dev, uint64_t seed,
 
 /// The plant's truth that the identification is scored against (never used by it):
 /// static = mean of both directions' breakaway, Coulomb x stribeck_ratio; viscous = mean level.
-nlohmann::ordered_json friction_truth_json(const model::Device& dev);
+nlohmann::ordered_json friction_truth_json(const model::Device& dev, uint64_t seed);
 nlohmann::ordered_json identify_friction_json(const CalibrationRecord& rec,
                                               const model::Device& dev);
 nlohmann::ordered_json identify_force_current_json(const CalibrationRecord& rec);

@@ -13,6 +13,7 @@
 #include "rehab/control/joint_control.hpp"
 #include "rehab/identification/ramp_friction.hpp"
 #include "rehab/model/device.hpp"
+#include "rehab/sim/plant_truth.hpp"
 #include "rehab/task/exercise.hpp"
 
 namespace rehab::experiments {
@@ -87,6 +88,7 @@ struct ExoFrictionResult {
   identification::IdentifiedFriction friction;
   std::vector<identification::JointFit> fits;
   std::vector<std::vector<identification::RampSample>> samples;  ///< per joint
+  sim::PlantTruth unit;  ///< the unit identified (for scoring only; the fit never reads it)
 };
 /// Runs the ramp of each joint (one episode per joint) and fits eq. (9)-(10) per direction.
 ExoFrictionResult identify_exo_friction(const model::Device& dev, uint64_t seed);

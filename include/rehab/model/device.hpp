@@ -20,20 +20,6 @@ enum class CommandInterface { kCurrent, kJointTorque };
 /// the joint (output) side, as the TTI-Exo's 800 000 pulses/rev (sensing.encoder_location).
 enum class EncoderLocation { kMotor, kJoint };
 
-/// Joint friction of the plant (truth), LuGre model parameters per joint; see sim/friction.hpp.
-struct FrictionTruth {
-  VecJ coulomb;              ///< [N] or [N m], mean of both directions
-  VecJ viscous;              ///< [N s/m] or [N m s/rad]
-  VecJ direction_asymmetry;  ///< a: positive direction x(1+a), negative x(1-a)
-  /// a_v: viscous level by direction, positive x(1+a_v), negative x(1-a_v) (Ugurlu 2015
-  /// eq. (9)-(10) have different Coulomb and viscous asymmetries).
-  VecJ viscous_direction_asymmetry;
-  VecJ stribeck_ratio;     ///< breakaway / Coulomb (>= 1)
-  VecJ stribeck_velocity;  ///< [m/s] or [rad/s]
-  VecJ bristle_stiffness;  ///< LuGre sigma0 [N/m] or [N m/rad]
-  VecJ bristle_damping;    ///< LuGre sigma1 [N s/m] or [N m s/rad]
-};
-
 /// Nominal friction the controller is given (datasheet or calibration), symmetric per joint.
 struct FrictionModel {
   VecJ coulomb;  ///< [N] or [N m]
@@ -76,10 +62,10 @@ struct DeviceConfig {
   VecJ current_resolution;  ///< [A]
   double control_period_s = 0.01;
   double physics_timestep_s = 0.001;
-
-  // Plant truth (simulation only).
-  double plant_mass_scale = 1.0;
-  FrictionTruth plant_friction;
+  /// Measurement-to-actuation latency: a command acts latency_steps physics steps after the
+  /// measurement it was computed from was taken (sensing.latency_s / physics_timestep_s).
+  double latency_s = 0.0;
+  int latency_steps = 0;
 
   // Controller model.
   double model_mass_scale = 1.0;
@@ -96,8 +82,15 @@ struct DeviceConfig {
 };
 
 struct Device {
-  core::ParamTree params;  ///< full tree after overrides (for `rehab params` and metadata)
+  /// Every parameter after overrides except the plant block: what controllers, estimators and
+  /// identification may read.
+  core::ParamTree params;
   DeviceConfig config;
+  /// device.yaml's `plant` block (the simulated unit's truth and spreads), kept apart: only
+  /// sim/ (sim/plant_truth.hpp) and evaluation code read it.
+  core::ParamTree plant;
+  /// The whole tree, plant block included (for `rehab params` and metadata).
+  nlohmann::ordered_json full_params() const;
 };
 
 /// Folder of the built-in devices (REHAB_DEVICES_DIR env var, else the source tree's devices/).

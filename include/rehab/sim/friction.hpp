@@ -6,13 +6,13 @@
 #pragma once
 
 #include "rehab/core/types.hpp"
-#include "rehab/model/device.hpp"
+#include "rehab/sim/plant_truth.hpp"
 
 namespace rehab::sim {
 
 class LuGreFriction {
  public:
-  explicit LuGreFriction(const model::FrictionTruth& p) : p_(p) { z_.setZero(p.coulomb.size()); }
+  explicit LuGreFriction(const FrictionTruth& p) : p_(p) { z_.setZero(p.coulomb.size()); }
 
   /// Advances the bristle state by dt at joint velocities v and returns the friction effort
   /// (opposing motion) on each joint [N] or [N m]. Real-time safe.
@@ -32,11 +32,11 @@ class LuGreFriction {
 
   void reset() { z_.setZero(); }
   const VecJ& effort() const { return f_; }
-  const model::FrictionTruth& params() const { return p_; }
+  const FrictionTruth& params() const { return p_; }
 
  private:
   double stribeck(int j, double v) const;
-  model::FrictionTruth p_;
+  FrictionTruth p_;
   VecJ z_;
   VecJ f_;
 };

@@ -1,18 +1,21 @@
 // SimulatedRobot: the plant. MuJoCo rigid-body physics at the physics rate, plus what MuJoCo does
 // not model and a real robot has: a first-order current (or torque) loop with saturation and the
 // torque constant, LuGre joint friction by direction, quantized encoders, noisy quantized current
-// measurement, zero-order hold of the command between control ticks, and external loads (a
+// measurement, zero-order hold of the command between control ticks, a measurement-to-actuation
+// latency of whole physics steps (sensing.latency_s), and external loads (a
 // person's hand force at the end-effector, a mass hanging from a pulley string). It implements
 // RobotIO for controllers; truth() is for evaluation code only.
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "rehab/core/random.hpp"
 #include "rehab/core/robot_io.hpp"
 #include "rehab/model/device.hpp"
 #include "rehab/model/mujoco_util.hpp"
 #include "rehab/sim/friction.hpp"
+#include "rehab/sim/plant_truth.hpp"
 
 namespace rehab::sim {
 
@@ -31,7 +34,9 @@ struct Truth {
 
 class SimulatedRobot final : public RobotIO {
  public:
-  SimulatedRobot(const model::DeviceConfig& cfg, uint64_t seed);
+  /// The unit `truth` of the design `cfg`; `noise_seed` seeds the sensor noise (two runs of one
+  /// unit differ only in their noise).
+  SimulatedRobot(const model::DeviceConfig& cfg, const PlantTruth& truth, uint64_t noise_seed);
 
   int dofs() const override { return n_; }
   const Measurements& read() override;
@@ -68,6 +73,7 @@ class SimulatedRobot final : public RobotIO {
 
   const Truth& truth() const { return truth_; }
   const model::DeviceConfig& config() const { return cfg_; }
+  const PlantTruth& unit() const { return unit_; }
   const LuGreFriction& friction() const { return friction_; }
 
  private:
@@ -75,6 +81,7 @@ class SimulatedRobot final : public RobotIO {
   void ee_jacobian();
 
   model::DeviceConfig cfg_;
+  PlantTruth unit_;
   model::MjModelPtr m_;
   model::MjDataPtr d_;
   int n_ = 0;
@@ -84,6 +91,8 @@ class SimulatedRobot final : public RobotIO {
   core::RandomStream noise_;
 
   Command cmd_;
+  std::vector<VecJ> delay_;  ///< latency line, sized at construction (no allocation in step)
+  long step_count_ = 0;
   VecJ loop_state_;  ///< current [A] (current mode) or effort (torque mode)
   VecJ loop_alpha_;  ///< first-order loop gain per physics step
   VecJ loop_limit_;

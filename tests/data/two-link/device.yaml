@@ -19,6 +19,7 @@ sensing:
   current_resolution_a: [0.0, 0.0]
   control_period_s: 0.001
   physics_timestep_s: 0.001
+  latency_s: 0.0
 plant:
   mass_scale: 1.0
   friction:
