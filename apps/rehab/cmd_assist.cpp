@@ -27,9 +27,9 @@ void register_assist(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::IsMember({"no-exo", "gravity", "full"}));
   add_number(sub, "--load-kg", *load_kg,
-             "dumbbell mass [kg], 0 to 50 (default exercise.assist.load_kg); with "
+             "dumbbell mass [kg], 0 to 10 (Ugurlu Table I; default exercise.assist.load_kg); with "
              "--estimate-load the true mass the person holds, hidden from the controller",
-             0.0, 50.0);
+             0.0, 10.0);
   sub->add_option("--calibration", o->calibration,
                   "calibration record (calibration.json from `rehab identify friction --device "
                   "tti-exo`); without it the ramp identification runs first");

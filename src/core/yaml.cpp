@@ -9,6 +9,7 @@
 #include <yaml-cpp/mark.h>
 #include <yaml-cpp/parser.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
@@ -38,6 +39,20 @@ nlohmann::ordered_json scalar_to_json(const std::string& tag, const std::string&
   return s;
 }
 
+// Offset of the first byte that is not part of well-formed UTF-8, or npos.
+size_t invalid_utf8_at(const std::string& s) {
+  size_t i = 0;
+  while (i < s.size()) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    int len = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
+    if (len == 0 || (len == 2 && c < 0xC2) || i + len > s.size()) return i;
+    for (int k = 1; k < len; ++k)
+      if ((static_cast<unsigned char>(s[i + k]) >> 6) != 0x2) return i;
+    i += len;
+  }
+  return std::string::npos;
+}
+
 class JsonBuilder : public YAML::EventHandler {
  public:
   explicit JsonBuilder(std::string source) : source_(std::move(source)) {}
@@ -60,6 +75,11 @@ class JsonBuilder : public YAML::EventHandler {
                 const std::string& value) override {
     check_anchor(m, a);
     check_tag(m, tag);
+    if (invalid_utf8_at(value) != std::string::npos) {
+      const bool is_key = !stack_.empty() && stack_.back().is_map && !stack_.back().have_key;
+      fail(m, is_key ? stack_.back().path : current_key(),
+           is_key ? "a key is not valid UTF-8 text" : "not valid UTF-8 text");
+    }
     if (!stack_.empty() && stack_.back().is_map && !stack_.back().have_key) {
       Frame& f = stack_.back();
       if (f.value->contains(value))
@@ -188,6 +208,7 @@ YamlDocument parse_yaml_strict(const std::string& text, const std::string& sourc
     throw ConfigError(source, "", "larger than " + std::to_string(kMaxYamlBytes) + " bytes");
   if (text.find('\0') != std::string::npos)
     throw ConfigError(source, "", "contains a NUL byte: not a text file");
+
   std::istringstream in(text);
   JsonBuilder builder(source);
   try {
@@ -199,6 +220,11 @@ YamlDocument parse_yaml_strict(const std::string& text, const std::string& sourc
   } catch (const YAML::Exception& e) {
     throw ConfigError(source + at_line(e.mark), "", "YAML syntax error: " + e.msg);
   }
+  // Scalars were checked with their keys; what is left (comments) is checked here.
+  if (const size_t bad = invalid_utf8_at(text); bad != std::string::npos)
+    throw ConfigError(
+        source + ":" + std::to_string(1 + std::count(text.begin(), text.begin() + bad, '\n')), "",
+        "not valid UTF-8 text (byte " + std::to_string(bad) + ")");
   return builder.take();
 }
 

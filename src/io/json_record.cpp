@@ -13,7 +13,10 @@ JsonRecord JsonRecord::read(const std::string& path) {
   try {
     root = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
+    // nlohmann's text starts with "[json.exception.parse_error.101] "; keep the plain part.
     std::string what = e.what();
+    const auto close = what.find("] ");
+    if (close != std::string::npos) what = what.substr(close + 2);
     if (what.size() > 300) what = what.substr(0, 300) + "...";
     throw ConfigError(path, "", "not valid JSON: " + what);
   }

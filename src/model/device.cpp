@@ -189,11 +189,7 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
   c.physics_timestep_s = p.positive("sensing.physics_timestep_s");
   c.latency_s = p.non_negative("sensing.latency_s");
   c.latency_steps = static_cast<int>(std::lround(c.latency_s / c.physics_timestep_s));
-  const double ratio = c.control_period_s / c.physics_timestep_s;
-  if (std::abs(ratio - std::round(ratio)) > 1e-9 || ratio < 1.0)
-    p.fail("sensing.control_period_s", "must be a whole multiple of sensing.physics_timestep_s");
-  if (c.physics_timestep_s > 0.001 + 1e-12)
-    p.fail("sensing.physics_timestep_s", "physics must run at 1 kHz or faster");
+  // Whole multiple, steps per tick: cross-key rules (model/device_schema.cpp).
 
   c.model_mass_scale = p.positive("model.mass_scale");
   c.model_friction.coulomb = non_negative_list(p, "model.friction.coulomb", n);

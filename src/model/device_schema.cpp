@@ -385,11 +385,15 @@ void check_cross_key_rules(const Device& dev, std::vector<core::Problem>& proble
   const double nyquist = 0.5 / T;
 
   const double steps = T / c.physics_timestep_s;
-  if (std::abs(steps - std::round(steps)) > 1e-9 * steps || steps < 1.0 - 1e-9)
-    add(problems, p, "sensing.control_period_s",
-        "must be a whole multiple of sensing.physics_timestep_s (" +
+  if (std::abs(steps - std::round(steps)) > 1e-9 * steps || steps < 1.0 - 1e-9) {
+    // Name the key the user changed (an option), else the control period.
+    const bool step_set = p.origin("sensing.physics_timestep_s").rfind("--", 0) == 0;
+    add(problems, p, step_set ? "sensing.physics_timestep_s" : "sensing.control_period_s",
+        "the control period (" + std::to_string(T) +
+            " s) must be a whole multiple of the physics "
+            "step (" +
             std::to_string(c.physics_timestep_s) + " s)");
-  else if (std::round(steps) > kMaxPhysicsStepsPerTick)
+  } else if (std::round(steps) > kMaxPhysicsStepsPerTick)
     add(problems, p, "sensing.physics_timestep_s",
         "gives " + std::to_string(static_cast<long>(std::round(steps))) +
             " physics steps per control tick; at most " + std::to_string(kMaxPhysicsStepsPerTick) +

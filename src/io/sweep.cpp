@@ -1,0 +1,624 @@
+#include "rehab/io/sweep.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <sstream>
+#include <unordered_map>
+
+#include "rehab/core/error.hpp"
+#include "rehab/core/random.hpp"
+#include "rehab/io/output.hpp"
+#include "rehab/model/device_schema.hpp"
+
+namespace fs = std::filesystem;
+
+namespace rehab::io {
+namespace {
+
+constexpr const char* kManifestFormat = "rehab-sweep-1";
+
+std::string shown(const std::string& s) {
+  return s.size() <= 60 ? "'" + s + "'" : "'" + s.substr(0, 40) + "...'";
+}
+
+void flatten_into(const nlohmann::ordered_json& j, const std::string& path,
+                  std::vector<Field>& out) {
+  const auto join = [&](const std::string& part) {
+    return path.empty() ? part : path + "." + part;
+  };
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it) flatten_into(it.value(), join(it.key()), out);
+  } else if (j.is_array()) {
+    for (size_t i = 0; i < j.size(); ++i) flatten_into(j[i], join(std::to_string(i)), out);
+  } else if (j.is_number()) {
+    // Booleans are not numbers to nlohmann; nulls (a non-finite value in the child) are skipped.
+    out.push_back({path, j.get<double>()});
+  }
+}
+
+/// Strict finite number: the whole text must parse.
+bool parse_double(const std::string& s, double& v) {
+  if (s.empty() || std::isspace(static_cast<unsigned char>(s.front()))) return false;
+  char* end = nullptr;
+  v = std::strtod(s.c_str(), &end);
+  return end != s.c_str() && *end == '\0';
+}
+
+/// FNV-1a: a hash fixed by this code (std::hash is not), so a key draws the same stream on every
+/// build and platform.
+uint64_t key_hash(const std::string& key) {
+  uint64_t h = 0xcbf29ce484222325ULL;
+  for (unsigned char c : key) {
+    h ^= c;
+    h *= 0x100000001b3ULL;
+  }
+  return h;
+}
+
+/// Valid UTF-8 (invalid bytes become '?'), so that any stderr text can go into the JSON output.
+std::string valid_utf8(const std::string& s) {
+  std::string r;
+  r.reserve(s.size());
+  size_t i = 0;
+  while (i < s.size()) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    size_t len = c < 0x80           ? 1
+                 : (c >> 5) == 0x6  ? 2
+                 : (c >> 4) == 0xE  ? 3
+                 : (c >> 3) == 0x1E ? 4
+                                    : 0;
+    bool ok = len > 0 && i + len <= s.size();
+    for (size_t k = 1; ok && k < len; ++k)
+      ok = (static_cast<unsigned char>(s[i + k]) & 0xC0) == 0x80;
+    if (ok && len == 2) ok = c >= 0xC2;  // no overlong forms
+    if (ok && len == 3) {
+      const auto c1 = static_cast<unsigned char>(s[i + 1]);
+      ok = !(c == 0xE0 && c1 < 0xA0) && !(c == 0xED && c1 >= 0xA0);  // overlong, surrogates
+    }
+    if (ok && len == 4) {
+      const auto c1 = static_cast<unsigned char>(s[i + 1]);
+      ok = c <= 0xF4 && !(c == 0xF0 && c1 < 0x90) && !(c == 0xF4 && c1 >= 0x90);
+    }
+    if (ok) {
+      r.append(s, i, len);
+      i += len;
+    } else {
+      r += '?';
+      ++i;
+    }
+  }
+  return r;
+}
+
+std::string trim(const std::string& s) {
+  const char* ws = " \t\r\n\v\f";
+  const auto a = s.find_first_not_of(ws);
+  if (a == std::string::npos) return "";
+  return s.substr(a, s.find_last_not_of(ws) - a + 1);
+}
+
+/// The last non-empty line of a child's stderr, trimmed and bounded. A '\r' counts as a line end
+/// too, so that a progress line rewritten in place yields its last state.
+std::string last_line(const std::string& err) {
+  std::string last;
+  size_t start = 0;
+  while (start <= err.size()) {
+    size_t end = err.find_first_of("\r\n", start);
+    if (end == std::string::npos) end = err.size();
+    std::string line = trim(err.substr(start, end - start));
+    if (!line.empty()) last = std::move(line);
+    start = end + 1;
+  }
+  if (last.size() > kMaxReasonChars) {
+    last.resize(kMaxReasonChars - 3);
+    // Do not cut a UTF-8 sequence in two.
+    while (!last.empty() && (static_cast<unsigned char>(last.back()) & 0xC0) == 0x80)
+      last.pop_back();
+    if (!last.empty() && (static_cast<unsigned char>(last.back()) & 0x80)) last.pop_back();
+    last += "...";
+  }
+  return valid_utf8(last);
+}
+
+std::string read_text(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  if (!f) return "";
+  return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+}
+
+std::string format_g(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.6g", v);
+  return buf;
+}
+
+}  // namespace
+
+// --- flattening and statistics -------------------------------------------------------------------
+
+std::vector<Field> flatten_numeric(const nlohmann::ordered_json& j) {
+  std::vector<Field> out;
+  flatten_into(j, "", out);
+  return out;
+}
+
+double quantile_sorted(const std::vector<double>& x, double p) {
+  if (x.empty()) throw std::invalid_argument("quantile of no values");
+  const double h = static_cast<double>(x.size() - 1) * std::clamp(p, 0.0, 1.0);
+  const auto lo = static_cast<size_t>(std::floor(h));
+  if (lo + 1 >= x.size()) return x.back();
+  return x[lo] + (h - static_cast<double>(lo)) * (x[lo + 1] - x[lo]);
+}
+
+Summary summarize(std::vector<double> values) {
+  if (values.empty()) throw std::invalid_argument("summary of no values");
+  std::sort(values.begin(), values.end());
+  Summary s;
+  s.n = values.size();
+  s.median = quantile_sorted(values, 0.5);
+  s.p95 = quantile_sorted(values, 0.95);
+  s.min = values.front();
+  s.max = values.back();
+  double sum = 0.0;
+  for (double v : values) sum += v;
+  s.mean = sum / static_cast<double>(s.n);
+  return s;
+}
+
+// --- --vary
+// ---------------------------------------------------------------------------------------
+
+VarySpec parse_vary(const std::string& text, bool check_schema) {
+  const std::string opt = "--vary";
+  const auto eq = text.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw ConfigError(opt, "", "expected KEY=LO:HI, got " + shown(text));
+  VarySpec v;
+  v.key = text.substr(0, eq);
+  const std::string range = text.substr(eq + 1);
+  const auto colon = range.find(':');
+  if (colon == std::string::npos)
+    throw ConfigError(opt, "", "expected KEY=LO:HI (a ':' between the bounds), got " + shown(text));
+  const std::string lo = range.substr(0, colon), hi = range.substr(colon + 1);
+  const std::string label = opt + " " + v.key;
+  if (!parse_double(lo, v.lo) || !parse_double(hi, v.hi))
+    throw ConfigError(label, v.key, "LO and HI must be numbers, got " + shown(range));
+  if (!std::isfinite(v.lo) || !std::isfinite(v.hi))
+    throw ConfigError(label, v.key, "LO and HI must be finite, got " + shown(range));
+  if (v.lo > v.hi) throw ConfigError(label, v.key, "LO must not exceed HI, got " + shown(range));
+  if (!check_schema) return v;
+  const auto& schema = model::device_schema();
+  const core::KeySpec* spec = schema.find(v.key);
+  if (!spec) {
+    if (schema.is_table(v.key))
+      throw ConfigError(label, v.key, "is a table of parameters; vary one of its keys");
+    throw ConfigError(label, v.key, "unknown parameter (see `rehab params` and docs/CONFIG.md)");
+  }
+  if (spec->kind == core::ValueKind::kNumberList || spec->kind == core::ValueKind::kIntegerList)
+    throw ConfigError(label, v.key,
+                      "is a list (one entry per joint or axis); sweep varies scalar keys only "
+                      "(set the list with --set after --)");
+  if (spec->kind != core::ValueKind::kNumber && spec->kind != core::ValueKind::kInteger)
+    throw ConfigError(label, v.key, "is not a number");
+  v.integer = spec->kind == core::ValueKind::kInteger;
+  if (v.integer && std::ceil(v.lo) > std::floor(v.hi))
+    throw ConfigError(label, v.key, "is a whole number and [LO, HI] holds none");
+  // The child checks the drawn value against the key's range; checking the bounds here refuses a
+  // sweep whose every run would fail before it starts.
+  if (!spec->range.contains(v.lo) || !spec->range.contains(v.hi))
+    throw ConfigError(label, v.key, "LO and HI must lie in " + spec->range.describe());
+  return v;
+}
+
+double draw_vary(uint64_t seed, const VarySpec& v) {
+  core::RandomStream rng(seed, key_hash(v.key));
+  const double u = rng.uniform();  // [0, 1)
+  if (v.integer) {
+    const double lo = std::ceil(v.lo), hi = std::floor(v.hi);
+    return std::min(hi, lo + std::floor(u * (hi - lo + 1.0)));
+  }
+  return std::clamp(v.lo + u * (v.hi - v.lo), v.lo, v.hi);
+}
+
+std::string format_number(double v) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof(buf), v);
+  return std::string(buf, r.ptr);
+}
+
+// --- jobs
+// -----------------------------------------------------------------------------------------
+
+std::string SweepPlan::experiment_name() const {
+  std::string s;
+  for (const auto& w : experiment) s += (s.empty() ? "" : " ") + w;
+  return s;
+}
+
+std::vector<SweepJob> make_jobs(const SweepPlan& plan) {
+  std::vector<SweepJob> jobs;
+  jobs.reserve(plan.runs);
+  const bool has_json =
+      std::find(plan.command.begin(), plan.command.end(), "--json") != plan.command.end();
+  for (uint64_t i = 0; i < plan.runs; ++i) {
+    SweepJob job;
+    job.seed = plan.first_seed + i;
+    job.args = plan.command;
+    job.args.push_back("--seed");
+    job.args.push_back(std::to_string(job.seed));
+    if (!has_json) job.args.push_back("--json");
+    for (const auto& v : plan.vary) {
+      const double x = draw_vary(job.seed, v);
+      job.values.emplace_back(v.key, x);
+      job.args.push_back("--set");
+      job.args.push_back(v.key + "=" + format_number(x));
+    }
+    jobs.push_back(std::move(job));
+  }
+  return jobs;
+}
+
+// --- outcomes
+// -------------------------------------------------------------------------------------
+
+RunOutcome run_job(const std::string& exe, const SweepJob& job, double timeout_s) {
+  std::vector<std::string> argv{exe};
+  argv.insert(argv.end(), job.args.begin(), job.args.end());
+  ProcessOptions opt;
+  opt.timeout_s = timeout_s;
+  ProcessResult r = run_process(argv, opt);
+  RunOutcome o;
+  o.seed = job.seed;
+  o.started = r.started;
+  o.exit_code = r.exit_code;
+  o.signal = r.signal;
+  o.timed_out = r.timed_out;
+  o.timeout_s = timeout_s;
+  o.out = std::move(r.out);
+  o.err = std::move(r.err);
+  o.error = std::move(r.error);
+  return o;
+}
+
+int reported_exit(const RunOutcome& o) {
+  if (!o.recorded || !o.started) return -1;
+  if (o.signal != 0) return 128 + o.signal;
+  return o.exit_code;
+}
+
+std::string failure_reason(const RunOutcome& o, nlohmann::ordered_json* result) {
+  if (!o.recorded)
+    return o.error.empty() ? "no record: the job did not run or did not finish (no seed-" +
+                                 std::to_string(o.seed) + ".exit)"
+                           : o.error;
+  if (!o.started) return last_line("cannot start the run: " + o.error);
+  if (o.timed_out)
+    return "timed out after " + format_number(o.timeout_s) + " s and was killed (--timeout-s)";
+  if (o.signal != 0 || o.exit_code != 0) {
+    std::string line = last_line(o.err);
+    if (!line.empty()) return line;
+    if (o.signal != 0) return "killed by signal " + std::to_string(o.signal);
+    return "exit " + std::to_string(o.exit_code) + " with nothing on stderr";
+  }
+  nlohmann::ordered_json j =
+      nlohmann::ordered_json::parse(o.out, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded() || !j.is_object()) return "exit 0 but stdout is not exactly one JSON object";
+  if (result) *result = std::move(j);
+  return "";
+}
+
+nlohmann::ordered_json aggregate(const SweepPlan& plan, const std::vector<SweepJob>& jobs,
+                                 const std::vector<RunOutcome>& outcomes) {
+  using json = nlohmann::ordered_json;
+  json varied = json::object();
+  for (const auto& v : plan.vary) varied[v.key] = json::array({v.lo, v.hi});
+  json failures = json::array();
+  // Metrics in order of first appearance (seed order), values in seed order.
+  std::vector<std::pair<std::string, std::vector<double>>> metrics;
+  std::unordered_map<std::string, size_t> index;
+  size_t succeeded = 0;
+  for (size_t i = 0; i < outcomes.size(); ++i) {
+    const RunOutcome& o = outcomes[i];
+    json result;
+    const std::string reason = failure_reason(o, &result);
+    if (!reason.empty()) {
+      json f = {{"seed", o.seed}, {"exit", reported_exit(o)}, {"reason", reason}};
+      if (o.timed_out) f["timed_out"] = true;
+      if (i < jobs.size() && !jobs[i].values.empty()) {
+        json set = json::object();
+        for (const auto& [k, x] : jobs[i].values) set[k] = x;
+        f["set"] = std::move(set);
+      }
+      failures.push_back(std::move(f));
+      continue;
+    }
+    ++succeeded;
+    for (auto& field : flatten_numeric(result)) {
+      if (field.path.empty()) continue;
+      auto it = index.find(field.path);
+      if (it == index.end()) {
+        it = index.emplace(field.path, metrics.size()).first;
+        metrics.push_back({field.path, {}});
+      }
+      metrics[it->second].second.push_back(field.value);
+    }
+  }
+  json m = json::object();
+  for (auto& [name, values] : metrics) {
+    const Summary s = summarize(values);
+    m[name] = {{"median", s.median}, {"p95", s.p95},   {"min", s.min},
+               {"max", s.max},       {"mean", s.mean}, {"n", s.n}};
+  }
+  json command = json::array();
+  for (const auto& a : plan.command) command.push_back(valid_utf8(a));
+  return {{"experiment", valid_utf8(plan.experiment_name())},
+          {"runs", outcomes.size()},
+          {"succeeded", succeeded},
+          {"first_seed", plan.first_seed},
+          {"last_seed", plan.first_seed + (plan.runs ? plan.runs - 1 : 0)},
+          {"command", std::move(command)},
+          {"varied", std::move(varied)},
+          {"failures", std::move(failures)},
+          {"metrics", std::move(m)}};
+}
+
+std::string unit_of(const std::string& metric) {
+  // The last path segment that is not a list index carries the name.
+  std::string name = metric;
+  while (true) {
+    const size_t dot = name.rfind('.');
+    const std::string last = dot == std::string::npos ? name : name.substr(dot + 1);
+    const bool index = !last.empty() && last.find_first_not_of("0123456789") == std::string::npos;
+    if (!index || dot == std::string::npos) {
+      name = last;
+      break;
+    }
+    name.resize(dot);
+  }
+  // Compound suffixes before their parts ("n_per_m" before "m", "rad_s" before "s").
+  static const std::vector<std::pair<std::string, std::string>> kSuffixes = {
+      {"nms_per_rad", "N m s/rad"},
+      {"nm_per_rad", "N m/rad"},
+      {"ns_per_m", "N s/m"},
+      {"n_per_m", "N/m"},
+      {"nm_per_a", "N m/A"},
+      {"n_per_a", "N/A"},
+      {"rad_s", "rad/s"},
+      {"deg_s", "deg/s"},
+      {"m_s", "m/s"},
+      {"kg_m2", "kg m^2"},
+      {"mps2", "m/s^2"},
+      {"mps", "m/s"},
+      {"dps", "deg/s"},
+      {"nms", "N m s"},
+      {"ns", "N s"},
+      {"nm", "N m"},
+      {"mm", "mm"},
+      {"ms", "ms"},
+      {"m", "m"},
+      {"n", "N"},
+      {"deg", "deg"},
+      {"rad", "rad"},
+      {"s2", "s^2"},
+      {"s", "s"},
+      {"kg", "kg"},
+      {"a", "A"},
+      {"v", "V"},
+      {"w", "W"},
+      {"j", "J"},
+      {"hz", "Hz"},
+      {"pct", "%"},
+      {"percent", "%"}};
+  const auto suffix_unit = [&](const std::string& n) -> std::string {
+    for (const auto& [suffix, unit] : kSuffixes)
+      if (n.size() > suffix.size() + 1 && n.ends_with("_" + suffix)) return unit;
+    return "";
+  };
+  const size_t per = name.rfind("_per_");
+  // A listed suffix; with "_per_" only a listed "_per_" compound, else the generic
+  // "<quantity>_<unit>_per_<unit>" (so "gain_nm_per_deg" is N m/deg, not deg).
+  const std::string listed = suffix_unit(name);
+  if (per == std::string::npos || listed.find('/') != std::string::npos) return listed;
+  const std::string num = suffix_unit(name.substr(0, per));
+  const std::string den = suffix_unit("x_" + name.substr(per + 5));
+  return num.empty() || den.empty() ? "" : num + "/" + den;
+}
+
+std::string format_table(const nlohmann::ordered_json& a) {
+  std::ostringstream s;
+  const auto runs = a.value("runs", 0UL);
+  const auto failed = a.contains("failures") ? a["failures"].size() : 0UL;
+  s << "sweep: " << a.value("experiment", std::string()) << " over " << runs << " runs (seeds "
+    << a.value("first_seed", 0UL) << ".." << a.value("last_seed", 0UL) << "): " << runs - failed
+    << " succeeded, " << failed << " failed\n";
+  if (a.contains("varied"))
+    for (auto it = a["varied"].begin(); it != a["varied"].end(); ++it)
+      s << "varied: " << it.key() << " uniform in [" << format_g(it.value()[0].get<double>())
+        << ", " << format_g(it.value()[1].get<double>()) << "]\n";
+  const auto& m = a["metrics"];
+  size_t w = 6;
+  for (auto it = m.begin(); it != m.end(); ++it) w = std::max(w, it.key().size());
+  size_t uw = 4;
+  for (auto it = m.begin(); it != m.end(); ++it) uw = std::max(uw, unit_of(it.key()).size());
+  char line[512];
+  if (m.empty()) {
+    s << "no numeric fields (no run succeeded, or the results hold none)\n";
+  } else {
+    s << "\n";
+    std::snprintf(line, sizeof(line), "%-*s  %-*s  %12s  %12s  %12s  %12s  %5s\n",
+                  static_cast<int>(w), "metric", static_cast<int>(uw), "unit", "median", "p95",
+                  "min", "max", "n");
+    s << line;
+    for (auto it = m.begin(); it != m.end(); ++it) {
+      const auto& v = it.value();
+      const std::string unit = unit_of(it.key());
+      // Names longer than the buffer allows are printed whole, without alignment.
+      if (w + uw > 400) {
+        s << it.key() << "  " << (unit.empty() ? "-" : unit) << "  "
+          << format_g(v["median"].get<double>()) << "  " << format_g(v["p95"].get<double>()) << "  "
+          << format_g(v["min"].get<double>()) << "  " << format_g(v["max"].get<double>()) << "  "
+          << v["n"].get<size_t>() << "\n";
+        continue;
+      }
+      std::snprintf(line, sizeof(line), "%-*s  %-*s  %12s  %12s  %12s  %12s  %5zu\n",
+                    static_cast<int>(w), it.key().c_str(), static_cast<int>(uw),
+                    unit.empty() ? "-" : unit.c_str(), format_g(v["median"].get<double>()).c_str(),
+                    format_g(v["p95"].get<double>()).c_str(),
+                    format_g(v["min"].get<double>()).c_str(),
+                    format_g(v["max"].get<double>()).c_str(), v["n"].get<size_t>());
+      s << line;
+    }
+  }
+  if (failed > 0) {
+    s << "\nfailures (" << failed << "):\n";
+    for (const auto& f : a["failures"]) {
+      s << "  seed " << f["seed"].get<uint64_t>() << ": exit " << f["exit"].get<int>();
+      if (f.contains("set"))
+        for (auto it = f["set"].begin(); it != f["set"].end(); ++it)
+          s << ", " << it.key() << "=" << format_number(it.value().get<double>());
+      s << ": " << f["reason"].get<std::string>() << "\n";
+    }
+  }
+  return s.str();
+}
+
+// --- emitted jobs and --collect
+// --------------------------------------------------------------------
+
+std::string shell_quote(const std::string& word) {
+  static const std::string kSafe =
+      "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_@%+:,./-";
+  if (!word.empty() && word.find_first_not_of(kSafe) == std::string::npos) return word;
+  std::string q = "'";
+  for (char c : word) {
+    if (c == '\'')
+      q += "'\\''";
+    else
+      q += c;
+  }
+  return q + "'";
+}
+
+std::string shell_join(const std::vector<std::string>& words) {
+  std::string s;
+  for (const auto& w : words) s += (s.empty() ? "" : " ") + shell_quote(w);
+  return s;
+}
+
+std::string job_stem(const std::string& dir, uint64_t seed) {
+  return (fs::path(dir) / ("seed-" + std::to_string(seed))).string();
+}
+
+void write_job_record(const std::string& stem, const RunOutcome& o) {
+  write_file_atomic(stem + ".json", o.out);
+  write_file_atomic(stem + ".err", o.err);
+  // Written last: its presence says the other two are complete.
+  const nlohmann::ordered_json rec = {{"exit", o.exit_code},      {"signal", o.signal},
+                                      {"timed_out", o.timed_out}, {"timeout_s", o.timeout_s},
+                                      {"started", o.started},     {"error", valid_utf8(o.error)}};
+  write_file_atomic(stem + ".exit", rec.dump() + "\n");
+}
+
+RunOutcome read_job_record(const std::string& dir, uint64_t seed) {
+  RunOutcome o;
+  o.seed = seed;
+  const std::string stem = job_stem(dir, seed);
+  std::error_code ec;
+  if (!fs::is_regular_file(stem + ".exit", ec)) {
+    o.recorded = false;
+    return o;
+  }
+  const auto rec =
+      nlohmann::ordered_json::parse(read_text(stem + ".exit"), nullptr, /*allow_exceptions=*/false);
+  try {
+    if (rec.is_discarded() || !rec.is_object()) throw std::runtime_error("not an object");
+    o.exit_code = rec.at("exit").get<int>();
+    o.signal = rec.at("signal").get<int>();
+    o.timed_out = rec.at("timed_out").get<bool>();
+    o.timeout_s = rec.at("timeout_s").get<double>();
+    o.started = rec.at("started").get<bool>();
+    o.error = rec.at("error").get<std::string>();
+  } catch (const std::exception&) {
+    o = RunOutcome{};
+    o.seed = seed;
+    o.recorded = false;
+    o.error = "unreadable record seed-" + std::to_string(seed) + ".exit";
+    return o;
+  }
+  o.out = read_text(stem + ".json");
+  o.err = read_text(stem + ".err");
+  return o;
+}
+
+nlohmann::ordered_json plan_manifest(const SweepPlan& plan, const std::vector<SweepJob>& jobs) {
+  using json = nlohmann::ordered_json;
+  json vary = json::array();
+  for (const auto& v : plan.vary)
+    vary.push_back({{"key", v.key}, {"lo", v.lo}, {"hi", v.hi}, {"integer", v.integer}});
+  json js = json::array();
+  for (const auto& j : jobs) {
+    json set = json::object();
+    for (const auto& [k, x] : j.values) set[k] = x;
+    js.push_back({{"seed", j.seed}, {"set", std::move(set)}, {"args", j.args}});
+  }
+  return {{"format", kManifestFormat}, {"experiment", plan.experiment},
+          {"command", plan.command},   {"first_seed", plan.first_seed},
+          {"runs", plan.runs},         {"timeout_s", plan.timeout_s},
+          {"vary", std::move(vary)},   {"jobs", std::move(js)}};
+}
+
+SweepPlan plan_from_manifest(const nlohmann::ordered_json& m, const std::string& source) {
+  SweepPlan p;
+  try {
+    if (!m.is_object() || m.value("format", std::string()) != kManifestFormat)
+      throw std::runtime_error("not a rehab sweep manifest (format " +
+                               std::string(kManifestFormat) + ")");
+    p.experiment = m.at("experiment").get<std::vector<std::string>>();
+    p.command = m.at("command").get<std::vector<std::string>>();
+    p.first_seed = m.at("first_seed").get<uint64_t>();
+    p.runs = m.at("runs").get<uint64_t>();
+    p.timeout_s = m.at("timeout_s").get<double>();
+    for (const auto& v : m.at("vary")) {
+      VarySpec s;
+      s.key = v.at("key").get<std::string>();
+      s.lo = v.at("lo").get<double>();
+      s.hi = v.at("hi").get<double>();
+      s.integer = v.at("integer").get<bool>();
+      p.vary.push_back(std::move(s));
+    }
+  } catch (const std::exception& e) {
+    throw ConfigError(source, "", std::string("malformed sweep manifest: ") + e.what());
+  }
+  if (p.runs < 1 || p.runs > kMaxSweepSeeds || p.first_seed > UINT64_MAX - (p.runs - 1))
+    throw ConfigError(source, "runs", "out of range");
+  return p;
+}
+
+nlohmann::ordered_json collect(const std::string& dir) {
+  std::error_code ec;
+  if (dir.empty() || !fs::is_directory(dir, ec))
+    throw ConfigError("--collect", "", shown(dir) + " is not a folder");
+  const fs::path manifest = fs::path(dir) / "sweep.json";
+  if (!fs::is_regular_file(manifest, ec))
+    throw ConfigError("--collect", "",
+                      shown(dir) +
+                          " holds no sweep.json: not a results folder of "
+                          "`rehab sweep --emit-jobs`");
+  const auto m =
+      nlohmann::ordered_json::parse(read_text(manifest), nullptr, /*allow_exceptions=*/false);
+  const SweepPlan plan = plan_from_manifest(m, "--collect " + manifest.string());
+  // The jobs are drawn again from the plan: the same values as emitted, by construction.
+  const std::vector<SweepJob> jobs = make_jobs(plan);
+  std::vector<RunOutcome> outcomes;
+  outcomes.reserve(jobs.size());
+  for (const auto& j : jobs) outcomes.push_back(read_job_record(dir, j.seed));
+  return aggregate(plan, jobs, outcomes);
+}
+
+}  // namespace rehab::io

@@ -1,0 +1,853 @@
+// Bad input fails clearly (issue 7): every case runs the `rehab` binary as a child process from an
+// argument vector (never a shell) and checks
+//   (a) the exit code: 2 for bad input, 1 only for a failed write to stdout;
+//   (b) that stderr names the option, file or key concerned, and holds no raw library text;
+//   (c) that the run finishes within 2 s (a 20 s timeout catches hangs);
+//   (d) that nothing is left behind: the child runs in a fresh per-case working folder that also
+//       holds its `--out` target, and that folder must look exactly as before the run (no output
+//       folder, no sibling temporary folder, no *.tmp, no MUJOCO_LOG.TXT); TMPDIR points at an
+//       empty per-case folder that must stay empty;
+//   (e) with --json, stdout is empty on failure.
+// Bad device files are copies of a built-in device with one textual edit; every edit asserts that
+// it happened, so that a change of the built-in files cannot make a case test nothing.
+// A few positive cases (exit 0) check that odd --out names work and that outputs are complete.
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "rehab/io/process.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kCli = REHAB_CLI_PATH;
+const std::string kDevices = REHAB_DEVICES_DIR;
+constexpr double kMaxWallS = 2.0;   // every bad input is refused within this
+constexpr double kTimeoutS = 20.0;  // a hang is killed after this
+/// Raw library texts that must never reach the user.
+const std::vector<std::string> kRawTexts = {"filesystem error", "basic_filebuf", "bad_alloc",
+                                            "terminate called", "what():", "std::",
+                                            "json.exception"};
+
+// --- temporary folders ---------------------------------------------------------------------------
+
+void make_writable(const fs::path& p) {
+  std::error_code ec;
+  fs::permissions(p, fs::perms::owner_all, fs::perm_options::add, ec);
+  if (fs::is_directory(fs::symlink_status(p, ec)))
+    for (const auto& e : fs::directory_iterator(p, ec)) make_writable(e.path());
+}
+
+/// One mkdtemp'd base folder per test process; every case gets a folder under it.
+class TempBase : public ::testing::Environment {
+ public:
+  static const fs::path& path() {
+    static const fs::path base = [] {
+      std::string t = "/tmp/rehab-bad-input-XXXXXX";
+      if (!::mkdtemp(t.data())) std::abort();
+      return fs::path(t);
+    }();
+    created_ = true;
+    return base;
+  }
+  void TearDown() override {
+    if (!created_ || std::getenv("REHAB_KEEP_TEST_TMP")) return;
+    make_writable(path());
+    std::error_code ec;
+    fs::remove_all(path(), ec);
+  }
+
+ private:
+  static inline bool created_ = false;
+};
+[[maybe_unused]] ::testing::Environment* const kTempBase =
+    ::testing::AddGlobalTestEnvironment(new TempBase);
+
+/// The folders of one case: `work` is the child's working directory and holds its --out target;
+/// `in` holds the inputs (device copies, calibration files); `tmp` is the child's TMPDIR.
+struct Dirs {
+  fs::path root, work, in, tmp;
+  fs::path out() const { return work / "out"; }
+  fs::path dev() const { return in / "dev"; }
+};
+
+Dirs make_dirs(const std::string& name) {
+  Dirs d;
+  d.root = TempBase::path() / name;
+  std::error_code ec;
+  if (fs::exists(fs::symlink_status(d.root, ec))) {
+    make_writable(d.root);
+    fs::remove_all(d.root);
+  }
+  d.work = d.root / "work";
+  d.in = d.root / "in";
+  d.tmp = d.root / "tmp";
+  fs::create_directories(d.work);
+  fs::create_directories(d.in);
+  fs::create_directories(d.tmp);
+  return d;
+}
+
+/// Every entry under `dir` (not following symlinks), with its type.
+std::set<std::string> snapshot(const fs::path& dir) {
+  std::set<std::string> s;
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(dir, fs::directory_options::skip_permission_denied,
+                                                  ec);
+       it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    if (ec) break;
+    const auto st = it->symlink_status(ec);
+    const char* kind = fs::is_symlink(st) ? "link" : fs::is_directory(st) ? "dir" : "file";
+    s.insert(it->path().lexically_relative(dir).string() + " (" + kind + ")");
+  }
+  return s;
+}
+
+std::string join(const std::set<std::string>& s) {
+  std::string r;
+  for (const auto& x : s) r += "  " + x + "\n";
+  return r.empty() ? "  (nothing)\n" : r;
+}
+
+/// Every path under `dir` whose file name starts with `prefix`.
+std::vector<std::string> find_named(const fs::path& dir, const std::string& prefix) {
+  std::vector<std::string> r;
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(dir, fs::directory_options::skip_permission_denied,
+                                                  ec);
+       it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    if (ec) break;
+    if (it->path().filename().string().rfind(prefix, 0) == 0) r.push_back(it->path().string());
+  }
+  return r;
+}
+
+// --- editing copies of the built-in devices ------------------------------------------------------
+
+std::string read_text(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::ostringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+void write_text(const fs::path& p, const std::string& text) {
+  std::ofstream f(p, std::ios::binary | std::ios::trunc);
+  f << text;
+  if (!f) ADD_FAILURE() << "cannot write " << p;
+}
+
+/// Copies devices/<name> to the case's in/dev and returns that folder.
+fs::path copy_device(const Dirs& d, const std::string& name = "cbm-motus") {
+  fs::copy(fs::path(kDevices) / name, d.dev(), fs::copy_options::recursive);
+  return d.dev();
+}
+
+/// Replaces every occurrence of `from` in the file; fails the case when there is none.
+void replace(const fs::path& file, const std::string& from, const std::string& to) {
+  std::string t = read_text(file);
+  size_t n = 0;
+  for (size_t p = t.find(from); p != std::string::npos; p = t.find(from, p + to.size())) {
+    t.replace(p, from.size(), to);
+    ++n;
+  }
+  if (n == 0) ADD_FAILURE() << "setup: '" << from << "' not found in " << file;
+  write_text(file, t);
+}
+
+/// Removes the one line holding `needle`; fails the case unless exactly one line holds it.
+void remove_line(const fs::path& file, const std::string& needle) {
+  std::istringstream in(read_text(file));
+  std::string line, out;
+  int n = 0;
+  while (std::getline(in, line)) {
+    if (line.find(needle) != std::string::npos) {
+      ++n;
+      continue;
+    }
+    out += line + "\n";
+  }
+  if (n != 1) ADD_FAILURE() << "setup: " << n << " lines hold '" << needle << "' in " << file;
+  write_text(file, out);
+}
+
+/// Inserts `text` after the first line that equals `line` (without its comment).
+void insert_after(const fs::path& file, const std::string& line, const std::string& text) {
+  std::string t = read_text(file);
+  const size_t p = t.find("\n" + line);
+  if (p == std::string::npos) {
+    ADD_FAILURE() << "setup: line '" << line << "' not found in " << file;
+    return;
+  }
+  const size_t eol = t.find('\n', p + 1);
+  t.insert(eol == std::string::npos ? t.size() : eol + 1, text);
+  write_text(file, t);
+}
+
+void append(const fs::path& file, const std::string& text) {
+  write_text(file, read_text(file) + "\n" + text);
+}
+
+// --- running the CLI -----------------------------------------------------------------------------
+
+std::string substitute(std::string s, const Dirs& d) {
+  const std::pair<std::string, std::string> subs[] = {
+      {"{OUT}", d.out().string()}, {"{WORK}", d.work.string()}, {"{DEV}", d.dev().string()},
+      {"{IN}", d.in.string()},     {"{CLI}", kCli},
+  };
+  for (const auto& [k, v] : subs)
+    for (size_t p = s.find(k); p != std::string::npos; p = s.find(k, p + v.size()))
+      s.replace(p, k.size(), v);
+  return s;
+}
+
+std::string shorten(const std::string& s, size_t n = 600) {
+  return s.size() <= n ? s : s.substr(0, n) + "... (" + std::to_string(s.size()) + " bytes)";
+}
+
+std::string describe(const std::vector<std::string>& argv, const rehab::io::ProcessResult& r) {
+  std::ostringstream s;
+  s << "argv:";
+  for (const auto& a : argv) s << " [" << shorten(a, 120) << "]";
+  s << "\nexit " << r.exit_code << ", signal " << r.signal << (r.timed_out ? ", TIMED OUT" : "")
+    << ", " << r.wall_s << " s" << (r.started ? "" : ", not started: " + r.error)
+    << "\nstderr: " << shorten(r.err) << "\nstdout: " << shorten(r.out, 300);
+  return s.str();
+}
+
+/// Runs `rehab args...` (or `prefix... rehab args...`) in d.work with TMPDIR = d.tmp.
+rehab::io::ProcessResult run_cli(const Dirs& d, const std::vector<std::string>& args,
+                                 std::vector<std::string>* argv_out = nullptr,
+                                 const std::vector<std::string>& env = {},
+                                 const std::vector<std::string>& prefix = {},
+                                 double timeout_s = kTimeoutS) {
+  std::vector<std::string> argv = {"/usr/bin/env", "TMPDIR=" + d.tmp.string()};
+  argv.insert(argv.end(), env.begin(), env.end());
+  argv.insert(argv.end(), prefix.begin(), prefix.end());
+  argv.push_back(kCli);
+  for (const auto& a : args) argv.push_back(substitute(a, d));
+  rehab::io::ProcessOptions opt;
+  opt.timeout_s = timeout_s;
+  opt.working_dir = d.work.string();
+  if (argv_out) *argv_out = argv;
+  return rehab::io::run_process(argv, opt);
+}
+
+// --- the table of bad inputs ---------------------------------------------------------------------
+
+struct Case {
+  std::string name;
+  std::vector<std::string> args;       ///< after the binary; {OUT} {WORK} {DEV} {IN} substituted
+  std::vector<std::string> err_has;    ///< stderr must hold each (substituted)
+  std::function<void(const Dirs&)> setup = nullptr;  ///< prepares in/ and work/
+  bool json = true;                    ///< append --json; stdout must be empty
+  std::vector<std::string> err_lacks = {};  ///< besides kRawTexts
+  bool non_root = false;               ///< needs permissions that root ignores
+  std::vector<std::string> prefix = {};     ///< e.g. a memory limit
+  size_t max_err_bytes = 0;            ///< > 0: stderr at most this long
+  int exit_code = 2;
+};
+
+void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
+
+// Fast experiments: ellipses runs in well under a second, so a case that the product does not yet
+// refuse fails quickly (exit 0) instead of running; clock is used where the hazard is a long run.
+std::vector<Case> cases() {
+  const std::string cal_dir = "{IN}/caldir";
+  std::vector<Case> c;
+
+  // 2. Invalid CLI values are refused, naming the option.
+  for (const auto& [n, opt, v] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"clock_kp_negative", "--kp", "-100"},
+           {"clock_kp_nan", "--kp", "nan"},
+           {"clock_kp_minus_inf", "--kp", "-inf"},
+           {"clock_kp_inf", "--kp", "inf"},
+           {"clock_kp_overflow", "--kp", "1e400"},
+           {"clock_kd_negative", "--kd", "-10"},
+           {"clock_kd_nan", "--kd", "nan"}})
+    c.push_back({n, {"clock", opt, v, "--out", "{OUT}"}, {opt}});
+  c.push_back({"clock_kp_equals_minus_inf", {"clock", "--kp=-inf", "--out", "{OUT}"}, {"--kp"}});
+  c.push_back({"assist_load_negative",
+               {"assist", "--device", "tti-exo", "--load-kg", "-1", "--out", "{OUT}"},
+               {"--load-kg"}});
+  c.push_back({"assist_load_nan",
+               {"assist", "--device", "tti-exo", "--load-kg", "nan", "--out", "{OUT}"},
+               {"--load-kg"}});
+  c.push_back(
+      {"constrained_mass_inf", {"constrained", "--mass", "inf", "--out", "{OUT}"}, {"--mass", "finite"}});
+  for (const auto& [n, v] : std::vector<std::pair<std::string, std::string>>{
+           {"seed_negative", "-1"}, {"seed_huge", "1e23"}, {"seed_empty", ""}, {"seed_text", "abc"},
+           {"seed_too_big", "18446744073709551616"}})
+    c.push_back({n, {"ellipses", "--seed", v, "--out", "{OUT}"}, {"--seed"}});
+
+  // 3. Hangs and blow-ups: sizes that follow from input are checked before anything runs.
+  c.push_back({"set_physics_step_tiny",
+               {"clock", "--set", "sensing.physics_timestep_s=1e-9", "--out", "{OUT}"},
+               {"--set sensing.physics_timestep_s"}});
+  c.push_back({"set_physics_step_zero",
+               {"ellipses", "--set", "sensing.physics_timestep_s=0", "--out", "{OUT}"},
+               {"--set sensing.physics_timestep_s"}});
+  c.push_back({"set_physics_step_not_dividing",
+               {"ellipses", "--set", "sensing.physics_timestep_s=0.0007", "--out", "{OUT}"},
+               {"--set sensing.physics_timestep_s"}});
+  c.push_back({"yaml_physics_step_tiny",
+               {"clock", "--device", "{DEV}", "--out", "{OUT}"},
+               {"{DEV}/device.yaml", "sensing.physics_timestep_s"},
+               [](const Dirs& d) {
+                 replace(copy_device(d) / "device.yaml", "physics_timestep_s: 0.001",
+                         "physics_timestep_s: 1e-9");
+               }});
+  c.push_back({"set_passive_duration_huge",
+               {"passive", "--device", "tti-exo", "--set", "exercise.passive.duration_s=1e9",
+                "--out", "{OUT}"},
+               {"--set exercise.passive.duration_s"}});
+  c.push_back({"set_control_period_huge",
+               {"clock", "--set", "sensing.control_period_s=1000", "--out", "{OUT}"},
+               {"--set sensing.control_period_s"}});
+  c.push_back({"yaml_alias_bomb",
+               {"ellipses", "--device", "{DEV}", "--out", "{OUT}"},
+               {"{DEV}/device.yaml"},
+               [](const Dirs& d) {
+                 std::string bomb = "a: &a [x,x,x,x,x,x,x,x,x]\n";
+                 for (char k = 'b'; k <= 'i'; ++k) {
+                   bomb += std::string(1, k) + ": &" + k + " [";
+                   for (int i = 0; i < 9; ++i) bomb += std::string(i ? "," : "") + "*" + static_cast<char>(k - 1);
+                   bomb += "]\n";
+                 }
+                 append(copy_device(d) / "device.yaml", bomb);
+               },
+               true, {}, false,
+               // A loader that expands the aliases would grow past many GB: cap the child.
+               {"/usr/bin/prlimit", "--as=4294967296", "--"}});
+  c.push_back({"yaml_anchor_alias",
+               {"ellipses", "--device", "{DEV}", "--out", "{OUT}"},
+               {"{DEV}/device.yaml"},
+               [](const Dirs& d) {
+                 const auto y = copy_device(d) / "device.yaml";
+                 replace(y, "  kd: [10.0, 10.0]", "  kd: &damp [10.0, 10.0]");
+                 replace(y, "  damping_ns_per_m: [10.0, 10.0]", "  damping_ns_per_m: *damp");
+               }});
+
+  // 4. MuJoCo: a NaN or Inf anywhere in the model is refused at load; nothing on stdout, no log.
+  for (const auto& [n, from, to] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"mjcf_rgba_nan", "rgba=\"0.8 0.8 0.8 1\"", "rgba=\"nan 0 0 1\""},
+           {"mjcf_size_nan", "size=\"0.015 0.05\"", "size=\"nan 0.05\""},
+           {"mjcf_body_pos_inf", "<body name=\"handle\" pos=\"0 0 0\">",
+            "<body name=\"handle\" pos=\"inf 0 0\">"},
+           {"mjcf_mass_nan", "mass=\"0.6844\"", "mass=\"nan\""},
+           {"mjcf_gear_two", "joint=\"x\" gear=\"1\"", "joint=\"x\" gear=\"2\""},
+           {"mjcf_gear_negative", "joint=\"y\" gear=\"1\"", "joint=\"y\" gear=\"-1\""},
+           {"mjcf_not_xml", "<mujoco model=\"cbm-motus\">", "<mujoco model=\"cbm-motus\"><<<"}}) {
+    std::vector<std::string> has = {"{DEV}/model.xml"};
+    if (n.find("gear") != std::string::npos) has.push_back("gear");
+    c.push_back({n, {"ellipses", "--device", "{DEV}", "--out", "{OUT}"}, has,
+                 [from = from, to = to](const Dirs& d) {
+                   replace(copy_device(d) / "model.xml", from, to);
+                 }});
+  }
+
+  // 5. `rehab params` and `rehab check` validate the whole device, like every experiment.
+  c.push_back({"params_set_kp_nan",
+               {"params", "--set", "controller.kp=[nan,nan]"},
+               {"--set controller.kp"}});
+  c.push_back({"check_set_kp_nan",
+               {"check", "--device", "cbm-motus", "--set", "controller.kp=[nan,nan]"},
+               {"--set controller.kp"}, nullptr, false});
+  const auto velocity_nan = [](const std::string& v) {
+    return [v](const Dirs& d) {
+      replace(copy_device(d) / "device.yaml", "velocity_filter_hz: 20.0", "velocity_filter_hz: " + v);
+    };
+  };
+  const auto kd_missing = [](const Dirs& d) {
+    remove_line(copy_device(d) / "device.yaml", "  kd: [10.0, 10.0]");
+  };
+  const auto kp_string = [](const Dirs& d) {
+    replace(copy_device(d) / "device.yaml", "  kp: [100.0, 100.0]", "  kp: \"100, 100\"");
+  };
+  for (const std::string cmd : {"params", "check"}) {
+    const bool json = cmd == "params";
+    c.push_back({cmd + "_velocity_filter_nan", {cmd, "--device", "{DEV}"},
+                 {"{DEV}/device.yaml", "controller.velocity_filter_hz"}, velocity_nan("nan"), json});
+    c.push_back({cmd + "_velocity_filter_yaml_nan", {cmd, "--device", "{DEV}"},
+                 {"{DEV}/device.yaml", "controller.velocity_filter_hz"}, velocity_nan(".nan"), json});
+    c.push_back({cmd + "_kd_missing", {cmd, "--device", "{DEV}"},
+                 {"{DEV}/device.yaml", "controller.kd"}, kd_missing, json});
+    c.push_back({cmd + "_kp_string", {cmd, "--device", "{DEV}"},
+                 {"{DEV}/device.yaml", "controller.kp"}, kp_string, json});
+  }
+  c.push_back({"check_invalid_utf8_string",
+               {"check", "--device", "{DEV}"},
+               {"{DEV}/device.yaml"},
+               [](const Dirs& d) {
+                 replace(copy_device(d) / "device.yaml", "description: Planar",
+                         "description: \xffPlanar");
+               },
+               false});
+  c.push_back({"check_lists_all_problems",
+               {"check", "--device", "{DEV}"},
+               {"{DEV}/device.yaml", "controller.kpp", "safety.max_force_n"},
+               [](const Dirs& d) {
+                 const auto y = copy_device(d) / "device.yaml";
+                 insert_after(y, "controller:", "  kpp: [100.0, 100.0]\n");
+                 replace(y, "max_force_n: 50.0", "max_force_n: -50.0");
+               },
+               false});
+
+  // 6. device.yaml and model.xml accept nothing they should not.
+  const auto yaml_case = [&c](const std::string& name, const std::vector<std::string>& has,
+                              std::function<void(const fs::path&)> edit,
+                              const std::string& cmd = "ellipses", const std::string& dev = "cbm-motus") {
+    std::vector<std::string> h = {"{DEV}/device.yaml"};
+    h.insert(h.end(), has.begin(), has.end());
+    c.push_back({name, {cmd, "--device", "{DEV}", "--out", "{OUT}"}, h,
+                 [edit, dev](const Dirs& d) { edit(copy_device(d, dev) / "device.yaml"); }});
+  };
+  yaml_case("yaml_unknown_key", {"controller.kpp"},
+            [](const fs::path& y) { insert_after(y, "controller:", "  kpp: [100.0, 100.0]\n"); });
+  yaml_case("yaml_unknown_block", {"frobnicate"},
+            [](const fs::path& y) { append(y, "frobnicate: {a: 1}\n"); });
+  yaml_case("yaml_duplicate_key", {"sensing.control_period_s"}, [](const fs::path& y) {
+    insert_after(y, "  control_period_s: 0.01", "  control_period_s: 0.01\n");
+  });
+  yaml_case("yaml_duplicate_block", {"controller"},
+            [](const fs::path& y) { append(y, "controller:\n  kp: [1.0, 1.0]\n"); });
+  yaml_case("yaml_encoder_fraction", {"sensing.encoder_counts_per_rev"}, [](const fs::path& y) {
+    replace(y, "encoder_counts_per_rev: [16384, 16384]", "encoder_counts_per_rev: [16384.5, 16384]");
+  });
+  yaml_case("yaml_encoder_huge", {"sensing.encoder_counts_per_rev"}, [](const fs::path& y) {
+    replace(y, "encoder_counts_per_rev: [16384, 16384]", "encoder_counts_per_rev: [1e30, 16384]");
+  });
+  yaml_case("yaml_control_period_huge", {"sensing.control_period_s"},
+            [](const fs::path& y) {
+              replace(y, "control_period_s: 0.01 ", "control_period_s: 1000 ");
+            },
+            "clock");
+  yaml_case("yaml_syntax_error", {},
+            [](const fs::path& y) { replace(y, "sensing:\n", "sensing:\n  [unclosed: \n"); });
+  yaml_case("yaml_empty", {}, [](const fs::path& y) { write_text(y, ""); });
+  // Found by fuzz/fuzz_device: bytes that are not UTF-8 (YAML is UTF-8) in a value.
+  yaml_case("yaml_invalid_utf8_number", {},
+            [](const fs::path& y) { replace(y, "radius_m: 0.14", "radius_m: \xff\xfe"); });
+  yaml_case("yaml_invalid_utf8_string", {}, [](const fs::path& y) {
+    replace(y, "description: Planar", "description: \xffPlanar");
+  });
+  yaml_case("yaml_tti_gear_nan", {"actuation.gear_ratio"},
+            [](const fs::path& y) {
+              replace(y, "gear_ratio: [100.0, 100.0]", "gear_ratio: [.nan, 100.0]");
+            },
+            "passive", "tti-exo");
+  c.push_back({"set_active_cycles_fraction",
+               {"active", "--device", "tti-exo", "--set", "exercise.active.cycles=2.5", "--out",
+                "{OUT}"},
+               {"--set exercise.active.cycles"}});
+  c.push_back({"set_unknown_key",
+               {"ellipses", "--set", "controller.kpp=[1,1]", "--out", "{OUT}"},
+               {"--set controller.kpp"}, nullptr, true, {"device.yaml"}});
+  c.push_back({"set_without_equals",
+               {"ellipses", "--set", "controller.kp", "--out", "{OUT}"}, {"--set"}});
+
+  // 7. Filesystem problems are bad input (exit 2) in plain words, naming the path.
+  c.push_back({"device_symlink_loop_relative",
+               {"ellipses", "--device", "./loop", "--out", "{OUT}"}, {"loop"},
+               [](const Dirs& d) { fs::create_symlink("loop", d.work / "loop"); }});
+  c.push_back({"device_symlink_loop_absolute",
+               {"ellipses", "--device", "{WORK}/loop", "--out", "{OUT}"}, {"{WORK}/loop"},
+               [](const Dirs& d) { fs::create_symlink("loop", d.work / "loop"); }});
+  c.push_back({"device_model_is_directory",
+               {"ellipses", "--device", "{DEV}", "--out", "{OUT}"}, {"{DEV}/model.xml"},
+               [](const Dirs& d) {
+                 const auto dev = copy_device(d);
+                 fs::remove(dev / "model.xml");
+                 fs::create_directory(dev / "model.xml");
+               }});
+  c.push_back({"device_yaml_missing",
+               {"ellipses", "--device", "{DEV}", "--out", "{OUT}"}, {"{DEV}"},
+               [](const Dirs& d) { fs::remove(copy_device(d) / "device.yaml"); }});
+  c.push_back({"device_unknown_name",
+               {"ellipses", "--device", "nosuch-robot", "--out", "{OUT}"}, {"nosuch-robot"}});
+  c.push_back({"device_name_100kB",
+               {"ellipses", "--device", std::string(100000, 'a'), "--out", "{OUT}"}, {"--device"},
+               nullptr, true, {}, false, {}, 2000});
+  c.push_back({"device_folder_unreadable",
+               {"ellipses", "--device", "{DEV}", "--out", "{OUT}"}, {"{DEV}"},
+               [](const Dirs& d) { fs::permissions(copy_device(d), fs::perms::none); },
+               true, {}, true});
+  c.push_back({"model_unreadable",
+               {"ellipses", "--device", "{DEV}", "--out", "{OUT}"}, {"{DEV}/model.xml"},
+               [](const Dirs& d) { fs::permissions(copy_device(d) / "model.xml", fs::perms::none); },
+               true, {"FILE_NOT_FOUND"}, true});
+  c.push_back({"calibration_is_directory",
+               {"clock", "--calibration", cal_dir, "--out", "{OUT}"}, {cal_dir},
+               [cal_dir](const Dirs& d) { fs::create_directory(substitute(cal_dir, d)); }});
+  c.push_back({"out_under_regular_file",
+               {"ellipses", "--out", "{WORK}/file.txt/sub"}, {"{WORK}/file.txt"},
+               [](const Dirs& d) { write_text(d.work / "file.txt", "not a folder\n"); }});
+  c.push_back({"out_parent_read_only",
+               {"ellipses", "--out", "{WORK}/ro/out"}, {"{WORK}/ro"},
+               [](const Dirs& d) {
+                 fs::create_directory(d.work / "ro");
+                 fs::permissions(d.work / "ro", fs::perms::owner_read | fs::perms::owner_exec);
+               },
+               true, {}, true});
+  c.push_back({"out_read_only",
+               {"ellipses", "--out", "{WORK}/ro"}, {"{WORK}/ro"},
+               [](const Dirs& d) {
+                 fs::create_directory(d.work / "ro");
+                 fs::permissions(d.work / "ro", fs::perms::owner_read | fs::perms::owner_exec);
+               },
+               true, {}, true});
+
+  // Calibration files: bad content is refused naming the file.
+  for (const auto& [n, text] : std::vector<std::pair<std::string, std::string>>{
+           {"calibration_invalid_json", "{\"device\": \"cbm-motus\", \n"},
+           {"calibration_wrong_shape", "[1, 2, 3]\n"},
+           {"calibration_nan", "{\"device\": \"cbm-motus\", \"static_friction\": NaN}\n"},
+           {"calibration_empty_object", "{}\n"}}) {
+    c.push_back({n, {"clock", "--calibration", "{IN}/cal.json", "--out", "{OUT}"},
+                 {"{IN}/cal.json"},
+                 [text = text](const Dirs& d) { write_text(d.in / "cal.json", text); }});
+  }
+  c.push_back({"calibration_missing",
+               {"clock", "--calibration", "{IN}/none.json", "--out", "{OUT}"}, {"{IN}/none.json"}});
+  c.push_back({"passive_calibration_invalid",
+               {"passive", "--device", "tti-exo", "--calibration", "{IN}/cal.json", "--out",
+                "{OUT}"},
+               {"{IN}/cal.json"},
+               [](const Dirs& d) { write_text(d.in / "cal.json", "{not json\n"); },
+               true, {"not expected"}});  // refused as bad content, not as an unknown option
+
+  // 9. Smaller.
+  c.push_back({"unknown_subcommand", {"frobnicate"}, {"frobnicate", "clock"}, nullptr, false});
+  c.push_back({"ellipses_on_tti_exo",
+               {"ellipses", "--device", "tti-exo", "--out", "{OUT}"}, {"cbm-motus"}});
+  c.push_back({"set_bad_value_names_option",
+               {"ellipses", "--set", "controller.kp=[abc,1]", "--out", "{OUT}"},
+               {"--set controller.kp"}, nullptr, true, {"device.yaml"}});
+  c.push_back({"set_wrong_length_names_option",
+               {"ellipses", "--set", "controller.kp=[1,2,3]", "--out", "{OUT}"},
+               {"--set controller.kp"}, nullptr, true, {"device.yaml"}});
+  return c;
+}
+
+class BadInputTable : public ::testing::TestWithParam<Case> {};
+
+TEST_P(BadInputTable, Refused) {
+  const Case& c = GetParam();
+  if (c.non_root && ::geteuid() == 0)
+    GTEST_SKIP() << "root ignores file permissions, so this case cannot be made as root";
+  const Dirs d = make_dirs(c.name);
+  if (c.setup) c.setup(d);
+  ASSERT_FALSE(HasFailure()) << "setup failed";
+  const auto before = snapshot(d.work);
+
+  std::vector<std::string> args = c.args;
+  if (c.json) args.push_back("--json");
+  std::vector<std::string> argv;
+  const auto r = run_cli(d, args, &argv, {}, c.prefix);
+  const std::string what = describe(argv, r);
+  RecordProperty("exit_code", r.exit_code);
+  RecordProperty("stderr", shorten(r.err, 400));
+
+  ASSERT_TRUE(r.started) << what;
+  EXPECT_FALSE(r.timed_out) << what;
+  EXPECT_EQ(r.signal, 0) << what;
+  EXPECT_EQ(r.exit_code, c.exit_code) << what;
+  EXPECT_LT(r.wall_s, kMaxWallS) << what;
+  EXPECT_FALSE(r.err.empty()) << what;
+  for (const auto& s : c.err_has)
+    EXPECT_NE(r.err.find(substitute(s, d)), std::string::npos)
+        << "stderr does not name '" << shorten(substitute(s, d), 200) << "'\n" << what;
+  for (const auto& s : kRawTexts)
+    EXPECT_EQ(r.err.find(s), std::string::npos) << "raw library text '" << s << "'\n" << what;
+  for (const auto& s : c.err_lacks)
+    EXPECT_EQ(r.err.find(s), std::string::npos) << "stderr holds '" << s << "'\n" << what;
+  if (c.max_err_bytes > 0) {
+    EXPECT_LE(r.err.size(), c.max_err_bytes) << what;
+  }
+  if (c.json) {
+    EXPECT_EQ(r.out, "") << "stdout must be empty on failure with --json\n" << what;
+  }
+
+  const auto after = snapshot(d.work);
+  EXPECT_EQ(after, before) << "the working folder changed\nbefore:\n"
+                           << join(before) << "after:\n" << join(after) << what;
+  EXPECT_EQ(snapshot(d.tmp), std::set<std::string>{}) << "files left in TMPDIR\n" << what;
+}
+
+INSTANTIATE_TEST_SUITE_P(BadInput, BadInputTable, ::testing::ValuesIn(cases()),
+                         [](const ::testing::TestParamInfo<Case>& i) { return i.param.name; });
+
+// --- 1. odd --out names work (positive: exit 0), and no shell ever sees them -------------------
+
+struct OutName {
+  std::string id, name;
+};
+void PrintTo(const OutName& o, std::ostream* os) { *os << o.id; }
+
+class BadInputOutName : public ::testing::TestWithParam<OutName> {};
+
+TEST_P(BadInputOutName, Works) {
+  const OutName& p = GetParam();
+  const Dirs d = make_dirs("out_name_" + p.id);
+  std::vector<std::string> argv;
+  const auto r = run_cli(d, {"ellipses", "--device", "cbm-motus", "--out", p.name, "--json"}, &argv);
+  const std::string what = describe(argv, r);
+  ASSERT_TRUE(r.started) << what;
+  EXPECT_EQ(r.exit_code, 0) << what;
+  EXPECT_LT(r.wall_s, kMaxWallS) << what;
+  EXPECT_TRUE(nlohmann::json::accept(r.out)) << "stdout is not one JSON object\n" << what;
+  // Nothing named pwned anywhere under the case folder (the injection would create it here).
+  EXPECT_EQ(find_named(d.root, "pwned"), std::vector<std::string>{}) << what;
+  // The working folder holds exactly the output folder, with that exact name.
+  std::set<std::string> top;
+  for (const auto& e : fs::directory_iterator(d.work)) top.insert(e.path().filename().string());
+  EXPECT_EQ(top, std::set<std::string>{p.name}) << what;
+  EXPECT_TRUE(fs::is_regular_file(d.work / p.name / "metadata.json")) << what;
+  EXPECT_EQ(snapshot(d.tmp), std::set<std::string>{}) << "files left in TMPDIR\n" << what;
+}
+
+INSTANTIATE_TEST_SUITE_P(BadInput, BadInputOutName,
+                         ::testing::Values(OutName{"injection", "x'$(touch pwned)'y"},
+                                           OutName{"spaces", "my results here"},
+                                           OutName{"double_quote", "a\"b\"c"},
+                                           OutName{"dollar", "cost$HOME$(id)$1"},
+                                           OutName{"backquote", "a`touch pwned2`b"},
+                                           OutName{"semicolon", "a;touch pwned3;b"},
+                                           OutName{"ampersand_pipe", "a&&touch pwned4|b>c"},
+                                           OutName{"non_ascii", "résultats ü"}),
+                         [](const ::testing::TestParamInfo<OutName>& i) { return i.param.id; });
+
+// --- 8. half-written output ----------------------------------------------------------------------
+
+std::vector<std::string> list_files(const fs::path& dir) {
+  std::vector<std::string> r;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file()) r.push_back(e.path().lexically_relative(dir).string());
+  return r;
+}
+
+bool has_ext(const std::string& f, const std::vector<std::string>& exts) {
+  for (const auto& e : exts)
+    if (f.size() >= e.size() && f.compare(f.size() - e.size(), e.size(), e) == 0) return true;
+  return false;
+}
+
+TEST(BadInput, PlotTargetIsADirectoryLeavesOutFolderAsItWas) {
+  // Learn the plot file names from one successful run.
+  const Dirs probe = make_dirs("plot_dir_probe");
+  std::vector<std::string> argv;
+  auto r = run_cli(probe, {"ellipses", "--device", "cbm-motus", "--out", "{OUT}"}, &argv);
+  ASSERT_EQ(r.exit_code, 0) << describe(argv, r);
+  std::string png;
+  for (const auto& f : list_files(probe.out()))
+    if (has_ext(f, {".png"})) png = f;
+  ASSERT_FALSE(png.empty()) << "ellipses --out wrote no .png";
+
+  // An existing --out folder that holds a directory where that plot goes.
+  const Dirs d = make_dirs("plot_dir");
+  fs::create_directories(d.out() / png);
+  const auto before = snapshot(d.work);
+  r = run_cli(d, {"ellipses", "--device", "cbm-motus", "--out", "{OUT}", "--json"}, &argv);
+  const std::string what = describe(argv, r);
+  ASSERT_TRUE(r.started) << what;
+  EXPECT_FALSE(r.timed_out) << what;
+  EXPECT_NE(r.exit_code, 0) << what;
+  EXPECT_EQ(r.signal, 0) << what;
+  EXPECT_LT(r.wall_s, kMaxWallS) << what;
+  EXPECT_NE(r.err.find(png), std::string::npos) << "stderr does not name " << png << "\n" << what;
+  EXPECT_EQ(r.out, "") << what;
+  for (const auto& s : kRawTexts) EXPECT_EQ(r.err.find(s), std::string::npos) << what;
+  EXPECT_EQ(snapshot(d.work), before) << "before:\n" << join(before) << "after:\n"
+                                      << join(snapshot(d.work)) << what;
+  EXPECT_EQ(snapshot(d.tmp), std::set<std::string>{}) << what;
+}
+
+TEST(BadInput, NoGnuplotOnPathFailsBeforeWriting) {
+  const Dirs d = make_dirs("no_gnuplot");
+  fs::create_directory(d.root / "emptybin");
+  std::vector<std::string> argv;
+  const auto r = run_cli(d, {"ellipses", "--device", "cbm-motus", "--out", "{OUT}", "--json"},
+                         &argv, {"PATH=" + (d.root / "emptybin").string() + ":/nonexistent"});
+  const std::string what = describe(argv, r);
+  ASSERT_TRUE(r.started) << what;
+  EXPECT_EQ(r.exit_code, 2) << what;
+  EXPECT_LT(r.wall_s, kMaxWallS) << what;
+  EXPECT_NE(r.err.find("gnuplot"), std::string::npos) << what;
+  EXPECT_EQ(r.out, "") << what;
+  EXPECT_FALSE(fs::exists(d.out())) << what;
+  EXPECT_EQ(snapshot(d.work), std::set<std::string>{}) << what;
+  EXPECT_EQ(snapshot(d.tmp), std::set<std::string>{}) << what;
+}
+
+TEST(BadInput, OutFolderHoldsNoPlotIntermediatesUnlessAsked) {
+  const Dirs d = make_dirs("plot_intermediates");
+  std::vector<std::string> argv;
+  auto r = run_cli(d, {"ellipses", "--device", "cbm-motus", "--out", "{OUT}"}, &argv);
+  ASSERT_EQ(r.exit_code, 0) << describe(argv, r);
+  EXPECT_TRUE(fs::is_regular_file(d.out() / "metadata.json"));
+  for (const auto& f : list_files(d.out()))
+    EXPECT_FALSE(has_ext(f, {".gp", ".dat", ".log", ".tmp"})) << "left in --out: " << f;
+  EXPECT_EQ(snapshot(d.tmp), std::set<std::string>{});
+
+  const Dirs k = make_dirs("plot_intermediates_kept");
+  r = run_cli(k, {"ellipses", "--device", "cbm-motus", "--out", "{OUT}", "--keep-plot-data"}, &argv);
+  ASSERT_EQ(r.exit_code, 0) << describe(argv, r);
+  bool gp = false;
+  for (const auto& f : list_files(k.out())) gp = gp || has_ext(f, {".gp"});
+  EXPECT_TRUE(gp) << "--keep-plot-data kept no .gp file";
+}
+
+// --- 9. smaller ----------------------------------------------------------------------------------
+
+/// Runs argv with stdout on /dev/full and stderr into `err_file` (run_process has no redirection
+/// of stdout to a file, and no shell may be used). Returns the exit code, -1 on a signal/timeout.
+int run_with_full_stdout(const std::vector<std::string>& args, const fs::path& work,
+                         const fs::path& err_file, double* wall_s) {
+  std::vector<std::string> argv = {kCli};
+  argv.insert(argv.end(), args.begin(), args.end());
+  std::vector<char*> cargv;
+  for (auto& a : argv) cargv.push_back(a.data());
+  cargv.push_back(nullptr);
+  const std::string err_path = err_file.string(), work_path = work.string();
+  const auto t0 = std::chrono::steady_clock::now();
+  const pid_t pid = ::fork();
+  if (pid < 0) return -2;
+  if (pid == 0) {  // child: async-signal-safe calls only
+    const int full = ::open("/dev/full", O_WRONLY);
+    const int err = ::open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (full < 0 || err < 0 || ::dup2(full, 1) < 0 || ::dup2(err, 2) < 0 ||
+        ::chdir(work_path.c_str()) != 0)
+      ::_exit(126);
+    ::execv(cargv[0], cargv.data());
+    ::_exit(127);
+  }
+  int status = 0;
+  for (;;) {
+    const pid_t w = ::waitpid(pid, &status, WNOHANG);
+    if (w == pid) break;
+    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > kTimeoutS) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, &status, 0);
+      return -1;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  *wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST(BadInput, FullStdoutExitsOne) {
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"devices", "--json"}, std::vector<std::string>{"devices"},
+        std::vector<std::string>{"params", "--device", "cbm-motus", "--json"}}) {
+    const Dirs d = make_dirs("full_stdout");
+    double wall = 0.0;
+    const int code = run_with_full_stdout(args, d.work, d.in / "stderr.txt", &wall);
+    const std::string err = read_text(d.in / "stderr.txt");
+    EXPECT_EQ(code, 1) << args[0] << (args.size() > 1 ? " " + args.back() : "")
+                       << " > /dev/full; stderr: " << shorten(err);
+    EXPECT_FALSE(err.empty()) << "no message for a failed write to stdout";
+    EXPECT_LT(wall, kMaxWallS);
+    EXPECT_EQ(snapshot(d.work), std::set<std::string>{});
+  }
+}
+
+TEST(BadInput, CheckAcceptsTheBuiltInDevices) {
+  for (const std::string dev : {"cbm-motus", "tti-exo"}) {
+    const Dirs d = make_dirs("check_" + dev);
+    std::vector<std::string> argv;
+    const auto r = run_cli(d, {"check", "--device", dev}, &argv);
+    EXPECT_EQ(r.exit_code, 0) << describe(argv, r);
+    EXPECT_LT(r.wall_s, kMaxWallS) << describe(argv, r);
+    EXPECT_EQ(snapshot(d.work), std::set<std::string>{});
+  }
+}
+
+TEST(BadInput, CalibrationRecordWithBadValues) {
+  // A valid record from the power-on calibration, then one bad value at a time.
+  const Dirs src = make_dirs("calibration_source");
+  std::vector<std::string> argv;
+  auto r = run_cli(src, {"identify", "friction", "--device", "cbm-motus", "--out", "{OUT}"}, &argv,
+                   {}, {}, 120.0);
+  ASSERT_EQ(r.exit_code, 0) << describe(argv, r);
+  const auto good = nlohmann::ordered_json::parse(read_text(src.out() / "calibration.json"));
+  ASSERT_TRUE(good.contains("friction")) << good.dump(2).substr(0, 400);
+  struct Variant {
+    std::string name, key;
+    std::function<std::string(nlohmann::ordered_json)> make;
+  };
+  const std::vector<Variant> variants = {
+      {"other_device", "device",
+       [](nlohmann::ordered_json j) {
+         j["device"] = "tti-exo";
+         return j.dump();
+       }},
+      {"short_list", "friction.static_n",
+       [](nlohmann::ordered_json j) {
+         j["friction"]["static_n"] = {2.0};
+         return j.dump();
+       }},
+      {"negative_viscous", "friction.viscous_ns_per_m",
+       [](nlohmann::ordered_json j) {
+         j["friction"]["viscous_ns_per_m"][0] = -1.0;
+         return j.dump();
+       }},
+      {"string_for_number", "friction.coulomb_n",
+       [](nlohmann::ordered_json j) {
+         j["friction"]["coulomb_n"][0] = "2.0";
+         return j.dump();
+       }},
+      {"overflow", "", [](nlohmann::ordered_json j) {
+         j["friction"]["coulomb_n"][0] = 123456.5;
+         std::string t = j.dump();
+         t.replace(t.find("123456.5"), 8, "1e999");
+         return t;
+       }}};
+  for (const auto& v : variants) {
+    const Dirs d = make_dirs("calibration_" + v.name);
+    write_text(d.in / "cal.json", v.make(good));
+    const auto before = snapshot(d.work);
+    r = run_cli(d, {"clock", "--calibration", "{IN}/cal.json", "--out", "{OUT}", "--json"}, &argv);
+    const std::string what = v.name + "\n" + describe(argv, r);
+    EXPECT_EQ(r.exit_code, 2) << what;
+    EXPECT_LT(r.wall_s, kMaxWallS) << what;
+    EXPECT_NE(r.err.find((d.in / "cal.json").string()), std::string::npos) << what;
+    if (!v.key.empty()) {
+      EXPECT_NE(r.err.find(v.key), std::string::npos) << what;
+    }
+    EXPECT_EQ(r.out, "") << what;
+    EXPECT_EQ(snapshot(d.work), before) << what;
+    EXPECT_EQ(snapshot(d.tmp), std::set<std::string>{}) << what;
+  }
+}
+
+TEST(BadInput, IdentifyFrictionTtiExoWritesCalibration) {
+  // A positive case: the TTI-Exo ramp identification takes several seconds (no 2 s limit).
+  const Dirs d = make_dirs("identify_tti");
+  std::vector<std::string> argv;
+  const auto r = run_cli(d, {"identify", "friction", "--device", "tti-exo", "--out", "{OUT}"},
+                         &argv, {}, {}, 300.0);
+  ASSERT_EQ(r.exit_code, 0) << describe(argv, r);
+  ASSERT_TRUE(fs::is_regular_file(d.out() / "calibration.json")) << describe(argv, r);
+  EXPECT_TRUE(nlohmann::json::accept(read_text(d.out() / "calibration.json")));
+  EXPECT_TRUE(fs::is_regular_file(d.out() / "metadata.json"));
+}
+
+}  // namespace
