@@ -183,22 +183,7 @@ class JsonBuilder : public YAML::EventHandler {
 };
 
 std::string errno_reason(int err) {
-  switch (err) {
-    case ENOENT:
-      return "file not found";
-    case EACCES:
-      return "permission denied (cannot read it)";
-    case ELOOP:
-      return "too many levels of symbolic links (a symlink loop?)";
-    case ENAMETOOLONG:
-      return "the path is too long";
-    case ENOTDIR:
-      return "a part of the path is not a folder";
-    case EISDIR:
-      return "is a folder, not a file";
-    default:
-      return std::strerror(err);
-  }
+  return plain_errno_reason(err);
 }
 
 }  // namespace

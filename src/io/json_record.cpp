@@ -28,32 +28,28 @@ void JsonRecord::fail(const std::string& key, const std::string& reason) const {
   throw ConfigError(file_, key, reason);
 }
 
-bool JsonRecord::has(const std::string& key) const {
+const nlohmann::json* JsonRecord::find(const std::string& key) const {
   const nlohmann::json* node = &root_;
   size_t pos = 0;
   while (true) {
     const size_t dot = key.find('.', pos);
     const std::string part =
         key.substr(pos, dot == std::string::npos ? std::string::npos : dot - pos);
-    if (!node->is_object() || !node->contains(part)) return false;
+    if (!node->is_object() || !node->contains(part)) return nullptr;
     node = &(*node)[part];
-    if (dot == std::string::npos) return true;
+    if (dot == std::string::npos) return node;
     pos = dot + 1;
   }
 }
 
+bool JsonRecord::has(const std::string& key) const {
+  return find(key) != nullptr;
+}
+
 const nlohmann::json& JsonRecord::at(const std::string& key) const {
-  const nlohmann::json* node = &root_;
-  size_t pos = 0;
-  while (true) {
-    const size_t dot = key.find('.', pos);
-    const std::string part =
-        key.substr(pos, dot == std::string::npos ? std::string::npos : dot - pos);
-    if (!node->is_object() || !node->contains(part)) fail(key, "missing");
-    node = &(*node)[part];
-    if (dot == std::string::npos) return *node;
-    pos = dot + 1;
-  }
+  const nlohmann::json* node = find(key);
+  if (!node) fail(key, "missing");
+  return *node;
 }
 
 double JsonRecord::number(const std::string& key) const {

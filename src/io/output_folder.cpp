@@ -17,25 +17,7 @@ namespace rehab::io {
 namespace {
 
 std::string reason(const std::error_code& ec) {
-  switch (ec.value()) {
-    case EACCES:
-    case EPERM:
-      return "permission denied";
-    case EROFS:
-      return "the file system is read-only";
-    case ENOSPC:
-      return "no space left on the device";
-    case ENOTDIR:
-      return "a part of the path is a file, not a folder";
-    case ELOOP:
-      return "too many levels of symbolic links";
-    case ENAMETOOLONG:
-      return "the path is too long";
-    case EEXIST:
-      return "already exists";
-    default:
-      return ec.message();
-  }
+  return plain_errno_reason(ec.value());
 }
 
 bool ends_with(const std::string& s, const std::string& suffix) {

@@ -209,20 +209,7 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
 namespace {
 
 std::string plain_fs_reason(const std::error_code& ec) {
-  switch (ec.value()) {
-    case ENOENT:
-      return "does not exist";
-    case EACCES:
-      return "permission denied";
-    case ELOOP:
-      return "too many levels of symbolic links (a symlink loop?)";
-    case ENAMETOOLONG:
-      return "the path is too long";
-    case ENOTDIR:
-      return "a part of the path is not a folder";
-    default:
-      return ec.message();
-  }
+  return plain_errno_reason(ec.value());
 }
 
 std::string shorten(const std::string& s) {

@@ -31,6 +31,9 @@ class ConfigError : public std::runtime_error {
   std::string file_, key_, reason_;
 };
 
+/// Plain words for a file-system errno (ENOENT, EACCES, ELOOP, ...), for messages about paths.
+std::string plain_errno_reason(int errno_value);
+
 class RunFailure : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;

@@ -32,6 +32,7 @@ class JsonRecord {
   [[noreturn]] void fail(const std::string& key, const std::string& reason) const;
 
  private:
+  const nlohmann::json* find(const std::string& key) const;
   nlohmann::json root_;
   std::string file_;
 };
