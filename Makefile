@@ -2,8 +2,9 @@
 BUILD ?= build
 JOBS ?= $(shell nproc)
 OUT ?= out
+FUZZ_SECONDS ?= 60
 
-.PHONY: all deps configure build test demo bench results format clean
+.PHONY: all deps configure build test fuzz demo bench results format clean
 
 all: build
 
@@ -18,6 +19,14 @@ build: configure
 
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+
+# libFuzzer targets of the device loader and the calibration readers (fuzz/README.md): a clang
+# build with ASan and UBSan in build-fuzz/, then both targets side by side for FUZZ_SECONDS each
+# from a copy of the committed corpus; fails on any crash.
+fuzz: deps
+	CC=clang CXX=clang++ cmake -S fuzz -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo
+	cmake --build build-fuzz -j $(JOBS)
+	./fuzz/run build-fuzz $(FUZZ_SECONDS)
 
 demo: build
 	$(BUILD)/bin/rehab reproduce --out $(OUT)

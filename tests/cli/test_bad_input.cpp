@@ -12,12 +12,11 @@
 // it happened, so that a change of the built-in files cannot make a case test nothing.
 // A few positive cases (exit 0) check that odd --out names work and that outputs are complete.
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
-
-#include <gtest/gtest.h>
 
 #include <chrono>
 #include <cstdlib>
@@ -42,9 +41,9 @@ const std::string kDevices = REHAB_DEVICES_DIR;
 constexpr double kMaxWallS = 2.0;   // every bad input is refused within this
 constexpr double kTimeoutS = 20.0;  // a hang is killed after this
 /// Raw library texts that must never reach the user.
-const std::vector<std::string> kRawTexts = {"filesystem error", "basic_filebuf", "bad_alloc",
-                                            "terminate called", "what():", "std::",
-                                            "json.exception"};
+const std::vector<std::string> kRawTexts = {
+    "filesystem error", "basic_filebuf", "bad_alloc",     "terminate called",
+    "what():",          "std::",         "json.exception"};
 
 // --- temporary folders ---------------------------------------------------------------------------
 
@@ -109,8 +108,8 @@ Dirs make_dirs(const std::string& name) {
 std::set<std::string> snapshot(const fs::path& dir) {
   std::set<std::string> s;
   std::error_code ec;
-  for (auto it = fs::recursive_directory_iterator(dir, fs::directory_options::skip_permission_denied,
-                                                  ec);
+  for (auto it =
+           fs::recursive_directory_iterator(dir, fs::directory_options::skip_permission_denied, ec);
        it != fs::recursive_directory_iterator(); it.increment(ec)) {
     if (ec) break;
     const auto st = it->symlink_status(ec);
@@ -130,8 +129,8 @@ std::string join(const std::set<std::string>& s) {
 std::vector<std::string> find_named(const fs::path& dir, const std::string& prefix) {
   std::vector<std::string> r;
   std::error_code ec;
-  for (auto it = fs::recursive_directory_iterator(dir, fs::directory_options::skip_permission_denied,
-                                                  ec);
+  for (auto it =
+           fs::recursive_directory_iterator(dir, fs::directory_options::skip_permission_denied, ec);
        it != fs::recursive_directory_iterator(); it.increment(ec)) {
     if (ec) break;
     if (it->path().filename().string().rfind(prefix, 0) == 0) r.push_back(it->path().string());
@@ -209,8 +208,11 @@ void append(const fs::path& file, const std::string& text) {
 
 std::string substitute(std::string s, const Dirs& d) {
   const std::pair<std::string, std::string> subs[] = {
-      {"{OUT}", d.out().string()}, {"{WORK}", d.work.string()}, {"{DEV}", d.dev().string()},
-      {"{IN}", d.in.string()},     {"{CLI}", kCli},
+      {"{OUT}", d.out().string()},
+      {"{WORK}", d.work.string()},
+      {"{DEV}", d.dev().string()},
+      {"{IN}", d.in.string()},
+      {"{CLI}", kCli},
   };
   for (const auto& [k, v] : subs)
     for (size_t p = s.find(k); p != std::string::npos; p = s.find(k, p + v.size()))
@@ -254,18 +256,20 @@ rehab::io::ProcessResult run_cli(const Dirs& d, const std::vector<std::string>& 
 
 struct Case {
   std::string name;
-  std::vector<std::string> args;       ///< after the binary; {OUT} {WORK} {DEV} {IN} substituted
-  std::vector<std::string> err_has;    ///< stderr must hold each (substituted)
+  std::vector<std::string> args;     ///< after the binary; {OUT} {WORK} {DEV} {IN} substituted
+  std::vector<std::string> err_has;  ///< stderr must hold each (substituted)
   std::function<void(const Dirs&)> setup = nullptr;  ///< prepares in/ and work/
-  bool json = true;                    ///< append --json; stdout must be empty
-  std::vector<std::string> err_lacks = {};  ///< besides kRawTexts
-  bool non_root = false;               ///< needs permissions that root ignores
-  std::vector<std::string> prefix = {};     ///< e.g. a memory limit
-  size_t max_err_bytes = 0;            ///< > 0: stderr at most this long
+  bool json = true;                                  ///< append --json; stdout must be empty
+  std::vector<std::string> err_lacks = {};           ///< besides kRawTexts
+  bool non_root = false;                             ///< needs permissions that root ignores
+  std::vector<std::string> prefix = {};              ///< e.g. a memory limit
+  size_t max_err_bytes = 0;                          ///< > 0: stderr at most this long
   int exit_code = 2;
 };
 
-void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
+void PrintTo(const Case& c, std::ostream* os) {
+  *os << c.name;
+}
 
 // Fast experiments: ellipses runs in well under a second, so a case that the product does not yet
 // refuse fails quickly (exit 0) instead of running; clock is used where the hazard is a long run.
@@ -290,11 +294,15 @@ std::vector<Case> cases() {
   c.push_back({"assist_load_nan",
                {"assist", "--device", "tti-exo", "--load-kg", "nan", "--out", "{OUT}"},
                {"--load-kg"}});
-  c.push_back(
-      {"constrained_mass_inf", {"constrained", "--mass", "inf", "--out", "{OUT}"}, {"--mass", "finite"}});
-  for (const auto& [n, v] : std::vector<std::pair<std::string, std::string>>{
-           {"seed_negative", "-1"}, {"seed_huge", "1e23"}, {"seed_empty", ""}, {"seed_text", "abc"},
-           {"seed_too_big", "18446744073709551616"}})
+  c.push_back({"constrained_mass_inf",
+               {"constrained", "--mass", "inf", "--out", "{OUT}"},
+               {"--mass", "finite"}});
+  for (const auto& [n, v] :
+       std::vector<std::pair<std::string, std::string>>{{"seed_negative", "-1"},
+                                                        {"seed_huge", "1e23"},
+                                                        {"seed_empty", ""},
+                                                        {"seed_text", "abc"},
+                                                        {"seed_too_big", "18446744073709551616"}})
     c.push_back({n, {"ellipses", "--seed", v, "--out", "{OUT}"}, {"--seed"}});
 
   // 3. Hangs and blow-ups: sizes that follow from input are checked before anything runs.
@@ -328,12 +336,15 @@ std::vector<Case> cases() {
                  std::string bomb = "a: &a [x,x,x,x,x,x,x,x,x]\n";
                  for (char k = 'b'; k <= 'i'; ++k) {
                    bomb += std::string(1, k) + ": &" + k + " [";
-                   for (int i = 0; i < 9; ++i) bomb += std::string(i ? "," : "") + "*" + static_cast<char>(k - 1);
+                   for (int i = 0; i < 9; ++i)
+                     bomb += std::string(i ? "," : "") + "*" + static_cast<char>(k - 1);
                    bomb += "]\n";
                  }
                  append(copy_device(d) / "device.yaml", bomb);
                },
-               true, {}, false,
+               true,
+               {},
+               false,
                // A loader that expands the aliases would grow past many GB: cap the child.
                {"/usr/bin/prlimit", "--as=4294967296", "--"}});
   c.push_back({"yaml_anchor_alias",
@@ -357,7 +368,9 @@ std::vector<Case> cases() {
            {"mjcf_not_xml", "<mujoco model=\"cbm-motus\">", "<mujoco model=\"cbm-motus\"><<<"}}) {
     std::vector<std::string> has = {"{DEV}/model.xml"};
     if (n.find("gear") != std::string::npos) has.push_back("gear");
-    c.push_back({n, {"ellipses", "--device", "{DEV}", "--out", "{OUT}"}, has,
+    c.push_back({n,
+                 {"ellipses", "--device", "{DEV}", "--out", "{OUT}"},
+                 has,
                  [from = from, to = to](const Dirs& d) {
                    replace(copy_device(d) / "model.xml", from, to);
                  }});
@@ -369,10 +382,13 @@ std::vector<Case> cases() {
                {"--set controller.kp"}});
   c.push_back({"check_set_kp_nan",
                {"check", "--device", "cbm-motus", "--set", "controller.kp=[nan,nan]"},
-               {"--set controller.kp"}, nullptr, false});
+               {"--set controller.kp"},
+               nullptr,
+               false});
   const auto velocity_nan = [](const std::string& v) {
     return [v](const Dirs& d) {
-      replace(copy_device(d) / "device.yaml", "velocity_filter_hz: 20.0", "velocity_filter_hz: " + v);
+      replace(copy_device(d) / "device.yaml", "velocity_filter_hz: 20.0",
+              "velocity_filter_hz: " + v);
     };
   };
   const auto kd_missing = [](const Dirs& d) {
@@ -383,14 +399,26 @@ std::vector<Case> cases() {
   };
   for (const std::string cmd : {"params", "check"}) {
     const bool json = cmd == "params";
-    c.push_back({cmd + "_velocity_filter_nan", {cmd, "--device", "{DEV}"},
-                 {"{DEV}/device.yaml", "controller.velocity_filter_hz"}, velocity_nan("nan"), json});
-    c.push_back({cmd + "_velocity_filter_yaml_nan", {cmd, "--device", "{DEV}"},
-                 {"{DEV}/device.yaml", "controller.velocity_filter_hz"}, velocity_nan(".nan"), json});
-    c.push_back({cmd + "_kd_missing", {cmd, "--device", "{DEV}"},
-                 {"{DEV}/device.yaml", "controller.kd"}, kd_missing, json});
-    c.push_back({cmd + "_kp_string", {cmd, "--device", "{DEV}"},
-                 {"{DEV}/device.yaml", "controller.kp"}, kp_string, json});
+    c.push_back({cmd + "_velocity_filter_nan",
+                 {cmd, "--device", "{DEV}"},
+                 {"{DEV}/device.yaml", "controller.velocity_filter_hz"},
+                 velocity_nan("nan"),
+                 json});
+    c.push_back({cmd + "_velocity_filter_yaml_nan",
+                 {cmd, "--device", "{DEV}"},
+                 {"{DEV}/device.yaml", "controller.velocity_filter_hz"},
+                 velocity_nan(".nan"),
+                 json});
+    c.push_back({cmd + "_kd_missing",
+                 {cmd, "--device", "{DEV}"},
+                 {"{DEV}/device.yaml", "controller.kd"},
+                 kd_missing,
+                 json});
+    c.push_back({cmd + "_kp_string",
+                 {cmd, "--device", "{DEV}"},
+                 {"{DEV}/device.yaml", "controller.kp"},
+                 kp_string,
+                 json});
   }
   c.push_back({"check_invalid_utf8_string",
                {"check", "--device", "{DEV}"},
@@ -413,11 +441,13 @@ std::vector<Case> cases() {
   // 6. device.yaml and model.xml accept nothing they should not.
   const auto yaml_case = [&c](const std::string& name, const std::vector<std::string>& has,
                               std::function<void(const fs::path&)> edit,
-                              const std::string& cmd = "ellipses", const std::string& dev = "cbm-motus") {
+                              const std::string& cmd = "ellipses",
+                              const std::string& dev = "cbm-motus") {
     std::vector<std::string> h = {"{DEV}/device.yaml"};
     h.insert(h.end(), has.begin(), has.end());
-    c.push_back({name, {cmd, "--device", "{DEV}", "--out", "{OUT}"}, h,
-                 [edit, dev](const Dirs& d) { edit(copy_device(d, dev) / "device.yaml"); }});
+    c.push_back({name, {cmd, "--device", "{DEV}", "--out", "{OUT}"}, h, [edit, dev](const Dirs& d) {
+                   edit(copy_device(d, dev) / "device.yaml");
+                 }});
   };
   yaml_case("yaml_unknown_key", {"controller.kpp"},
             [](const fs::path& y) { insert_after(y, "controller:", "  kpp: [100.0, 100.0]\n"); });
@@ -429,16 +459,16 @@ std::vector<Case> cases() {
   yaml_case("yaml_duplicate_block", {"controller"},
             [](const fs::path& y) { append(y, "controller:\n  kp: [1.0, 1.0]\n"); });
   yaml_case("yaml_encoder_fraction", {"sensing.encoder_counts_per_rev"}, [](const fs::path& y) {
-    replace(y, "encoder_counts_per_rev: [16384, 16384]", "encoder_counts_per_rev: [16384.5, 16384]");
+    replace(y, "encoder_counts_per_rev: [16384, 16384]",
+            "encoder_counts_per_rev: [16384.5, 16384]");
   });
   yaml_case("yaml_encoder_huge", {"sensing.encoder_counts_per_rev"}, [](const fs::path& y) {
     replace(y, "encoder_counts_per_rev: [16384, 16384]", "encoder_counts_per_rev: [1e30, 16384]");
   });
-  yaml_case("yaml_control_period_huge", {"sensing.control_period_s"},
-            [](const fs::path& y) {
-              replace(y, "control_period_s: 0.01 ", "control_period_s: 1000 ");
-            },
-            "clock");
+  yaml_case(
+      "yaml_control_period_huge", {"sensing.control_period_s"},
+      [](const fs::path& y) { replace(y, "control_period_s: 0.01 ", "control_period_s: 1000 "); },
+      "clock");
   yaml_case("yaml_syntax_error", {},
             [](const fs::path& y) { replace(y, "sensing:\n", "sensing:\n  [unclosed: \n"); });
   yaml_case("yaml_empty", {}, [](const fs::path& y) { write_text(y, ""); });
@@ -448,71 +478,101 @@ std::vector<Case> cases() {
   yaml_case("yaml_invalid_utf8_string", {}, [](const fs::path& y) {
     replace(y, "description: Planar", "description: \xffPlanar");
   });
-  yaml_case("yaml_tti_gear_nan", {"actuation.gear_ratio"},
-            [](const fs::path& y) {
-              replace(y, "gear_ratio: [100.0, 100.0]", "gear_ratio: [.nan, 100.0]");
-            },
-            "passive", "tti-exo");
-  c.push_back({"set_active_cycles_fraction",
-               {"active", "--device", "tti-exo", "--set", "exercise.active.cycles=2.5", "--out",
-                "{OUT}"},
-               {"--set exercise.active.cycles"}});
+  yaml_case(
+      "yaml_tti_gear_nan", {"actuation.gear_ratio"},
+      [](const fs::path& y) {
+        replace(y, "gear_ratio: [100.0, 100.0]", "gear_ratio: [.nan, 100.0]");
+      },
+      "passive", "tti-exo");
+  c.push_back(
+      {"set_active_cycles_fraction",
+       {"active", "--device", "tti-exo", "--set", "exercise.active.cycles=2.5", "--out", "{OUT}"},
+       {"--set exercise.active.cycles"}});
   c.push_back({"set_unknown_key",
                {"ellipses", "--set", "controller.kpp=[1,1]", "--out", "{OUT}"},
-               {"--set controller.kpp"}, nullptr, true, {"device.yaml"}});
-  c.push_back({"set_without_equals",
-               {"ellipses", "--set", "controller.kp", "--out", "{OUT}"}, {"--set"}});
+               {"--set controller.kpp"},
+               nullptr,
+               true,
+               {"device.yaml"}});
+  c.push_back(
+      {"set_without_equals", {"ellipses", "--set", "controller.kp", "--out", "{OUT}"}, {"--set"}});
 
   // 7. Filesystem problems are bad input (exit 2) in plain words, naming the path.
   c.push_back({"device_symlink_loop_relative",
-               {"ellipses", "--device", "./loop", "--out", "{OUT}"}, {"loop"},
+               {"ellipses", "--device", "./loop", "--out", "{OUT}"},
+               {"loop"},
                [](const Dirs& d) { fs::create_symlink("loop", d.work / "loop"); }});
   c.push_back({"device_symlink_loop_absolute",
-               {"ellipses", "--device", "{WORK}/loop", "--out", "{OUT}"}, {"{WORK}/loop"},
+               {"ellipses", "--device", "{WORK}/loop", "--out", "{OUT}"},
+               {"{WORK}/loop"},
                [](const Dirs& d) { fs::create_symlink("loop", d.work / "loop"); }});
   c.push_back({"device_model_is_directory",
-               {"ellipses", "--device", "{DEV}", "--out", "{OUT}"}, {"{DEV}/model.xml"},
+               {"ellipses", "--device", "{DEV}", "--out", "{OUT}"},
+               {"{DEV}/model.xml"},
                [](const Dirs& d) {
                  const auto dev = copy_device(d);
                  fs::remove(dev / "model.xml");
                  fs::create_directory(dev / "model.xml");
                }});
   c.push_back({"device_yaml_missing",
-               {"ellipses", "--device", "{DEV}", "--out", "{OUT}"}, {"{DEV}"},
+               {"ellipses", "--device", "{DEV}", "--out", "{OUT}"},
+               {"{DEV}"},
                [](const Dirs& d) { fs::remove(copy_device(d) / "device.yaml"); }});
   c.push_back({"device_unknown_name",
-               {"ellipses", "--device", "nosuch-robot", "--out", "{OUT}"}, {"nosuch-robot"}});
+               {"ellipses", "--device", "nosuch-robot", "--out", "{OUT}"},
+               {"nosuch-robot"}});
   c.push_back({"device_name_100kB",
-               {"ellipses", "--device", std::string(100000, 'a'), "--out", "{OUT}"}, {"--device"},
-               nullptr, true, {}, false, {}, 2000});
+               {"ellipses", "--device", std::string(100000, 'a'), "--out", "{OUT}"},
+               {"--device"},
+               nullptr,
+               true,
+               {},
+               false,
+               {},
+               2000});
   c.push_back({"device_folder_unreadable",
-               {"ellipses", "--device", "{DEV}", "--out", "{OUT}"}, {"{DEV}"},
+               {"ellipses", "--device", "{DEV}", "--out", "{OUT}"},
+               {"{DEV}"},
                [](const Dirs& d) { fs::permissions(copy_device(d), fs::perms::none); },
-               true, {}, true});
-  c.push_back({"model_unreadable",
-               {"ellipses", "--device", "{DEV}", "--out", "{OUT}"}, {"{DEV}/model.xml"},
-               [](const Dirs& d) { fs::permissions(copy_device(d) / "model.xml", fs::perms::none); },
-               true, {"FILE_NOT_FOUND"}, true});
+               true,
+               {},
+               true});
+  c.push_back(
+      {"model_unreadable",
+       {"ellipses", "--device", "{DEV}", "--out", "{OUT}"},
+       {"{DEV}/model.xml"},
+       [](const Dirs& d) { fs::permissions(copy_device(d) / "model.xml", fs::perms::none); },
+       true,
+       {"FILE_NOT_FOUND"},
+       true});
   c.push_back({"calibration_is_directory",
-               {"clock", "--calibration", cal_dir, "--out", "{OUT}"}, {cal_dir},
+               {"clock", "--calibration", cal_dir, "--out", "{OUT}"},
+               {cal_dir},
                [cal_dir](const Dirs& d) { fs::create_directory(substitute(cal_dir, d)); }});
   c.push_back({"out_under_regular_file",
-               {"ellipses", "--out", "{WORK}/file.txt/sub"}, {"{WORK}/file.txt"},
+               {"ellipses", "--out", "{WORK}/file.txt/sub"},
+               {"{WORK}/file.txt"},
                [](const Dirs& d) { write_text(d.work / "file.txt", "not a folder\n"); }});
   c.push_back({"out_parent_read_only",
-               {"ellipses", "--out", "{WORK}/ro/out"}, {"{WORK}/ro"},
+               {"ellipses", "--out", "{WORK}/ro/out"},
+               {"{WORK}/ro"},
                [](const Dirs& d) {
                  fs::create_directory(d.work / "ro");
                  fs::permissions(d.work / "ro", fs::perms::owner_read | fs::perms::owner_exec);
                },
-               true, {}, true});
+               true,
+               {},
+               true});
   c.push_back({"out_read_only",
-               {"ellipses", "--out", "{WORK}/ro"}, {"{WORK}/ro"},
+               {"ellipses", "--out", "{WORK}/ro"},
+               {"{WORK}/ro"},
                [](const Dirs& d) {
                  fs::create_directory(d.work / "ro");
                  fs::permissions(d.work / "ro", fs::perms::owner_read | fs::perms::owner_exec);
                },
-               true, {}, true});
+               true,
+               {},
+               true});
 
   // Calibration files: bad content is refused naming the file.
   for (const auto& [n, text] : std::vector<std::pair<std::string, std::string>>{
@@ -520,29 +580,39 @@ std::vector<Case> cases() {
            {"calibration_wrong_shape", "[1, 2, 3]\n"},
            {"calibration_nan", "{\"device\": \"cbm-motus\", \"static_friction\": NaN}\n"},
            {"calibration_empty_object", "{}\n"}}) {
-    c.push_back({n, {"clock", "--calibration", "{IN}/cal.json", "--out", "{OUT}"},
+    c.push_back({n,
+                 {"clock", "--calibration", "{IN}/cal.json", "--out", "{OUT}"},
                  {"{IN}/cal.json"},
                  [text = text](const Dirs& d) { write_text(d.in / "cal.json", text); }});
   }
   c.push_back({"calibration_missing",
-               {"clock", "--calibration", "{IN}/none.json", "--out", "{OUT}"}, {"{IN}/none.json"}});
-  c.push_back({"passive_calibration_invalid",
-               {"passive", "--device", "tti-exo", "--calibration", "{IN}/cal.json", "--out",
-                "{OUT}"},
-               {"{IN}/cal.json"},
-               [](const Dirs& d) { write_text(d.in / "cal.json", "{not json\n"); },
-               true, {"not expected"}});  // refused as bad content, not as an unknown option
+               {"clock", "--calibration", "{IN}/none.json", "--out", "{OUT}"},
+               {"{IN}/none.json"}});
+  c.push_back(
+      {"passive_calibration_invalid",
+       {"passive", "--device", "tti-exo", "--calibration", "{IN}/cal.json", "--out", "{OUT}"},
+       {"{IN}/cal.json"},
+       [](const Dirs& d) { write_text(d.in / "cal.json", "{not json\n"); },
+       true,
+       {"not expected"}});  // refused as bad content, not as an unknown option
 
   // 9. Smaller.
   c.push_back({"unknown_subcommand", {"frobnicate"}, {"frobnicate", "clock"}, nullptr, false});
   c.push_back({"ellipses_on_tti_exo",
-               {"ellipses", "--device", "tti-exo", "--out", "{OUT}"}, {"cbm-motus"}});
+               {"ellipses", "--device", "tti-exo", "--out", "{OUT}"},
+               {"cbm-motus"}});
   c.push_back({"set_bad_value_names_option",
                {"ellipses", "--set", "controller.kp=[abc,1]", "--out", "{OUT}"},
-               {"--set controller.kp"}, nullptr, true, {"device.yaml"}});
+               {"--set controller.kp"},
+               nullptr,
+               true,
+               {"device.yaml"}});
   c.push_back({"set_wrong_length_names_option",
                {"ellipses", "--set", "controller.kp=[1,2,3]", "--out", "{OUT}"},
-               {"--set controller.kp"}, nullptr, true, {"device.yaml"}});
+               {"--set controller.kp"},
+               nullptr,
+               true,
+               {"device.yaml"}});
   return c;
 }
 
@@ -573,7 +643,8 @@ TEST_P(BadInputTable, Refused) {
   EXPECT_FALSE(r.err.empty()) << what;
   for (const auto& s : c.err_has)
     EXPECT_NE(r.err.find(substitute(s, d)), std::string::npos)
-        << "stderr does not name '" << shorten(substitute(s, d), 200) << "'\n" << what;
+        << "stderr does not name '" << shorten(substitute(s, d), 200) << "'\n"
+        << what;
   for (const auto& s : kRawTexts)
     EXPECT_EQ(r.err.find(s), std::string::npos) << "raw library text '" << s << "'\n" << what;
   for (const auto& s : c.err_lacks)
@@ -587,7 +658,8 @@ TEST_P(BadInputTable, Refused) {
 
   const auto after = snapshot(d.work);
   EXPECT_EQ(after, before) << "the working folder changed\nbefore:\n"
-                           << join(before) << "after:\n" << join(after) << what;
+                           << join(before) << "after:\n"
+                           << join(after) << what;
   EXPECT_EQ(snapshot(d.tmp), std::set<std::string>{}) << "files left in TMPDIR\n" << what;
 }
 
@@ -599,7 +671,9 @@ INSTANTIATE_TEST_SUITE_P(BadInput, BadInputTable, ::testing::ValuesIn(cases()),
 struct OutName {
   std::string id, name;
 };
-void PrintTo(const OutName& o, std::ostream* os) { *os << o.id; }
+void PrintTo(const OutName& o, std::ostream* os) {
+  *os << o.id;
+}
 
 class BadInputOutName : public ::testing::TestWithParam<OutName> {};
 
@@ -607,7 +681,8 @@ TEST_P(BadInputOutName, Works) {
   const OutName& p = GetParam();
   const Dirs d = make_dirs("out_name_" + p.id);
   std::vector<std::string> argv;
-  const auto r = run_cli(d, {"ellipses", "--device", "cbm-motus", "--out", p.name, "--json"}, &argv);
+  const auto r =
+      run_cli(d, {"ellipses", "--device", "cbm-motus", "--out", p.name, "--json"}, &argv);
   const std::string what = describe(argv, r);
   ASSERT_TRUE(r.started) << what;
   EXPECT_EQ(r.exit_code, 0) << what;
@@ -674,7 +749,8 @@ TEST(BadInput, PlotTargetIsADirectoryLeavesOutFolderAsItWas) {
   EXPECT_NE(r.err.find(png), std::string::npos) << "stderr does not name " << png << "\n" << what;
   EXPECT_EQ(r.out, "") << what;
   for (const auto& s : kRawTexts) EXPECT_EQ(r.err.find(s), std::string::npos) << what;
-  EXPECT_EQ(snapshot(d.work), before) << "before:\n" << join(before) << "after:\n"
+  EXPECT_EQ(snapshot(d.work), before) << "before:\n"
+                                      << join(before) << "after:\n"
                                       << join(snapshot(d.work)) << what;
   EXPECT_EQ(snapshot(d.tmp), std::set<std::string>{}) << what;
 }
@@ -707,7 +783,8 @@ TEST(BadInput, OutFolderHoldsNoPlotIntermediatesUnlessAsked) {
   EXPECT_EQ(snapshot(d.tmp), std::set<std::string>{});
 
   const Dirs k = make_dirs("plot_intermediates_kept");
-  r = run_cli(k, {"ellipses", "--device", "cbm-motus", "--out", "{OUT}", "--keep-plot-data"}, &argv);
+  r = run_cli(k, {"ellipses", "--device", "cbm-motus", "--out", "{OUT}", "--keep-plot-data"},
+              &argv);
   ASSERT_EQ(r.exit_code, 0) << describe(argv, r);
   bool gp = false;
   for (const auto& f : list_files(k.out())) gp = gp || has_ext(f, {".gp"});
@@ -793,33 +870,32 @@ TEST(BadInput, CalibrationRecordWithBadValues) {
     std::string name, key;
     std::function<std::string(nlohmann::ordered_json)> make;
   };
-  const std::vector<Variant> variants = {
-      {"other_device", "device",
-       [](nlohmann::ordered_json j) {
-         j["device"] = "tti-exo";
-         return j.dump();
-       }},
-      {"short_list", "friction.static_n",
-       [](nlohmann::ordered_json j) {
-         j["friction"]["static_n"] = {2.0};
-         return j.dump();
-       }},
-      {"negative_viscous", "friction.viscous_ns_per_m",
-       [](nlohmann::ordered_json j) {
-         j["friction"]["viscous_ns_per_m"][0] = -1.0;
-         return j.dump();
-       }},
-      {"string_for_number", "friction.coulomb_n",
-       [](nlohmann::ordered_json j) {
-         j["friction"]["coulomb_n"][0] = "2.0";
-         return j.dump();
-       }},
-      {"overflow", "", [](nlohmann::ordered_json j) {
-         j["friction"]["coulomb_n"][0] = 123456.5;
-         std::string t = j.dump();
-         t.replace(t.find("123456.5"), 8, "1e999");
-         return t;
-       }}};
+  const std::vector<Variant> variants = {{"other_device", "device",
+                                          [](nlohmann::ordered_json j) {
+                                            j["device"] = "tti-exo";
+                                            return j.dump();
+                                          }},
+                                         {"short_list", "friction.static_n",
+                                          [](nlohmann::ordered_json j) {
+                                            j["friction"]["static_n"] = {2.0};
+                                            return j.dump();
+                                          }},
+                                         {"negative_viscous", "friction.viscous_ns_per_m",
+                                          [](nlohmann::ordered_json j) {
+                                            j["friction"]["viscous_ns_per_m"][0] = -1.0;
+                                            return j.dump();
+                                          }},
+                                         {"string_for_number", "friction.coulomb_n",
+                                          [](nlohmann::ordered_json j) {
+                                            j["friction"]["coulomb_n"][0] = "2.0";
+                                            return j.dump();
+                                          }},
+                                         {"overflow", "", [](nlohmann::ordered_json j) {
+                                            j["friction"]["coulomb_n"][0] = 123456.5;
+                                            std::string t = j.dump();
+                                            t.replace(t.find("123456.5"), 8, "1e999");
+                                            return t;
+                                          }}};
   for (const auto& v : variants) {
     const Dirs d = make_dirs("calibration_" + v.name);
     write_text(d.in / "cal.json", v.make(good));

@@ -1,0 +1,56 @@
+# Standalone fuzz build (see fuzz/README.md): the library's sources compiled with clang, ASan and
+# UBSan and libFuzzer's coverage instrumentation, and one libFuzzer binary per target.
+#   CC=clang CXX=clang++ cmake -S fuzz -B build-fuzz && cmake --build build-fuzz
+cmake_minimum_required(VERSION 3.20)
+project(rehab_fuzz VERSION 0.1.0 LANGUAGES CXX)
+
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "the fuzz build needs clang (configure with CXX=clang++)")
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+# Our flags only (no -O2/-O3 or NDEBUG from the build type).
+set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "")
+
+get_filename_component(REHAB_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/.. ABSOLUTE)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(mujoco REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(Ceres REQUIRED)
+
+set(REHAB_SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=undefined
+  -fno-omit-frame-pointer -g -O1)
+
+execute_process(COMMAND git describe --always --dirty
+  WORKING_DIRECTORY ${REHAB_ROOT} OUTPUT_VARIABLE REHAB_GIT_VERSION
+  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT REHAB_GIT_VERSION)
+  set(REHAB_GIT_VERSION "unknown")
+endif()
+configure_file(${REHAB_ROOT}/cmake/version.cpp.in ${CMAKE_BINARY_DIR}/generated/version.cpp)
+
+# The same sources as rehab_lib in the main CMakeLists.txt; instrumented for coverage so that
+# libFuzzer is guided by the loaders' branches.
+file(GLOB_RECURSE REHAB_SOURCES CONFIGURE_DEPENDS ${REHAB_ROOT}/src/*.cpp)
+add_library(rehab_fuzz_lib STATIC ${REHAB_SOURCES} ${CMAKE_BINARY_DIR}/generated/version.cpp)
+target_include_directories(rehab_fuzz_lib PUBLIC ${REHAB_ROOT}/include)
+target_link_libraries(rehab_fuzz_lib PUBLIC Eigen3::Eigen mujoco::mujoco
+  nlohmann_json::nlohmann_json yaml-cpp Ceres::ceres)
+target_compile_options(rehab_fuzz_lib PUBLIC ${REHAB_SANITIZE} PRIVATE -fsanitize=fuzzer-no-link)
+target_link_options(rehab_fuzz_lib PUBLIC -fsanitize=address,undefined)
+target_compile_definitions(rehab_fuzz_lib PUBLIC REHAB_DEVICES_DIR="${REHAB_ROOT}/devices")
+
+foreach(target fuzz_device fuzz_calibration)
+  add_executable(${target} ${CMAKE_CURRENT_SOURCE_DIR}/${target}.cpp)
+  target_link_libraries(${target} PRIVATE rehab_fuzz_lib)
+  target_compile_options(${target} PRIVATE -fsanitize=fuzzer)
+  target_link_options(${target} PRIVATE -fsanitize=fuzzer)
+endforeach()
