@@ -35,9 +35,13 @@ void register_active(CLI::App& app) {
                             "active");
     if (o->calibration.empty()) model::require_features(dev, {"ramp_identification"}, "active");
     const auto out = open_output(*o);
-    const auto friction = experiments::obtain_exo_friction(dev, o->seed, o->calibration);
+    const auto friction = record_stop(out.get(), *o, dev, "active (friction identification)", [&] {
+      return experiments::obtain_exo_friction(dev, o->seed, o->calibration);
+    });
     const bool stiff = *spring == "stiff";
-    const auto run = experiments::run_active(dev, o->seed, stiff, friction);
+    const auto run = record_stop(out.get(), *o, dev, "active --spring " + *spring, [&] {
+      return experiments::run_active(dev, o->seed, stiff, friction);
+    });
     const auto j = experiments::active_json(run);
     if (out) {
       const auto other = experiments::run_active(dev, o->seed, !stiff, friction);

@@ -43,8 +43,12 @@ void register_assist(CLI::App& app) {
     const double load =
         load_kg->has_value() ? **load_kg : dev.params.non_negative("exercise.assist.load_kg");
     const auto out = open_output(*o);
-    const auto friction = experiments::obtain_exo_friction(dev, o->seed, o->calibration);
-    const auto run = experiments::run_assist(dev, o->seed, m, load, *estimate, friction);
+    const auto friction = record_stop(out.get(), *o, dev, "assist (friction identification)", [&] {
+      return experiments::obtain_exo_friction(dev, o->seed, o->calibration);
+    });
+    const auto run = record_stop(out.get(), *o, dev, "assist --mode " + *mode, [&] {
+      return experiments::run_assist(dev, o->seed, m, load, *estimate, friction);
+    });
     const auto j = experiments::assist_json(run);
     if (out) {
       std::vector<experiments::AssistRun> runs;

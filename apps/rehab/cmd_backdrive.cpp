@@ -31,7 +31,9 @@ void register_backdrive(CLI::App& app) {
                             "backdrive");
     if (o->calibration.empty()) model::require_features(dev, {"zollo_calibration"}, "backdrive");
     const auto out = open_output(*o);
-    const auto rec = experiments::obtain_calibration(dev, o->seed, o->calibration, false);
+    const auto rec = record_stop(out.get(), *o, dev, "backdrive (calibration)", [&] {
+      return experiments::obtain_calibration(dev, o->seed, o->calibration, false);
+    });
     const auto r = experiments::run_backdrive(dev, o->seed, rec.friction_model(), !*no_comp);
     const auto j = experiments::backdrive_json(r);
     if (out) {

@@ -44,7 +44,9 @@ void register_clock(CLI::App& app) {
     if (o->calibration.empty()) model::require_features(dev, {"zollo_calibration"}, "clock");
     const auto out = open_output(*o);
     // Friction compensation with the identified friction, as the robot does after power-on.
-    const auto rec = experiments::obtain_calibration(dev, o->seed, o->calibration, false);
+    const auto rec = record_stop(out.get(), *o, dev, "clock (calibration)", [&] {
+      return experiments::obtain_calibration(dev, o->seed, o->calibration, false);
+    });
     const auto friction = rec.friction_model();
     const auto run = experiments::run_clock(dev, o->seed, &friction);
     const auto j = experiments::clock_json(run);

@@ -39,7 +39,9 @@ void register_constrained(CLI::App& app) {
     model::require_features(dev, {"velocity_estimate", "impedance", "clock"}, "constrained");
     if (o->calibration.empty()) model::require_features(dev, {"zollo_calibration"}, "constrained");
     const auto out = open_output(*o);
-    const auto rec = experiments::obtain_calibration(dev, o->seed, o->calibration, true);
+    const auto rec = record_stop(out.get(), *o, dev, "constrained (calibration)", [&] {
+      return experiments::obtain_calibration(dev, o->seed, o->calibration, true);
+    });
     const auto r = experiments::run_constrained(dev, o->seed, rec, *mass, *kp, *kd);
     const auto j = experiments::constrained_json(r);
     if (out) {

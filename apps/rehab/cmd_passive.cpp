@@ -36,8 +36,12 @@ void register_passive(CLI::App& app) {
                             "passive");
     if (o->calibration.empty()) model::require_features(dev, {"ramp_identification"}, "passive");
     const auto out = open_output(*o);
-    const auto friction = experiments::obtain_exo_friction(dev, o->seed, o->calibration);
-    const auto run = experiments::run_passive(dev, o->seed, *ctl == "proposed", friction);
+    const auto friction = record_stop(out.get(), *o, dev, "passive (friction identification)", [&] {
+      return experiments::obtain_exo_friction(dev, o->seed, o->calibration);
+    });
+    const auto run = record_stop(out.get(), *o, dev, "passive --controller " + *ctl, [&] {
+      return experiments::run_passive(dev, o->seed, *ctl == "proposed", friction);
+    });
     const auto j = experiments::passive_json(run);
     if (out) {
       const auto other = experiments::run_passive(dev, o->seed, *ctl != "proposed", friction);

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "rehab/core/error.hpp"
 #include "rehab/io/output_folder.hpp"
 #include "rehab/model/device.hpp"
 #include "rehab/model/device_schema.hpp"
@@ -49,6 +50,22 @@ void print_json(const nlohmann::ordered_json& j);
 void write_metadata(io::OutputFolder* out, const CommonOptions& o, const model::Device& dev,
                     const std::string& command, const nlohmann::ordered_json& result,
                     bool completed = true);
+/// Runs `run` (the simulation part of a subcommand). If it stops on a run-time failure (a safety
+/// stop), the output folder still gets a metadata.json saying "completed": false with the cause,
+/// is committed, and the failure goes on to the caller (exit 1).
+template <typename Run>
+auto record_stop(io::OutputFolder* out, const CommonOptions& o, const model::Device& dev,
+                 const std::string& command, Run&& run) -> decltype(run()) {
+  try {
+    return run();
+  } catch (const RunFailure& e) {
+    if (out) {
+      write_metadata(out, o, dev, command, {{"failure", e.what()}}, false);
+      out->commit();
+    }
+    throw;
+  }
+}
 /// "[a, a]" for a scalar applied to every task axis.
 std::string repeat_list(double v, int n);
 /// Names of every registered subcommand (for the unknown-subcommand message).

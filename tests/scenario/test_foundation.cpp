@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -142,4 +143,25 @@ TEST(FoundationCli, EllipsesWorkForAnySerialPlanarDevice) {
   }
   EXPECT_GT(kmin, 1.5);
   EXPECT_GT(kmax - kmin, 0.5);
+}
+
+// Issue 7, item 8: a run stopped by the safety supervisor leaves a complete --out folder whose
+// metadata.json says "completed": false (exit 1), on the planar robot and on the exoskeleton.
+TEST(FoundationCli, SafetyStopLeavesACompleteFolderMarkedIncomplete) {
+  const std::string base = "/tmp/rehab_stop_" + std::to_string(::getpid());
+  const std::vector<std::vector<std::string>> runs = {
+      {"clock", "--device", "cbm-motus", "--set", "safety.max_force_n=0.5", "--out",
+       base + "/clock"},
+      {"passive", "--device", "tti-exo", "--set", "safety.max_torque_nm=2", "--out",
+       base + "/passive"}};
+  for (const auto& args : runs) {
+    std::string err;
+    EXPECT_EQ(test::run_cli(args, nullptr, &err), 1) << err;
+    EXPECT_NE(err.find("safety"), std::string::npos) << err;
+    std::ifstream f(args.back() + "/metadata.json");
+    ASSERT_TRUE(f.good()) << args[0];
+    const auto meta = nlohmann::json::parse(f);
+    EXPECT_FALSE(meta["completed"].get<bool>()) << args[0];
+  }
+  std::filesystem::remove_all(base);
 }
