@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "rehab/core/error.hpp"
+#include "rehab/core/json.hpp"
 #include "rehab/io/json_record.hpp"
 #include "rehab/io/output.hpp"
 #include "rehab/sim/plant_truth.hpp"
@@ -16,12 +17,6 @@ namespace rehab::experiments {
 namespace {
 
 constexpr const char* kFormat = "rehab-calibration/1";
-
-nlohmann::ordered_json vec_json(const VecJ& v) {
-  nlohmann::ordered_json a = nlohmann::ordered_json::array();
-  for (int i = 0; i < v.size(); ++i) a.push_back(v[i]);
-  return a;
-}
 
 std::string utc_now() {
   const auto now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
@@ -131,22 +126,23 @@ nlohmann::ordered_json calibration_json(const CalibrationRecord& rec) {
       pos.push_back(st.trial_pos[jn][k]);
       neg.push_back(st.trial_neg[jn][k]);
     }
-    trials.push_back(
-        {{"q", vec_json(st.trial_points[k])}, {"breakaway_pos_n", pos}, {"breakaway_neg_n", neg}});
+    trials.push_back({{"q", core::to_json_list(st.trial_points[k])},
+                      {"breakaway_pos_n", pos},
+                      {"breakaway_neg_n", neg}});
   }
   const auto& vf = rec.viscous_friction;
-  j["friction"] = {{"static_n", vec_json(st.static_n)},
-                   {"static_ci_n", vec_json(st.static_ci_n)},
-                   {"static_std_n", vec_json(st.std_n)},
+  j["friction"] = {{"static_n", core::to_json_list(st.static_n)},
+                   {"static_ci_n", core::to_json_list(st.static_ci_n)},
+                   {"static_std_n", core::to_json_list(st.std_n)},
                    {"static_trials", trials},
-                   {"viscous_ns_per_m", vec_json(vf.viscous)},
-                   {"viscous_pos_ns_per_m", vec_json(vf.viscous_pos)},
-                   {"viscous_neg_ns_per_m", vec_json(vf.viscous_neg)},
-                   {"viscous_std_error_ns_per_m", vec_json(vf.viscous_std_error)},
-                   {"coulomb_n", vec_json(vf.coulomb)},
-                   {"coulomb_pos_n", vec_json(vf.coulomb_pos)},
-                   {"coulomb_neg_n", vec_json(vf.coulomb_neg)},
-                   {"residual_rms_n", vec_json(vf.residual_rms)},
+                   {"viscous_ns_per_m", core::to_json_list(vf.viscous)},
+                   {"viscous_pos_ns_per_m", core::to_json_list(vf.viscous_pos)},
+                   {"viscous_neg_ns_per_m", core::to_json_list(vf.viscous_neg)},
+                   {"viscous_std_error_ns_per_m", core::to_json_list(vf.viscous_std_error)},
+                   {"coulomb_n", core::to_json_list(vf.coulomb)},
+                   {"coulomb_pos_n", core::to_json_list(vf.coulomb_pos)},
+                   {"coulomb_neg_n", core::to_json_list(vf.coulomb_neg)},
+                   {"residual_rms_n", core::to_json_list(vf.residual_rms)},
                    {"samples_per_joint", vf.samples}};
   if (rec.has_force_current) {
     const auto& fc = rec.force_current;
@@ -167,19 +163,19 @@ nlohmann::ordered_json calibration_json(const CalibrationRecord& rec) {
                       {"vs_sensor_n", e.vs_sensor_n},
                       {"vs_truth_n", e.vs_truth_n},
                       {"samples", e.samples}});
-    j["force_current"] = {{"slope_pos_n_per_a", vec_json(m.slope_pos)},
-                          {"intercept_pos_n", vec_json(m.intercept_pos)},
-                          {"slope_neg_n_per_a", vec_json(m.slope_neg)},
-                          {"intercept_neg_n", vec_json(m.intercept_neg)},
-                          {"r_pos", vec_json(fc.r_pos)},
-                          {"r_neg", vec_json(fc.r_neg)},
-                          {"thresholds_a", vec_json(m.threshold_a)},
-                          {"free_lo_pos_a", vec_json(m.free_lo_pos)},
-                          {"free_hi_pos_a", vec_json(m.free_hi_pos)},
-                          {"free_lo_neg_a", vec_json(m.free_lo_neg)},
-                          {"free_hi_neg_a", vec_json(m.free_hi_neg)},
-                          {"single_axis_slope_n_per_a", vec_json(fc.single_axis_slope)},
-                          {"viscous_ns_per_m", vec_json(m.viscous)},
+    j["force_current"] = {{"slope_pos_n_per_a", core::to_json_list(m.slope_pos)},
+                          {"intercept_pos_n", core::to_json_list(m.intercept_pos)},
+                          {"slope_neg_n_per_a", core::to_json_list(m.slope_neg)},
+                          {"intercept_neg_n", core::to_json_list(m.intercept_neg)},
+                          {"r_pos", core::to_json_list(fc.r_pos)},
+                          {"r_neg", core::to_json_list(fc.r_neg)},
+                          {"thresholds_a", core::to_json_list(m.threshold_a)},
+                          {"free_lo_pos_a", core::to_json_list(m.free_lo_pos)},
+                          {"free_hi_pos_a", core::to_json_list(m.free_hi_pos)},
+                          {"free_lo_neg_a", core::to_json_list(m.free_lo_neg)},
+                          {"free_hi_neg_a", core::to_json_list(m.free_hi_neg)},
+                          {"single_axis_slope_n_per_a", core::to_json_list(fc.single_axis_slope)},
+                          {"viscous_ns_per_m", core::to_json_list(m.viscous)},
                           {"current_filter_hz", m.current_filter_hz},
                           {"motion_band_mps", m.motion_band},
                           {"mean_abs_error_n", fc.mean_abs_error_n},
@@ -274,9 +270,9 @@ nlohmann::ordered_json friction_truth_json(const model::Device& dev, uint64_t se
 
 nlohmann::ordered_json identify_friction_json(const CalibrationRecord& rec,
                                               const model::Device& dev) {
-  return {{"static_n", vec_json(rec.static_friction.static_n)},
-          {"static_ci_n", vec_json(rec.static_friction.static_ci_n)},
-          {"viscous_ns_per_m", vec_json(rec.viscous_friction.viscous)},
+  return {{"static_n", core::to_json_list(rec.static_friction.static_n)},
+          {"static_ci_n", core::to_json_list(rec.static_friction.static_ci_n)},
+          {"viscous_ns_per_m", core::to_json_list(rec.viscous_friction.viscous)},
           {"truth", friction_truth_json(dev, rec.seed)}};
 }
 
@@ -295,9 +291,9 @@ nlohmann::ordered_json identify_force_current_json(const CalibrationRecord& rec)
         {"slope_n_per_a", m.slope_neg[j]}, {"intercept_n", m.intercept_neg[j]}, {"r", fc.r_neg[j]}};
   }
   return {{"fits", fits},
-          {"thresholds_a", vec_json(m.threshold_a)},
+          {"thresholds_a", core::to_json_list(m.threshold_a)},
           {"mean_abs_error_n", fc.mean_abs_error_n},
-          {"single_axis_slope_n_per_a", vec_json(fc.single_axis_slope)},
+          {"single_axis_slope_n_per_a", core::to_json_list(fc.single_axis_slope)},
           {"mean_abs_error_truth_n", fc.mean_abs_error_truth_n}};
 }
 

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "rehab/core/error.hpp"
+#include "rehab/core/json.hpp"
 #include "rehab/human/wearer.hpp"
 #include "rehab/io/json_record.hpp"
 #include "rehab/io/output.hpp"
@@ -326,11 +327,6 @@ void plot_exo_friction(const ExoFrictionResult& r, const model::Device& dev,
 namespace {
 constexpr const char* kExoFormat = "rehab-exo-friction/1";
 
-nlohmann::ordered_json vec_list(const VecJ& v) {
-  nlohmann::ordered_json a = nlohmann::ordered_json::array();
-  for (int i = 0; i < v.size(); ++i) a.push_back(v[i]);
-  return a;
-}
 }  // namespace
 
 nlohmann::ordered_json exo_calibration_json(const ExoFrictionResult& r, const model::Device& dev,
@@ -343,15 +339,15 @@ nlohmann::ordered_json exo_calibration_json(const ExoFrictionResult& r, const mo
           {"seed", seed},
           {"joint_names", dev.config.joint_names},
           {"friction",
-           {{"stiction_pos_nm", vec_list(f.stiction_pos)},
-            {"viscous_pos_nms_per_rad", vec_list(f.viscous_pos)},
-            {"stiction_neg_nm", vec_list(f.stiction_neg)},
-            {"viscous_neg_nms_per_rad", vec_list(f.viscous_neg)},
-            {"stribeck_excess_pos_nm", vec_list(f.stribeck_excess_pos)},
-            {"stribeck_excess_neg_nm", vec_list(f.stribeck_excess_neg)},
-            {"stribeck_velocity_pos_rad_s", vec_list(f.stribeck_velocity_pos)},
-            {"stribeck_velocity_neg_rad_s", vec_list(f.stribeck_velocity_neg)},
-            {"gravity_error", vec_list(f.gravity_error)}}},
+           {{"stiction_pos_nm", core::to_json_list(f.stiction_pos)},
+            {"viscous_pos_nms_per_rad", core::to_json_list(f.viscous_pos)},
+            {"stiction_neg_nm", core::to_json_list(f.stiction_neg)},
+            {"viscous_neg_nms_per_rad", core::to_json_list(f.viscous_neg)},
+            {"stribeck_excess_pos_nm", core::to_json_list(f.stribeck_excess_pos)},
+            {"stribeck_excess_neg_nm", core::to_json_list(f.stribeck_excess_neg)},
+            {"stribeck_velocity_pos_rad_s", core::to_json_list(f.stribeck_velocity_pos)},
+            {"stribeck_velocity_neg_rad_s", core::to_json_list(f.stribeck_velocity_neg)},
+            {"gravity_error", core::to_json_list(f.gravity_error)}}},
           {"fits", fits}};
 }
 

@@ -1,16 +1,12 @@
 #include "rehab/sim/plant_truth.hpp"
 
+#include "rehab/core/json.hpp"
+
 namespace rehab::sim {
 namespace {
 
 VecJ list(const core::ParamTree& p, const std::string& key, int n) {
   return to_eigen<VecJ>(p.numbers(key, n));
-}
-
-nlohmann::ordered_json vec_json(const VecJ& v) {
-  nlohmann::ordered_json a = nlohmann::ordered_json::array();
-  for (int i = 0; i < v.size(); ++i) a.push_back(v[i]);
-  return a;
 }
 
 }  // namespace
@@ -40,8 +36,8 @@ PlantTruth draw_unit(const model::Device& dev, uint64_t /*seed*/) {
 nlohmann::ordered_json friction_truth_json(const PlantTruth& unit) {
   const auto& f = unit.friction;
   // Breakaway by direction is Fc (1 +- a) x stribeck_ratio; the mean of both is Fc x ratio.
-  return {{"static_n", vec_json(f.coulomb.cwiseProduct(f.stribeck_ratio))},
-          {"viscous_ns_per_m", vec_json(f.viscous)}};
+  return {{"static_n", core::to_json_list(f.coulomb.cwiseProduct(f.stribeck_ratio))},
+          {"viscous_ns_per_m", core::to_json_list(f.viscous)}};
 }
 
 }  // namespace rehab::sim
