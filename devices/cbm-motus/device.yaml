@@ -52,13 +52,46 @@ plant:
     stribeck_velocity: [0.005, 0.005]  # m/s
     bristle_stiffness: [2.0e4, 2.0e4]  # N/m, LuGre sigma0 [A]: 0.1 mm pre-sliding at breakaway
     bristle_damping: [150.0, 150.0]    # N s/m, LuGre sigma1 [A]: well damped pre-sliding mode
+  # The Coulomb level along the travel: x (1 + A sin(2 pi x / wavelength + phase)). [A] 5 %
+  # once per pulley turn (pulley run-out and belt tension vary once per revolution): the
+  # wavelength is the pulley circumference 2 pi R = 0.157 m, R from [Z] sec 2.1.
+  friction_ripple:
+    amplitude: [0.05, 0.05]
+    wavelength: [0.157, 0.157]    # m
+  # [A] Friction falls as the drive warms up over the first minutes of operation (lubricant
+  # viscosity falls with temperature): Coulomb -5 %, viscous -10 %, time constant 10 min.
+  warmup:
+    coulomb_drop: 0.05
+    viscous_drop: 0.10
+    time_constant_s: 600.0
+  # [A] Motor cogging (torque ripple) of a low-cogging servo motor: 0.2 % of the 2 N m rated
+  # torque ([Z] sec 2.1), 24 periods per revolution: 0.16 N peak at the handle, 6.5 mm apart.
+  cogging:
+    amplitude_nm: [0.004, 0.004]
+    periods_per_rev: [24, 24]
+  # Unit-to-unit spread (each seed draws one unit; half-widths of uniform draws, x scale).
+  # Every value [A]: typical manufacturing tolerances, none stated in [Z].
+  variation:
+    scale: 1.0                # 0 = every seed is the nominal unit above
+    body_mass: 0.05           # cart and bar masses +-5 % (machining, fasteners, cabling)
+    body_com: 0.10            # centre-of-mass offsets +-10 %
+    body_inertia: 0.10        # rotational inertias +-10 %
+    rotor_inertia: 0.05       # rotor + pulley inertia +-5 % (datasheet tolerance)
+    torque_constant: 0.05     # Kt +-5 % (DC motor datasheets state +-10 % worst case)
+    coulomb: 0.15             # Coulomb level +-15 % per joint and direction (belt tension, alignment)
+    viscous: 0.15             # viscous level +-15 % per joint and direction
+    current_offset_a: [0.01, 0.01]   # current-monitor offset +-10 mA (amplifier offset drift)
 
 # The controller's own model: what a real controller would be given. Differs from the plant.
 model:
   mass_scale: 1.05          # [A] CAD masses off by +5 %, as a real model is
-  friction:                 # nominal friction: the paper's identified values [Z] eq. (11), (16)
-    coulomb: [2.02, 2.43]   # N
-    viscous: [3.42, 4.59]   # N s/m
+  # Catalogue friction: what a designer would assume before any calibration, used only where
+  # no calibration is given (the experiments calibrate first). [A] round values of the order of
+  # a belt-driven linear axis's no-load force (2 N) and damping (4 N s/m); not the identified
+  # values, which the calibration measures on each unit.
+  friction:
+    coulomb: [2.0, 2.0]     # N
+    viscous: [4.0, 4.0]     # N s/m
 
 # Safety supervisor limits [Z] sec 6.2: torques, velocities and displacements monitored.
 safety:
@@ -108,6 +141,10 @@ calibration:
   viscous_friction:                 # least squares on constant-velocity trials, eq. (12)-(16)
     trials: 20                      # [Z] sec 4: 20 trials
     window_s: 1.0                   # [Z] sec 4: each 1 s, sampled at the 10 ms control period
+    # [A] A window covers whole pulley turns (2 pi R = 0.157 m, R [Z] sec 2.1): friction that
+    # repeats once per turn then averages out instead of biasing F_v (a slow trial's 1 s covers
+    # a quarter turn, so without this the ripple seen by slow and fast trials differs).
+    friction_period: [0.157, 0.157]
     speed_min_mps: 0.04             # [A] trial speeds spread over [min, max], both directions;
     speed_max_mps: 0.25             #     0.25 m/s keeps the 0.35 m run inside the workspace
     ramp_s: 0.25                    # [A] smooth acceleration to the trial speed

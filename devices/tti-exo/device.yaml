@@ -61,13 +61,44 @@ plant:
     stribeck_velocity: [0.05, 0.05]               # rad/s [A]
     bristle_stiffness: [2000.0, 2000.0]           # N m/rad, LuGre sigma0 [A]: ~0.3 mrad pre-sliding at breakaway
     bristle_damping: [30.0, 30.0]                 # N m s/rad, LuGre sigma1 [A]: damped pre-sliding mode
+  # The Coulomb level along the travel: x (1 + A sin(2 pi q / wavelength + phase)). [A] 5 %,
+  # twice per wave-generator turn (the flexspline's two-lobe engagement): 2 pi / (2 x 100) rad.
+  friction_ripple:
+    amplitude: [0.05, 0.05]
+    wavelength: [0.0314159, 0.0314159]   # rad
+  # Warm-up [A]: [HD] shows no-load running torque falling markedly with temperature; here
+  # Coulomb -8 %, viscous -15 % over the first minutes, time constant 10 min.
+  warmup:
+    coulomb_drop: 0.08
+    viscous_drop: 0.15
+    time_constant_s: 600.0
+  # [A] Motor cogging of a low-cogging servo motor: 0.2 % of the 0.28 N m rated motor torque,
+  # 24 periods per motor turn (0.056 N m peak at the joint through the 100:1 gear).
+  cogging:
+    amplitude_nm: [0.00056, 0.00056]
+    periods_per_rev: [24, 24]
+  # Unit-to-unit spread (each seed draws one unit; half-widths of uniform draws, x scale).
+  # Every value [A]: typical manufacturing tolerances, none stated in [U].
+  variation:
+    scale: 1.0                # 0 = every seed is the nominal unit above
+    body_mass: 0.05           # link and actuator masses +-5 %
+    body_com: 0.10            # centre-of-mass offsets +-10 %
+    body_inertia: 0.10        # rotational inertias +-10 %
+    rotor_inertia: 0.05       # reflected rotor inertia +-5 %
+    torque_constant: 0.03     # the drive's torque gain +-3 % (its torque loop is calibrated)
+    coulomb: 0.15             # Coulomb level +-15 % per joint and direction (gear preload, grease)
+    viscous: 0.15             # viscous level +-15 % per joint and direction
+    current_offset_a: [0.0, 0.0]     # no current measurement on this device
 
 # The controller's own model: what a real controller would be given. Differs from the plant.
 model:
   mass_scale: 1.03          # [A] CAD masses of the moulded links and actuators off by +3 %
-  friction:                 # nominal (eq. 9-10 averaged); the tti-exo experiments use the ramp-identified friction instead
-    coulomb: [0.302, 0.290]
-    viscous: [0.0615, 0.073]
+  # Catalogue friction, used only where no identification is given (the tti-exo experiments
+  # use the ramp-identified friction). [A] a round no-load running torque of the order [HD]
+  # states for this size, not the values [U] eq. (9)-(10) identified.
+  friction:
+    coulomb: [0.3, 0.3]     # N m
+    viscous: [0.07, 0.07]   # N m s/rad
 
 safety:
   max_force_n: 1.0                      # prismatic joints (none on this device)

@@ -1,6 +1,7 @@
 #include "rehab/control/controller.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include "rehab/control/friction_compensation.hpp"
 
@@ -14,11 +15,31 @@ ActuatorMap::ActuatorMap(const model::DeviceConfig& cfg) {
     mode_ = Command::Mode::kJointTorque;
     effort_per_command_.setOnes(cfg.dofs);
   }
+  effort_limit_ = effort_limit(cfg);
+}
+
+VecJ ActuatorMap::effort_limit(const model::DeviceConfig& cfg) {
+  const VecJ peak = cfg.peak_joint_effort();
+  VecJ lim(cfg.dofs);
+  for (int j = 0; j < cfg.dofs; ++j) {
+    const double trip = cfg.joint_types[j] == model::JointType::kPrismatic
+                            ? cfg.safety.max_force_n
+                            : cfg.safety.max_torque_nm;
+    lim[j] = std::min(peak[j], kTripMargin * trip);
+  }
+  return lim;
 }
 
 void ActuatorMap::to_command(const VecJ& effort, Command& cmd) const {
   cmd.mode = mode_;
-  cmd.value = effort.cwiseQuotient(effort_per_command_);
+  cmd.value.resize(effort.size());
+  for (int j = 0; j < effort.size(); ++j) {
+    // NaN passes through unclamped (std::clamp would keep it too): the supervisor trips on it.
+    const double e = std::isnan(effort[j])
+                         ? effort[j]
+                         : std::clamp(effort[j], -effort_limit_[j], effort_limit_[j]);
+    cmd.value[j] = e / effort_per_command_[j];
+  }
 }
 
 const VecJ& FrictionCompensation::compute(const VecJ& qd_ref, const VecJ& qd_est) {
@@ -37,7 +58,9 @@ const VecJ& FrictionCompensation::compute(const VecJ& qd_ref, const VecJ& qd_est
       v = qd_ref[j];
       s = std::clamp(v / band_, -1.0, 1.0);
     }
-    out_[j] = f_.coulomb[j] * s + f_.viscous[j] * v;
+    // Per-direction levels (the calibration identifies both, Zollo eq. (14)-(15)).
+    out_[j] = (s >= 0.0 ? f_.coulomb_pos[j] : f_.coulomb_neg[j]) * s +
+              (v >= 0.0 ? f_.viscous_pos[j] : f_.viscous_neg[j]) * v;
   }
   return out_;
 }

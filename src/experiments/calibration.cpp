@@ -56,6 +56,7 @@ CalibrationSettings CalibrationSettings::from_params(const core::ParamTree& p) {
   if (!(s.speed_max > s.speed_min)) p.fail(vi + "speed_max_mps", "must exceed speed_min_mps");
   s.ramp_s = p.positive(vi + "ramp_s");
   s.settle_s = p.non_negative(vi + "settle_s");
+  s.friction_period = to_eigen<VecJ>(p.numbers(vi + "friction_period"));
   const std::string fc = "calibration.force_current.";
   s.moves = count(fc + "moves", 1);
   s.masses_kg = p.numbers(fc + "masses_kg");
@@ -85,8 +86,15 @@ model::FrictionModel CalibrationRecord::friction_model() const {
   model::FrictionModel f;
   // The sliding Coulomb level compensates friction in motion; it equals the breakaway level of
   // eq. (11) when the plant has no Stribeck peak (the paper's model). Negative fits clamp to 0.
-  f.coulomb = viscous_friction.coulomb.cwiseMax(0.0);
-  f.viscous = viscous_friction.viscous.cwiseMax(0.0);
+  const auto& v = viscous_friction;
+  f.coulomb = v.coulomb.cwiseMax(0.0);
+  f.viscous = v.viscous.cwiseMax(0.0);
+  // By direction (eq. 14-15 with the |qd| and constant columns): compensation pushes with the
+  // level of the direction the axis moves in.
+  f.coulomb_pos = v.coulomb_pos.cwiseMax(0.0);
+  f.coulomb_neg = v.coulomb_neg.cwiseMax(0.0);
+  f.viscous_pos = v.viscous_pos.cwiseMax(0.0);
+  f.viscous_neg = v.viscous_neg.cwiseMax(0.0);
   return f;
 }
 
@@ -270,10 +278,26 @@ nlohmann::ordered_json friction_truth_json(const model::Device& dev, uint64_t se
 
 nlohmann::ordered_json identify_friction_json(const CalibrationRecord& rec,
                                               const model::Device& dev) {
-  return {{"static_n", core::to_json_list(rec.static_friction.static_n)},
+  const auto truth = friction_truth_json(dev, rec.seed);
+  // Scored against what a current-based calibration can identify (truth's *_datasheet_*), and,
+  // beside it, against the true newtons (which also carry the unit's torque-constant error).
+  auto abs_error_pct = [&](const VecJ& id, const char* key) {
+    const auto t = truth[key].get<std::vector<double>>();
+    std::vector<double> e(t.size());
+    for (size_t j = 0; j < t.size(); ++j) e[j] = 100.0 * std::abs(id[j] - t[j]) / t[j];
+    return e;
+  };
+  const VecJ& fs = rec.static_friction.static_n;
+  const VecJ& fv = rec.viscous_friction.viscous;
+  return {{"static_n", core::to_json_list(fs)},
           {"static_ci_n", core::to_json_list(rec.static_friction.static_ci_n)},
-          {"viscous_ns_per_m", core::to_json_list(rec.viscous_friction.viscous)},
-          {"truth", friction_truth_json(dev, rec.seed)}};
+          {"viscous_ns_per_m", core::to_json_list(fv)},
+          {"score",
+           {{"static_abs_error_pct", abs_error_pct(fs, "static_datasheet_n")},
+            {"viscous_abs_error_pct", abs_error_pct(fv, "viscous_datasheet_ns_per_m")},
+            {"static_abs_error_vs_true_pct", abs_error_pct(fs, "static_n")},
+            {"viscous_abs_error_vs_true_pct", abs_error_pct(fv, "viscous_ns_per_m")}}},
+          {"truth", truth}};
 }
 
 nlohmann::ordered_json identify_force_current_json(const CalibrationRecord& rec) {

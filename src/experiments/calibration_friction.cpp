@@ -180,19 +180,23 @@ ViscousFrictionResult identify_viscous_friction(const model::Device& dev, uint64
   const VecJ effort_per_amp = cfg.torque_constant.cwiseProduct(cfg.transmission_ratio);
   const VecJ mid = joint_mid(cfg), range = joint_range(cfg);
   const int levels = std::max(2, s.viscous_trials / 2);
-  const double hold = s.settle_s + s.window_s;
   const int half = 3;  // central differences over +-3 ticks
 
   std::vector<std::vector<std::array<double, 5>>> rows(n);  // v, |v|, sgn, 1, tau
   for (int i = 0; i < s.viscous_trials; ++i) {
-    VecJ v(n), q0(n);
+    VecJ v(n), q0(n), window(n), hold(n);
     for (int j = 0; j < n; ++j) {
       // Each joint sees every speed level in both directions; levels are shuffled across
       // joints so that no two joints' regressors are the same.
       const int level = (i / 2 + 3 * j) % levels;
       const double sign = ((i + j * (i / 2)) % 2 == 0) ? 1.0 : -1.0;
       v[j] = sign * (s.speed_min + (s.speed_max - s.speed_min) * level / (levels - 1));
-      const double span = std::abs(v[j]) * (s.ramp_s + hold);
+      // The window covers a whole number of friction periods (at least one), as close to
+      // window_s as that allows: friction that repeats along the travel averages out.
+      const double period_s = s.friction_period[j] / std::abs(v[j]);
+      window[j] = period_s * std::max(1.0, std::round(s.window_s / period_s));
+      hold[j] = s.settle_s + window[j];
+      const double span = std::abs(v[j]) * (s.ramp_s + hold[j]);
       if (span > 0.9 * range[j])
         dev.params.fail("calibration.viscous_friction.speed_max_mps",
                         "a trial run of " + std::to_string(span) +
@@ -202,7 +206,7 @@ ViscousFrictionResult identify_viscous_friction(const model::Device& dev, uint64
     log_model.update(q0, VecJ::Zero(n));
     const VecT x0 = log_model.ee_position();
     const double ramp = s.ramp_s;
-    detail::FunctionExercise ex(q0, x0, 2.0 * ramp + hold + 0.1,
+    detail::FunctionExercise ex(q0, x0, 2.0 * ramp + hold.maxCoeff() + 0.1,
                                 [q0, v, x0, m, ramp, hold](double t, control::Reference& r) {
                                   r.joint_space = true;
                                   const int nj = static_cast<int>(q0.size());
@@ -211,7 +215,8 @@ ViscousFrictionResult identify_viscous_friction(const model::Device& dev, uint64
                                   r.qdd.resize(nj);
                                   for (int j = 0; j < nj; ++j) {
                                     double p, vel, acc;
-                                    detail::ramp_hold_profile(t, v[j], ramp, hold, p, vel, acc);
+                                    detail::ramp_hold_profile(t, v[j], ramp, hold[j], p, vel,
+                                                              acc);
                                     r.q[j] = q0[j] + p;
                                     r.qd[j] = vel;
                                     r.qdd[j] = acc;
@@ -233,10 +238,12 @@ ViscousFrictionResult identify_viscous_friction(const model::Device& dev, uint64
       ci[j] = detail::column(log, "i_meas_" + cfg.joint_names[j]);
     }
     const auto k0 = static_cast<size_t>(std::llround((ramp + s.settle_s) / T));
-    const auto k1 =
-        std::min(k0 + static_cast<size_t>(std::llround(s.window_s / T)), log.rows() - half);
+    std::vector<size_t> k1(n);
+    for (int j = 0; j < n; ++j)
+      k1[j] = std::min(k0 + static_cast<size_t>(std::llround(window[j] / T)), log.rows() - half);
+    const size_t k_end = *std::max_element(k1.begin(), k1.end());
     VecJ q(n), qd(n), qdd(n);
-    for (size_t k = std::max<size_t>(k0, half); k < k1; ++k) {
+    for (size_t k = std::max<size_t>(k0, half); k < k_end; ++k) {
       // Velocity and acceleration from the encoders by central differences (offline, so
       // non-causal: no lag between the current and the motion it drives).
       for (int j = 0; j < n; ++j) {
@@ -249,6 +256,7 @@ ViscousFrictionResult identify_viscous_friction(const model::Device& dev, uint64
       // Zollo eq. (13): tau_bar = tau - B qdd (- c - g), the measured torque from the current.
       const VecJ dyn = id_model.mass_matrix() * qdd + id_model.bias();
       for (int j = 0; j < n; ++j) {
+        if (k >= k1[j]) continue;  // past this joint's window
         const double tau = effort_per_amp[j] * log.at(k, ci[j]) - dyn[j];
         const double vj = qd[j];
         rows[j].push_back({vj, std::abs(vj), vj > 0 ? 1.0 : (vj < 0 ? -1.0 : 0.0), 1.0, tau});
@@ -278,7 +286,7 @@ ViscousFrictionResult identify_viscous_friction(const model::Device& dev, uint64
     res.coulomb_neg[j] = ls.params[2] - ls.params[3];
     res.viscous_std_error[j] = ls.std_error[0];
     res.residual_rms[j] = ls.residual_rms;
-    res.samples = static_cast<int>(rows[j].size());
+    res.samples = std::max(res.samples, static_cast<int>(rows[j].size()));
   }
   return res;
 }

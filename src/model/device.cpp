@@ -192,8 +192,8 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
   // Whole multiple, steps per tick: cross-key rules (model/device_schema.cpp).
 
   c.model_mass_scale = p.positive("model.mass_scale");
-  c.model_friction.coulomb = non_negative_list(p, "model.friction.coulomb", n);
-  c.model_friction.viscous = non_negative_list(p, "model.friction.viscous", n);
+  c.model_friction = FrictionModel::symmetric(non_negative_list(p, "model.friction.coulomb", n),
+                                              non_negative_list(p, "model.friction.viscous", n));
 
   c.safety.max_force_n = p.positive("safety.max_force_n");
   c.safety.max_torque_nm = p.positive("safety.max_torque_nm");

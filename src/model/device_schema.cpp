@@ -145,12 +145,45 @@ std::vector<KeySpec> build_keys() {
              "LuGre sigma0"),
       joints("plant.friction.bristle_damping", D, Range::non_negative(1e7), "N s/m or N m s/rad",
              "LuGre sigma1"),
+      joints("plant.friction_ripple.amplitude", D, Range::closed(0.0, 0.5), "-",
+             "Coulomb level x (1 + A sin(2 pi q / wavelength + phase)) along the travel; the "
+             "phase is drawn per unit"),
+      joints("plant.friction_ripple.wavelength", D, Range::positive(100.0), "m or rad",
+             "period of the Coulomb ripple along the joint's travel"),
+      number("plant.warmup.coulomb_drop", D, Range::closed(0.0, 0.9), "-",
+             "fraction by which the Coulomb level falls from cold to warm"),
+      number("plant.warmup.viscous_drop", D, Range::closed(0.0, 0.9), "-",
+             "fraction by which the viscous level falls from cold to warm"),
+      number("plant.warmup.time_constant_s", D, Range::positive(1e5), "s",
+             "warm-up time constant: level x (1 - drop (1 - exp(-t_on / T)))"),
+      joints("plant.cogging.amplitude_nm", D, Range::non_negative(100.0), "N m",
+             "motor torque ripple (cogging) amplitude at the motor shaft"),
+      {},  // cogging periods: whole numbers, filled below
+      number("plant.variation.scale", D, Range::closed(0.0, 3.0), "-",
+             "multiplies every spread below; 0 = every seed is the nominal unit"),
+      number("plant.variation.body_mass", D, Range::closed(0.0, 0.5), "-",
+             "per-body mass error of a unit, half-width of a uniform draw (relative)"),
+      number("plant.variation.body_com", D, Range::closed(0.0, 0.5), "-",
+             "per-body error of the centre-of-mass offset (relative, each body one factor)"),
+      number("plant.variation.body_inertia", D, Range::closed(0.0, 0.5), "-",
+             "per-body rotational-inertia error (relative)"),
+      number("plant.variation.rotor_inertia", D, Range::closed(0.0, 0.5), "-",
+             "per-joint error of the reflected rotor inertia (relative)"),
+      number("plant.variation.torque_constant", D, Range::closed(0.0, 0.5), "-",
+             "per-joint torque-constant error (a torque drive: its torque gain) (relative)"),
+      number("plant.variation.coulomb", D, Range::closed(0.0, 0.9), "-",
+             "Coulomb level error per joint and per direction (relative)"),
+      number("plant.variation.viscous", D, Range::closed(0.0, 0.9), "-",
+             "viscous level error per joint and per direction (relative)"),
+      joints("plant.variation.current_offset_a", D, Range::non_negative(10.0), "A",
+             "current-sensor offset of a unit, half-width of a uniform draw (absolute)"),
       number("model.mass_scale", D, Range::closed(0.1, 10.0), "-",
              "the controller's model masses = MJCF masses x this"),
       joints("model.friction.coulomb", D, Range::non_negative(1000.0), "N or N m",
-             "nominal friction the controller is given when no calibration is used"),
+             "catalogue Coulomb friction (a stated datasheet-class value, not an identified "
+             "one): used only where no calibration is given"),
       joints("model.friction.viscous", D, Range::non_negative(1000.0), "N s/m or N m s/rad",
-             "nominal viscous friction for the controller"),
+             "catalogue viscous friction, used only where no calibration is given"),
       number("safety.max_force_n", D, Range::positive(1e5), "N",
              "supervisor trip level of commanded force (prismatic joints)"),
       number("safety.max_torque_nm", D, Range::positive(1e5), "N m",
@@ -193,8 +226,16 @@ std::vector<KeySpec> build_keys() {
   KeySpec counts = list("sensing.encoder_counts_per_rev", D, LengthRule::kPerJoint,
                         Range::closed(4.0, 1e9), "counts/rev", "encoder counts per revolution");
   counts.kind = ValueKind::kIntegerList;
+  KeySpec cogging = list("plant.cogging.periods_per_rev", D, LengthRule::kPerJoint,
+                         Range::closed(0.0, 1000.0), "-",
+                         "cogging periods per motor revolution (0 = none)");
+  cogging.kind = ValueKind::kIntegerList;
+  bool first_blank = true;
   for (auto& s : k)
-    if (s.key.empty()) s = counts;
+    if (s.key.empty()) {
+      s = first_blank ? counts : cogging;
+      first_blank = false;
+    }
 
   const std::string C = "zollo_calibration";
   const std::string st = "calibration.static_friction.", vi = "calibration.viscous_friction.",
@@ -210,7 +251,12 @@ std::vector<KeySpec> build_keys() {
       number(st + "motion_speed_mps", C, Range::positive(1.0), "m/s",
              "speed that counts as motion"),
       whole(vi + "trials", C, Range::closed(4, 500), "constant-velocity trials (eq. 12-16)"),
-      number(vi + "window_s", C, Range::positive(30.0), "s", "length of each trial's window"),
+      number(vi + "window_s", C, Range::positive(30.0), "s",
+             "length of each trial's window (rounded to whole friction periods, below)"),
+      joints(vi + "friction_period", C, Range::positive(100.0), "m or rad",
+             "travel after which the friction repeats (one pulley turn); each window covers a "
+             "whole number of these, at least one, so friction that varies along the travel "
+             "averages out instead of biasing F_v"),
       number(vi + "speed_min_mps", C, Range::positive(5.0), "m/s", "slowest trial speed"),
       number(vi + "speed_max_mps", C, Range::positive(5.0), "m/s", "fastest trial speed"),
       number(vi + "ramp_s", C, Range::positive(10.0), "s", "acceleration to the trial speed"),

@@ -6,12 +6,12 @@ namespace rehab::sim {
 
 double LuGreFriction::coulomb(int j, double sign) const {
   const double a = p_.direction_asymmetry[j];
-  return p_.coulomb[j] * (sign >= 0.0 ? 1.0 + a : 1.0 - a);
+  return coulomb_factor_[j] * p_.coulomb[j] * (sign >= 0.0 ? 1.0 + a : 1.0 - a);
 }
 
 double LuGreFriction::viscous(int j, double sign) const {
   const double a = p_.viscous_direction_asymmetry[j];
-  return p_.viscous[j] * (sign >= 0.0 ? 1.0 + a : 1.0 - a);
+  return viscous_factor_[j] * p_.viscous[j] * (sign >= 0.0 ? 1.0 + a : 1.0 - a);
 }
 
 double LuGreFriction::stribeck(int j, double v) const {

@@ -1,12 +1,26 @@
 #include "rehab/sim/plant_truth.hpp"
 
 #include "rehab/core/json.hpp"
+#include "rehab/core/random.hpp"
 
 namespace rehab::sim {
 namespace {
 
 VecJ list(const core::ParamTree& p, const std::string& key, int n) {
   return to_eigen<VecJ>(p.numbers(key, n));
+}
+
+/// Uniform in [-1, 1).
+double symmetric(core::RandomStream& rng) { return 2.0 * rng.uniform() - 1.0; }
+
+/// Levels by direction drawn independently: +: L (1 + a)(1 + s u1), -: L (1 - a)(1 + s u2);
+/// returns the new mean and asymmetry in `level` and `asym`.
+void draw_directional(double& level, double& asym, double spread, core::RandomStream& rng) {
+  const double pos = level * (1.0 + asym) * (1.0 + spread * symmetric(rng));
+  const double neg = level * (1.0 - asym) * (1.0 + spread * symmetric(rng));
+  if (pos + neg <= 0.0) return;  // no friction on this joint: nothing to vary
+  level = 0.5 * (pos + neg);
+  asym = (pos - neg) / (pos + neg);
 }
 
 }  // namespace
@@ -17,6 +31,12 @@ PlantTruth nominal_unit(const model::Device& dev) {
   const int n = dev.config.dofs;
   PlantTruth u;
   u.mass_scale = p.number("mass_scale");
+  u.body_mass.fill(1.0);
+  u.body_com.fill(1.0);
+  u.body_inertia.fill(1.0);
+  u.rotor_inertia_factor = VecJ::Ones(n);
+  u.torque_constant_factor = VecJ::Ones(n);
+  u.current_offset_a = VecJ::Zero(n);
   auto& f = u.friction;
   f.coulomb = list(p, "friction.coulomb", n);
   f.viscous = list(p, "friction.viscous", n);
@@ -26,18 +46,91 @@ PlantTruth nominal_unit(const model::Device& dev) {
   f.stribeck_velocity = list(p, "friction.stribeck_velocity", n);
   f.bristle_stiffness = list(p, "friction.bristle_stiffness", n);
   f.bristle_damping = list(p, "friction.bristle_damping", n);
+  auto& fv = u.friction_variation;
+  fv.ripple_amplitude = list(p, "friction_ripple.amplitude", n);
+  fv.ripple_wavelength = list(p, "friction_ripple.wavelength", n);
+  fv.ripple_phase = VecJ::Zero(n);
+  fv.coulomb_warmup_drop = p.number("warmup.coulomb_drop");
+  fv.viscous_warmup_drop = p.number("warmup.viscous_drop");
+  fv.warmup_time_constant_s = p.number("warmup.time_constant_s");
+  u.cogging.amplitude_nm = list(p, "cogging.amplitude_nm", n);
+  u.cogging.periods_per_rev = list(p, "cogging.periods_per_rev", n);
+  u.cogging.phase = VecJ::Zero(n);
   return u;
 }
 
-PlantTruth draw_unit(const model::Device& dev, uint64_t /*seed*/) {
-  return nominal_unit(dev);
+PlantTruth draw_unit(const model::Device& dev, uint64_t seed) {
+  PlantTruth u = nominal_unit(dev);
+  const core::ParamTree& p = dev.plant;
+  const double scale = p.number("variation.scale");
+  if (scale == 0.0) return u;
+  const int n = dev.config.dofs;
+  auto spread = [&](const char* key) { return scale * p.number(std::string("variation.") + key); };
+  // One stream per unit; the draws always come in this order (every body slot, then per joint),
+  // so a unit does not change when another key's spread does.
+  core::RandomStream rng(seed, core::kStreamPlantUnit);
+  const double sm = spread("body_mass"), sc = spread("body_com"), si = spread("body_inertia");
+  for (int b = 0; b < kMaxVariedBodies; ++b) {
+    u.body_mass[b] = 1.0 + sm * symmetric(rng);
+    u.body_com[b] = 1.0 + sc * symmetric(rng);
+    u.body_inertia[b] = 1.0 + si * symmetric(rng);
+  }
+  const double sr = spread("rotor_inertia"), sk = spread("torque_constant");
+  const double sfc = spread("coulomb"), sfv = spread("viscous");
+  const VecJ offset = list(p, "variation.current_offset_a", n);
+  auto& f = u.friction;
+  for (int j = 0; j < n; ++j) {
+    u.rotor_inertia_factor[j] = 1.0 + sr * symmetric(rng);
+    u.torque_constant_factor[j] = 1.0 + sk * symmetric(rng);
+    u.current_offset_a[j] = scale * offset[j] * symmetric(rng);
+    draw_directional(f.coulomb[j], f.direction_asymmetry[j], sfc, rng);
+    draw_directional(f.viscous[j], f.viscous_direction_asymmetry[j], sfv, rng);
+    u.friction_variation.ripple_phase[j] = 2.0 * kPi * rng.uniform();
+    u.cogging.phase[j] = 2.0 * kPi * rng.uniform();
+  }
+  return u;
 }
 
 nlohmann::ordered_json friction_truth_json(const PlantTruth& unit) {
   const auto& f = unit.friction;
+  const VecJ breakaway = f.coulomb.cwiseProduct(f.stribeck_ratio);
+  const VecJ one = VecJ::Ones(f.coulomb.size());
+  // What the datasheet torque constant makes of the current (or torque command) friction costs:
+  // true effort / the unit's Kt factor. A calibration that reads friction from the motor current
+  // (Zollo eq. 9, F = Kt I / R with the datasheet Kt) can identify this and nothing else without
+  // a force reference; it is also what compensation needs, since it commands current.
+  const VecJ datasheet = one.cwiseQuotient(unit.torque_constant_factor);
   // Breakaway by direction is Fc (1 +- a) x stribeck_ratio; the mean of both is Fc x ratio.
-  return {{"static_n", core::to_json_list(f.coulomb.cwiseProduct(f.stribeck_ratio))},
-          {"viscous_ns_per_m", core::to_json_list(f.viscous)}};
+  return {
+      {"static_n", core::to_json_list(breakaway)},
+      {"static_pos_n", core::to_json_list(breakaway.cwiseProduct(one + f.direction_asymmetry))},
+      {"static_neg_n", core::to_json_list(breakaway.cwiseProduct(one - f.direction_asymmetry))},
+      {"viscous_ns_per_m", core::to_json_list(f.viscous)},
+      {"viscous_pos_ns_per_m",
+       core::to_json_list(f.viscous.cwiseProduct(one + f.viscous_direction_asymmetry))},
+      {"viscous_neg_ns_per_m",
+       core::to_json_list(f.viscous.cwiseProduct(one - f.viscous_direction_asymmetry))},
+      {"torque_constant_factor", core::to_json_list(unit.torque_constant_factor)},
+      {"static_datasheet_n", core::to_json_list(breakaway.cwiseProduct(datasheet))},
+      {"viscous_datasheet_ns_per_m", core::to_json_list(f.viscous.cwiseProduct(datasheet))},
+      {"note",
+       "the unit's friction when cold, mean over the travel (ripple and warm-up excluded); "
+       "*_datasheet_* = true / torque_constant_factor, what a current-based calibration "
+       "identifies"}};
+}
+
+nlohmann::ordered_json unit_json(const PlantTruth& unit) {
+  auto first = [](const std::array<double, kMaxVariedBodies>& a) {
+    // The devices have few bodies; the first eight slots show the draw.
+    return std::vector<double>(a.begin(), a.begin() + 8);
+  };
+  return {{"body_mass_factor", first(unit.body_mass)},
+          {"body_com_factor", first(unit.body_com)},
+          {"body_inertia_factor", first(unit.body_inertia)},
+          {"rotor_inertia_factor", core::to_json_list(unit.rotor_inertia_factor)},
+          {"torque_constant_factor", core::to_json_list(unit.torque_constant_factor)},
+          {"current_offset_a", core::to_json_list(unit.current_offset_a)},
+          {"friction", friction_truth_json(unit)}};
 }
 
 }  // namespace rehab::sim

@@ -6,12 +6,46 @@
 #include "rehab/core/error.hpp"
 
 namespace rehab::sim {
+namespace {
+
+/// The design's MJCF model with this unit's inertial errors: per body mass, centre-of-mass offset
+/// and inertia factors, and the rotor-inertia factor on the reflected rotor inertia.
+model::MjModelPtr build_unit_model(const model::DeviceConfig& cfg, const PlantTruth& u) {
+  model::MjModelPtr m = model::build_device_model(cfg, u.mass_scale);
+  if (m->nbody - 1 > kMaxVariedBodies)
+    throw ConfigError(cfg.model_path, "",
+                      "more than " + std::to_string(kMaxVariedBodies) +
+                          " bodies: the plant's unit variation covers at most that many");
+  bool varied = false;
+  for (int b = 1; b < m->nbody; ++b) {
+    const int i = b - 1;
+    if (u.body_mass[i] == 1.0 && u.body_com[i] == 1.0 && u.body_inertia[i] == 1.0) continue;
+    varied = true;
+    m->body_mass[b] *= u.body_mass[i];
+    for (int k = 0; k < 3; ++k) {
+      m->body_ipos[3 * b + k] *= u.body_com[i];
+      m->body_inertia[3 * b + k] *= u.body_inertia[i];
+    }
+  }
+  for (int j = 0; j < cfg.dofs; ++j) {
+    if (u.rotor_inertia_factor[j] == 1.0) continue;
+    varied = true;
+    m->dof_armature[m->jnt_dofadr[j]] += (u.rotor_inertia_factor[j] - 1.0) * cfg.reflected_inertia[j];
+  }
+  if (varied) {
+    model::MjDataPtr d(mj_makeData(m.get()));
+    mj_setConst(m.get(), d.get());
+  }
+  return m;
+}
+
+}  // namespace
 
 SimulatedRobot::SimulatedRobot(const model::DeviceConfig& cfg, const PlantTruth& truth,
                                uint64_t noise_seed)
     : cfg_(cfg),
       unit_(truth),
-      m_(model::build_device_model(cfg, truth.mass_scale)),
+      m_(build_unit_model(cfg, truth)),
       d_(mj_makeData(m_.get())),
       friction_(truth.friction),
       noise_(noise_seed, core::kStreamCurrentNoise) {
@@ -34,6 +68,9 @@ SimulatedRobot::SimulatedRobot(const model::DeviceConfig& cfg, const PlantTruth&
                     : cfg.peak_joint_effort();
   ee_force_cmd_.setZero(m);
   joint_effort_cmd_.setZero(n_);
+  coulomb_factor_.setOnes(n_);
+  viscous_factor_.setOnes(n_);
+  cogging_effort_.setZero(n_);
   hanging_dir_.setZero(m);
   J_.setZero(m, n_);
   qd_.setZero(n_);
@@ -98,6 +135,16 @@ void SimulatedRobot::step() {
     const double target = std::clamp(acting[j], -loop_limit_[j], loop_limit_[j]);
     loop_state_[j] += loop_alpha_[j] * (target - loop_state_[j]);
   }
+  // The unit's torque constant (a torque drive: its torque gain), plus the motor's cogging
+  // torque at its shaft angle (joint position x transmission ratio).
+  const auto& cog = unit_.cogging;
+  for (int j = 0; j < n_; ++j) {
+    const double ratio = cfg_.transmission_ratio[j];
+    const double motor_angle = d_->qpos[m_->jnt_qposadr[j]] * ratio;
+    cogging_effort_[j] =
+        cog.amplitude_nm[j] * ratio *
+        std::sin(cog.periods_per_rev[j] * motor_angle + cog.phase[j]);
+  }
   if (cmd_.mode == Command::Mode::kCurrent) {
     truth_.motor_current = loop_state_;
     truth_.actuator_effort = cfg_.effort_from_current(loop_state_);
@@ -105,9 +152,13 @@ void SimulatedRobot::step() {
     truth_.motor_current.setZero();
     truth_.actuator_effort = loop_state_;
   }
+  truth_.actuator_effort =
+      truth_.actuator_effort.cwiseProduct(unit_.torque_constant_factor) + cogging_effort_;
 
   for (int j = 0; j < n_; ++j) qd_[j] = d_->qvel[m_->jnt_dofadr[j]];
+  update_friction_levels();
   truth_.friction_effort = friction_.step(qd_, dt);
+  operating_time_ += dt;
 
   // External loads: the person's hand force at the end-effector plus the hanging mass's weight,
   // and a wearer's joint torques.
@@ -123,6 +174,23 @@ void SimulatedRobot::step() {
   }
   mj_step2(m_.get(), d_.get());
   update_truth();
+}
+
+void SimulatedRobot::update_friction_levels() {
+  // Coulomb level along the travel (a ripple of the level) and over the session (warm-up).
+  const auto& fv = unit_.friction_variation;
+  const double warm = 1.0 - std::exp(-operating_time_ / fv.warmup_time_constant_s);
+  const double cold_c = 1.0 - fv.coulomb_warmup_drop * warm;
+  const double cold_v = 1.0 - fv.viscous_warmup_drop * warm;
+  for (int j = 0; j < n_; ++j) {
+    const double q = d_->qpos[m_->jnt_qposadr[j]];
+    const double ripple =
+        1.0 + fv.ripple_amplitude[j] *
+                  std::sin(2.0 * kPi * q / fv.ripple_wavelength[j] + fv.ripple_phase[j]);
+    coulomb_factor_[j] = ripple * cold_c;
+    viscous_factor_[j] = cold_v;
+  }
+  friction_.set_level_factors(coulomb_factor_, viscous_factor_);
 }
 
 void SimulatedRobot::update_truth() {
@@ -150,7 +218,8 @@ const Measurements& SimulatedRobot::read() {
   }
   if (meas_.has_current) {
     for (int j = 0; j < n_; ++j) {
-      double i = truth_.motor_current[j] + cfg_.current_noise_std[j] * noise_.normal();
+      double i = truth_.motor_current[j] + unit_.current_offset_a[j] +
+                 cfg_.current_noise_std[j] * noise_.normal();
       const double res = cfg_.current_resolution[j];
       if (res > 0.0) i = std::round(i / res) * res;
       meas_.current[j] = i;

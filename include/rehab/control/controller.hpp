@@ -58,15 +58,28 @@ class Controller {
   virtual const VecJ& effort() const = 0;
 };
 
-/// Converts joint efforts to the device's command with datasheet values only (Kt, transmission).
+/// Converts joint efforts to the device's command with datasheet values only (Kt, transmission),
+/// saturated at what the actuators may give: the drive's peak effort, and a margin below the
+/// supervisor's trip level (kTripMargin), so that a controller limits itself and the supervisor
+/// stays the last line. Every controller sends its command through this.
 class ActuatorMap {
  public:
+  /// The command limit as a fraction of the supervisor's effort trip level.
+  static constexpr double kTripMargin = 0.95;
+
   explicit ActuatorMap(const model::DeviceConfig& cfg);
+  /// cmd = effort / (Kt ratio), each joint clamped to +-limit(j). Real-time safe.
   void to_command(const VecJ& effort, Command& cmd) const;
+  /// Largest joint effort a command may ask for [N] / [N m].
+  const VecJ& effort_limit() const { return effort_limit_; }
+  /// The largest of the drive's peak effort and this map's limit on every joint:
+  /// min(peak effort, kTripMargin x trip level).
+  static VecJ effort_limit(const model::DeviceConfig& cfg);
 
  private:
   Command::Mode mode_;
   VecJ effort_per_command_;
+  VecJ effort_limit_;
 };
 
 }  // namespace rehab::control

@@ -34,6 +34,7 @@ struct CalibrationSettings {
   double motion_speed = 0.002;  ///< [m/s] or [rad/s]
   int viscous_trials = 20;
   double window_s = 1.0, speed_min = 0.04, speed_max = 0.25, ramp_s = 0.25, settle_s = 0.15;
+  VecJ friction_period;  ///< [m] travel after which friction repeats; windows cover whole ones
   int moves = 500;
   std::vector<double> masses_kg;
   int directions = 8;
@@ -64,7 +65,7 @@ struct ViscousFrictionResult {
   VecJ coulomb_pos, coulomb_neg;
   VecJ viscous_std_error;  ///< standard error of F_v
   VecJ residual_rms;       ///< [N]
-  int samples = 0;         ///< rows per joint
+  int samples = 0;         ///< rows of the joint with the most
 };
 
 /// One regression point of Fig. 7: mean corrected current and mean F/T force of a set of moves.

@@ -21,9 +21,17 @@ enum class CommandInterface { kCurrent, kJointTorque };
 enum class EncoderLocation { kMotor, kJoint };
 
 /// Nominal friction the controller is given (datasheet or calibration), symmetric per joint.
+/// The friction a controller is given (a calibration, or the catalogue values): levels by
+/// direction of motion, and their means.
 struct FrictionModel {
-  VecJ coulomb;  ///< [N] or [N m]
-  VecJ viscous;  ///< [N s/m] or [N m s/rad]
+  VecJ coulomb;  ///< [N] or [N m], mean of both directions
+  VecJ viscous;  ///< [N s/m] or [N m s/rad], mean of both directions
+  VecJ coulomb_pos, coulomb_neg;  ///< moving towards + / - (magnitudes)
+  VecJ viscous_pos, viscous_neg;
+  /// The same level in both directions.
+  static FrictionModel symmetric(const VecJ& coulomb, const VecJ& viscous) {
+    return {coulomb, viscous, coulomb, coulomb, viscous, viscous};
+  }
 };
 
 struct SafetyLimits {

@@ -12,7 +12,18 @@ namespace rehab::sim {
 
 class LuGreFriction {
  public:
-  explicit LuGreFriction(const FrictionTruth& p) : p_(p) { z_.setZero(p.coulomb.size()); }
+  explicit LuGreFriction(const FrictionTruth& p) : p_(p) {
+    z_.setZero(p.coulomb.size());
+    coulomb_factor_.setOnes(p.coulomb.size());
+    viscous_factor_.setOnes(p.coulomb.size());
+  }
+
+  /// Scales the Coulomb (and breakaway) and viscous levels of every joint from the next step on:
+  /// the plant's position ripple and warm-up drift (sim/plant_truth.hpp). Real-time safe.
+  void set_level_factors(const VecJ& coulomb_factor, const VecJ& viscous_factor) {
+    coulomb_factor_ = coulomb_factor;
+    viscous_factor_ = viscous_factor;
+  }
 
   /// Advances the bristle state by dt at joint velocities v and returns the friction effort
   /// (opposing motion) on each joint [N] or [N m]. Real-time safe.
@@ -25,7 +36,7 @@ class LuGreFriction {
   /// Steady sliding friction at constant velocity v (> 0 or < 0) of joint j: g(v) sign(v) + Fv v.
   double steady_state(int j, double v) const;
 
-  /// Direction-resolved levels of joint j (sign > 0: positive motion).
+  /// Direction-resolved levels of joint j (sign > 0: positive motion), with the level factors.
   double coulomb(int j, double sign) const;
   double viscous(int j, double sign) const;
   double breakaway(int j, double sign) const { return coulomb(j, sign) * p_.stribeck_ratio[j]; }
@@ -39,6 +50,7 @@ class LuGreFriction {
   FrictionTruth p_;
   VecJ z_;
   VecJ f_;
+  VecJ coulomb_factor_, viscous_factor_;
 };
 
 }  // namespace rehab::sim

@@ -3,8 +3,15 @@
 // from everything a controller can reach (model::Device::params and DeviceConfig do not carry
 // it), and only sim/ and evaluation code receive it. cmake/check_layers.cmake fails the build if
 // control/, estimation/ or identification/ include a sim/ header.
+//
+// A unit is drawn from the design as a factory makes them (plant.variation): each seed gives
+// its own per-body mass, centre-of-mass and inertia errors, per-joint rotor-inertia and
+// torque-constant errors, friction levels per joint and per direction, current-sensor offsets
+// and the phases of the cogging and friction ripples. Every spread is the half-width of a
+// uniform draw (a tolerance band), times plant.variation.scale; scale 0 is the nominal unit.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <nlohmann/json.hpp>
 
@@ -27,19 +34,53 @@ struct FrictionTruth {
   VecJ bristle_damping;    ///< LuGre sigma1 [N s/m] or [N m s/rad]
 };
 
+/// Friction that changes along the travel and over the first minutes of operation.
+struct FrictionVariation {
+  /// Coulomb level x (1 + ripple_amplitude sin(2 pi q / ripple_wavelength + ripple_phase)).
+  VecJ ripple_amplitude;   ///< relative
+  VecJ ripple_wavelength;  ///< [m] or [rad]
+  VecJ ripple_phase;       ///< [rad], drawn per unit
+  /// Warm-up: levels x (1 - drop (1 - exp(-t_on / time_constant))), t_on the time since the
+  /// unit was switched on (cold).
+  double coulomb_warmup_drop = 0.0;
+  double viscous_warmup_drop = 0.0;
+  double warmup_time_constant_s = 600.0;
+};
+
+/// Motor torque ripple (cogging): amplitude sin(periods x motor angle + phase) at the motor.
+struct CoggingTruth {
+  VecJ amplitude_nm;     ///< motor side [N m]
+  VecJ periods_per_rev;  ///< ripple periods per motor revolution
+  VecJ phase;            ///< [rad], drawn per unit
+};
+
+/// Bodies whose inertial errors a unit carries (MJCF bodies after the world body).
+constexpr int kMaxVariedBodies = 32;
+
 struct PlantTruth {
-  double mass_scale = 1.0;  ///< the unit's masses = MJCF masses x this
-  FrictionTruth friction;
+  double mass_scale = 1.0;  ///< the design's masses = MJCF masses x this (plant.mass_scale)
+  /// Per-body factors of this unit on mass, centre-of-mass offset (in the body frame) and
+  /// rotational inertia; index b - 1 for MJCF body b.
+  std::array<double, kMaxVariedBodies> body_mass{}, body_com{}, body_inertia{};
+  VecJ rotor_inertia_factor;    ///< x the datasheet rotor inertia
+  VecJ torque_constant_factor;  ///< x the datasheet Kt (a torque drive: x its torque gain)
+  VecJ current_offset_a;        ///< added to the current measurement [A]
+  FrictionTruth friction;       ///< this unit's levels, when cold, mean over the travel
+  FrictionVariation friction_variation;
+  CoggingTruth cogging;
 };
 
 /// The design's nominal unit, as device.yaml's plant block states it.
 PlantTruth nominal_unit(const model::Device& dev);
-/// The unit that `seed` draws (the factory's spread; today the nominal unit: unit-to-unit
-/// variation is the next step of issue 8).
+/// The unit that `seed` draws from the design (plant.variation); the nominal unit, bit for bit,
+/// when plant.variation.scale is 0.
 PlantTruth draw_unit(const model::Device& dev, uint64_t seed);
 
 /// {"static_n": breakaway = Coulomb x Stribeck ratio (mean of both directions),
-///  "viscous_ns_per_m": mean viscous level}: what friction identification is scored against.
+///  "viscous_ns_per_m": mean viscous level, plus both per direction}: the unit's friction when
+/// cold and averaged over the travel, what friction identification is scored against.
 nlohmann::ordered_json friction_truth_json(const PlantTruth& unit);
+/// The drawn unit as JSON (its deviations from the nominal design), for metadata and reports.
+nlohmann::ordered_json unit_json(const PlantTruth& unit);
 
 }  // namespace rehab::sim

@@ -1,10 +1,12 @@
 // SimulatedRobot: the plant. MuJoCo rigid-body physics at the physics rate, plus what MuJoCo does
 // not model and a real robot has: a first-order current (or torque) loop with saturation and the
-// torque constant, LuGre joint friction by direction, quantized encoders, noisy quantized current
-// measurement, zero-order hold of the command between control ticks, a measurement-to-actuation
-// latency of whole physics steps (sensing.latency_s), and external loads (a
-// person's hand force at the end-effector, a mass hanging from a pulley string). It implements
-// RobotIO for controllers; truth() is for evaluation code only.
+// unit's own torque constant, motor cogging, LuGre joint friction by direction whose level
+// ripples along the travel and falls as the unit warms up, quantized encoders, noisy quantized
+// current measurement with the unit's offset, zero-order hold of the command between control
+// ticks, a measurement-to-actuation latency of whole physics steps (sensing.latency_s), and
+// external loads (a person's hand force at the end-effector, a mass hanging from a pulley
+// string). The unit's inertial errors (per body, per rotor) are applied to the MJCF model. It
+// implements RobotIO for controllers; truth() is for evaluation code only.
 #pragma once
 
 #include <cstdint>
@@ -47,6 +49,11 @@ class SimulatedRobot final : public RobotIO {
   /// Physics steps per control tick.
   int substeps() const { return substeps_; }
   double time() const { return d_->time; }
+  /// Time since the unit was switched on (cold) [s]: the warm-up clock. It starts at 0 when the
+  /// robot is made and runs on across reset() (episodes of one session); set it to continue a
+  /// session on a new robot object.
+  double operating_time() const { return operating_time_; }
+  void set_operating_time(double seconds) { operating_time_ = seconds; }
 
   /// Places the robot at rest at joint positions q (resets friction and actuator states).
   void reset(const VecJ& q);
@@ -79,6 +86,7 @@ class SimulatedRobot final : public RobotIO {
  private:
   void update_truth();
   void ee_jacobian();
+  void update_friction_levels();
 
   model::DeviceConfig cfg_;
   PlantTruth unit_;
@@ -93,6 +101,9 @@ class SimulatedRobot final : public RobotIO {
   Command cmd_;
   std::vector<VecJ> delay_;  ///< latency line, sized at construction (no allocation in step)
   long step_count_ = 0;
+  double operating_time_ = 0.0;
+  VecJ coulomb_factor_, viscous_factor_;  ///< ripple x warm-up, per joint
+  VecJ cogging_effort_;                   ///< joint effort of the motor's cogging [N] / [N m]
   VecJ loop_state_;  ///< current [A] (current mode) or effort (torque mode)
   VecJ loop_alpha_;  ///< first-order loop gain per physics step
   VecJ loop_limit_;

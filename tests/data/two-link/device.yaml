@@ -31,6 +31,19 @@ plant:
     stribeck_velocity: [0.01, 0.01]
     bristle_stiffness: [1000.0, 1000.0]
     bristle_damping: [0.0, 0.0]
+  friction_ripple: {amplitude: [0.0, 0.0], wavelength: [1.0, 1.0]}
+  warmup: {coulomb_drop: 0.0, viscous_drop: 0.0, time_constant_s: 600.0}
+  cogging: {amplitude_nm: [0.0, 0.0], periods_per_rev: [0, 0]}
+  variation:
+    scale: 0.0
+    body_mass: 0.0
+    body_com: 0.0
+    body_inertia: 0.0
+    rotor_inertia: 0.0
+    torque_constant: 0.0
+    coulomb: 0.0
+    viscous: 0.0
+    current_offset_a: [0.0, 0.0]
 model:
   mass_scale: 1.0
   friction: {coulomb: [0.0, 0.0], viscous: [0.0, 0.0]}
