@@ -72,10 +72,13 @@ plant:
     coulomb_drop: 0.08
     viscous_drop: 0.15
     time_constant_s: 600.0
-  # [A] Motor cogging of a low-cogging servo motor: 0.2 % of the 0.28 N m rated motor torque,
-  # 24 periods per motor turn (0.056 N m peak at the joint through the 100:1 gear).
+  # Motor cogging: none simulated. Through the 100:1 gear a motor's 24 periods per turn are
+  # 2400 per joint turn, 2400 Hz at the 2 pi rad/s limit: the 1 kHz physics step cannot resolve
+  # it (it would alias into a bias; `rehab check` refuses that). At the joint it is a fast,
+  # small (0.2 % of rated: 0.056 N m) torque the link inertia filters out; the friction ripple
+  # above carries the position dependence a harmonic drive has.
   cogging:
-    amplitude_nm: [0.00056, 0.00056]
+    amplitude_nm: [0.0, 0.0]
     periods_per_rev: [24, 24]
   # Unit-to-unit spread (each seed draws one unit; half-widths of uniform draws, x scale).
   # Every value [A]: typical manufacturing tolerances, none stated in [U].
@@ -147,9 +150,14 @@ identification:
   # Centre of each joint's sweeps, and where each joint is held while the other is swept [A]:
   # chosen so that the swept joint's gravity torque changes a lot over the sweep (sin(q1) over
   # 0.05..1.15 rad; sin(q1+q2) through pi for the elbow), which separates the model's gravity
-  # error (kappa) from the direction-dependent stiction.
+  # error (kappa) from the direction-dependent stiction. The elbow is held nearly straight
+  # (0.15 rad) while the shoulder sweeps: the shoulder's gravity is then one sinusoid,
+  # m1 c1 sin q1 + m2 (L1 sin q1 + c2 sin(q1 + 0.15)), so one scale kappa absorbs a unit's
+  # per-body mass and centre-of-mass errors. With the elbow bent (1.1 rad) the forearm's term
+  # has another phase, a per-body error changes the shape, and over the sweep the remainder
+  # looks like a direction asymmetry (shoulder stiction off by up to 14 % at p95 over 50 units).
   sweep_centre_rad: [0.6, 1.0]
-  held_at_rad: [1.9, 1.1]
+  held_at_rad: [1.9, 0.15]
   kp: [2000.0, 1500.0]          # N m/rad, stiff position loop of the ramp controller
   ki: [20000.0, 15000.0]        # N m/(rad s)
   kd: [40.0, 30.0]              # N m s/rad
@@ -190,12 +198,19 @@ subject:
   upper_arm: {mass_fraction: 0.028, com_fraction: 0.436, gyration_fraction: 0.322}
   forearm_hand: {mass_fraction: 0.022, com_fraction: 0.682, gyration_fraction: 0.468}
   # Person-to-person variation by seed (1 sigma, relative) [A].
-  variation: {segment_mass: 0.08, segment_com: 0.05, impedance: 0.15, strength: 0.15}
+  # One person from trial to trial [A]: the relaxed posture shifts by up to +-2 deg and the
+  # relaxed tone by +-10 % (uniform), so two trials of one person do not cancel exactly.
+  variation: {segment_mass: 0.08, segment_com: 0.05, impedance: 0.15, strength: 0.15,
+              trial_rest_deg: 2.0, trial_tone: 0.1}
   # Relaxed arm (passive task): joint stiffness and damping around a resting posture [A]
   # (order of published passive elbow/shoulder stiffness, a few N m/rad).
   passive_stiffness_nm_per_rad: [4.0, 2.5]
   passive_damping_nms_per_rad: [0.6, 0.3]
   rest_deg: [10.0, 30.0]
+  # Anatomical range of motion (shoulder flexion, elbow flexion) [A] typical adult values
+  # (shoulder -60..180 deg, elbow 0..150 deg): the limits of a run without the exoskeleton.
+  range_min_deg: [-60.0, 0.0]
+  range_max_deg: [180.0, 150.0]
   # Active movement: muscle torque = K (q_int - q) + B (qd_int - qd) + learned feedforward
   # (integral of the error) [A]: stiffness of voluntary tracking tens of N m/rad.
   active_stiffness_nm_per_rad: [60.0, 40.0]

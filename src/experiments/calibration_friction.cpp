@@ -215,8 +215,7 @@ ViscousFrictionResult identify_viscous_friction(const model::Device& dev, uint64
                                   r.qdd.resize(nj);
                                   for (int j = 0; j < nj; ++j) {
                                     double p, vel, acc;
-                                    detail::ramp_hold_profile(t, v[j], ramp, hold[j], p, vel,
-                                                              acc);
+                                    detail::ramp_hold_profile(t, v[j], ramp, hold[j], p, vel, acc);
                                     r.q[j] = q0[j] + p;
                                     r.qd[j] = vel;
                                     r.qdd[j] = acc;

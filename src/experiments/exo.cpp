@@ -5,9 +5,11 @@
 #include <cmath>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <sstream>
 
+#include "rehab/control/controller.hpp"
 #include "rehab/core/error.hpp"
 #include "rehab/core/json.hpp"
 #include "rehab/human/wearer.hpp"
@@ -66,16 +68,21 @@ task::EpisodeResult run_checked(sim::SimulatedRobot& plant, model::RobotModel& m
 
 /// The person's arm alone: the plant without the exoskeleton's link masses (scaled to a
 /// negligible 1e-6), rotor inertia and joint friction; the drives command nothing.
-model::DeviceConfig arm_only(const model::DeviceConfig& c) {
+/// Without the exoskeleton no exoskeleton workspace applies: the supervisor watches the arm's
+/// anatomical range of motion instead (subject.range_*_deg).
+model::DeviceConfig arm_only(const model::DeviceConfig& c, const core::ParamTree& p) {
   model::DeviceConfig a = c;
   a.rotor_inertia.setZero();
   a.reflected_inertia.setZero();
+  a.safety.joint_position_min = deg_list(p, "subject.range_min_deg", c.dofs);
+  a.safety.joint_position_max = deg_list(p, "subject.range_max_deg", c.dofs);
   return a;
 }
 sim::PlantTruth arm_only(sim::PlantTruth u) {
   u.mass_scale = 1e-6;
   u.friction.coulomb.setZero();
   u.friction.viscous.setZero();
+  u.cogging.amplitude_nm.setZero();  // no motor either
   return u;
 }
 
@@ -103,8 +110,9 @@ struct ExoRig {
   sim::SimulatedRobot plant;
   model::RobotModel model;
   human::Wearer wearer;
-  ExoRig(const model::Device& dev, uint64_t seed)
-      : plant(dev.config, sim::draw_unit(dev, seed), seed),
+  /// The unit and the person of `seed`; `noise_seed` the sensor noise of this run.
+  ExoRig(const model::Device& dev, uint64_t seed, uint64_t noise_seed)
+      : plant(dev.config, sim::draw_unit(dev, seed), noise_seed),
         model(dev.config),
         wearer(human::WearerParams::from_params(dev.params, dev.config), seed) {
     wearer.attach(plant);
@@ -254,8 +262,17 @@ nlohmann::ordered_json exo_friction_json(const ExoFrictionResult& r, const model
   const auto& cfg = dev.config;
   sim::LuGreFriction truth(r.unit.friction);
   nlohmann::ordered_json id = nlohmann::ordered_json::array(), tr = nlohmann::ordered_json::array();
+  // Scored against what torque commands can identify: the true level / the drive's torque-gain
+  // factor (the datasheet gain turns a command into torque), beside the true level.
+  std::vector<double> stiction_err, viscous_err;
+  auto pct = [](double id_v, double truth_v) { return 100.0 * std::abs(id_v - truth_v) / truth_v; };
   for (int j = 0; j < cfg.dofs; ++j) {
     const auto& f = r.fits[j];
+    const double g = r.unit.torque_constant_factor[j];
+    stiction_err.push_back(pct(f.stiction_pos, truth.coulomb(j, 1.0) / g));
+    stiction_err.push_back(pct(f.stiction_neg, truth.coulomb(j, -1.0) / g));
+    viscous_err.push_back(pct(f.viscous_pos, truth.viscous(j, 1.0) / g));
+    viscous_err.push_back(pct(f.viscous_neg, truth.viscous(j, -1.0) / g));
     id.push_back(
         {{"name", cfg.joint_names[j]},
          {"pos", {{"stiction_nm", f.stiction_pos}, {"viscous_nms_per_rad", f.viscous_pos}}},
@@ -270,9 +287,20 @@ nlohmann::ordered_json exo_friction_json(const ExoFrictionResult& r, const model
           {{"stiction_nm", truth.coulomb(j, 1.0)}, {"viscous_nms_per_rad", truth.viscous(j, 1.0)}}},
          {"neg",
           {{"stiction_nm", truth.coulomb(j, -1.0)},
-           {"viscous_nms_per_rad", truth.viscous(j, -1.0)}}}});
+           {"viscous_nms_per_rad", truth.viscous(j, -1.0)}}},
+         {"torque_gain_factor", r.unit.torque_constant_factor[j]}});
   }
-  return {{"joints", id}, {"truth", {{"joints", tr}}}};
+  return {
+      {"joints", id},
+      {"score",
+       {{"stiction_abs_error_pct", stiction_err},
+        {"viscous_abs_error_pct", viscous_err},
+        {"order", "joint 0 +, joint 0 -, joint 1 +, joint 1 -; vs truth / torque_gain_factor"}}},
+      {"truth",
+       {{"joints", tr},
+        {"note",
+         "the unit's friction when cold, mean over the travel (ripple and warm-up "
+         "excluded)"}}}};
 }
 
 void plot_exo_friction(const ExoFrictionResult& r, const model::Device& dev,
@@ -427,7 +455,7 @@ PassiveRun run_passive(const model::Device& dev, uint64_t seed, bool proposed,
   const auto& p = dev.params;
   const auto& cfg = dev.config;
   const int n = cfg.dofs, m = static_cast<int>(cfg.task_axes.size());
-  ExoRig rig(dev, seed);
+  ExoRig rig(dev, seed, seed);
   auto& [plant, model, wearer] = rig;
   wearer.set_passive();
   auto o = control::JointControlOptions::from_params(p, n);
@@ -519,7 +547,7 @@ ActiveRun run_active(const model::Device& dev, uint64_t seed, bool stiff,
   const auto& p = dev.params;
   const auto& cfg = dev.config;
   const int n = cfg.dofs, m = static_cast<int>(cfg.task_axes.size());
-  ExoRig rig(dev, seed);
+  ExoRig rig(dev, seed, seed);
   auto& [plant, model, wearer] = rig;
   const MetronomeExercise ex(deg_list(p, "exercise.active.rest_deg", n),
                              deg_list(p, "exercise.active.amplitude_deg", n),
@@ -646,11 +674,17 @@ double weigh_load(const model::Device& dev, uint64_t seed, double true_load_kg,
   const DitherHoldExercise ex(hold, p.non_negative("exercise.weigh.dither_deg") * kDeg,
                               p.positive("exercise.weigh.dither_hz"), settle + avg, m);
   VecJ residual[2];
+  double session_s = 0.0;
   for (int phase = 0; phase < 2; ++phase) {
-    // Tare (empty hand), then the same hold with the load in the hand.
-    ExoRig rig(dev, seed);
+    // Tare (empty hand), then the same hold with the load in the hand: one unit and one person,
+    // but two trials. The loaded trial follows the tare in the unit's session (friction has
+    // warmed a little), has its own sensor noise and finds the person a little differently
+    // relaxed (Wearer::begin_trial), so the two do not cancel exactly.
+    ExoRig rig(dev, seed, seed * 2654435761ULL + 17ULL * (phase + 1));
     auto& [plant, model, wearer] = rig;
+    plant.set_operating_time(session_s);
     wearer.set_passive();
+    wearer.begin_trial(static_cast<uint64_t>(phase) + 1);
     if (phase == 1)
       plant.add_body_mass(n - 1, true_load_kg, plant.ee_site_local(), Eigen::Vector3d::Zero());
     auto o = control::JointControlOptions::from_params(p, n);
@@ -662,6 +696,7 @@ double weigh_load(const model::Device& dev, uint64_t seed, double true_load_kg,
     ctl.reserve(ticks);
     wearer.reset(ticks);
     run_checked(plant, model, ctl, ex, &wearer, dev, "load weighing");
+    session_s = plant.operating_time();
     residual[phase].setZero(n);
     int cnt = 0;
     for (const auto& r : ctl.records()) {
@@ -683,11 +718,51 @@ double weigh_load(const model::Device& dev, uint64_t seed, double true_load_kg,
   return jtg.dot(d) / jtg.squaredNorm();
 }
 
+double max_assist_load_kg(const model::Device& dev) {
+  const auto& p = dev.params;
+  const auto& cfg = dev.config;
+  const int n = cfg.dofs, m = static_cast<int>(cfg.task_axes.size());
+  const VecJ limit = kLiftMargin * control::ActuatorMap::effort_limit(cfg);
+  const VecJ lo = deg_list(p, "exercise.assist.low_deg", n);
+  const VecJ hi = deg_list(p, "exercise.assist.high_deg", n);
+  const VecJ hold = deg_list(p, "exercise.weigh.hold_deg", n);
+  const human::TwoLinkArm arm = human::WearerParams::from_params(p, cfg).nominal_arm();
+  model::RobotModel model(cfg);
+  VecT g = VecT::Zero(m);
+  for (int r = 0; r < m; ++r)
+    if (cfg.task_axes[r] == 2) g[r] = kGravity;
+  double best = std::numeric_limits<double>::infinity();
+  auto check = [&](const VecJ& q) {
+    model.update(q, VecJ::Zero(n));
+    const VecJ carried = model.bias() + arm.gravity(q);  // at rest: gravity only
+    const VecJ per_kg = model.jacobian().transpose() * g;
+    for (int j = 0; j < n; ++j) {
+      if (std::abs(per_kg[j]) < 1e-9) continue;
+      best = std::min(best, (limit[j] - std::abs(carried[j])) / std::abs(per_kg[j]));
+    }
+  };
+  // The lift moves every joint from low to high together (minimum jerk): its postures lie on
+  // the segment between them.
+  for (int k = 0; k <= 100; ++k) check(lo + (hi - lo) * (k / 100.0));
+  check(hold);
+  return std::max(best, 0.0);
+}
+
 AssistRun run_assist(const model::Device& dev, uint64_t seed, AssistMode mode, double load_kg,
                      bool estimate_load, const identification::IdentifiedFriction& friction) {
   require_exo(dev);
   if (!(load_kg >= 0.0 && load_kg <= 10.0))
     throw ConfigError("", "--load-kg", "expected 0 to 10 kg (5 kg continuous payload, Table I)");
+  // Refused before the run, not met by a safety trip mid-lift.
+  const double max_load = max_assist_load_kg(dev);
+  if (load_kg > max_load) {
+    std::ostringstream why;
+    why << std::fixed << std::setprecision(2) << load_kg << " kg is more than the drives can carry "
+        << "through this task: the largest load is " << max_load << " kg (gravity of the "
+        << "exoskeleton, the arm and the load within " << kLiftMargin
+        << " of the command limit at every posture of the lift and the weighing hold)";
+    throw ConfigError("", "--load-kg", why.str());
+  }
   const auto& p = dev.params;
   const auto& cfg = dev.config;
   const int n = cfg.dofs, m = static_cast<int>(cfg.task_axes.size());
@@ -697,7 +772,7 @@ AssistRun run_assist(const model::Device& dev, uint64_t seed, AssistMode mode, d
   out.estimated = estimate_load;
   out.load_estimate_kg = estimate_load ? weigh_load(dev, seed, load_kg, friction) : load_kg;
 
-  const model::DeviceConfig plant_cfg = mode == AssistMode::kNoExo ? arm_only(cfg) : cfg;
+  const model::DeviceConfig plant_cfg = mode == AssistMode::kNoExo ? arm_only(cfg, p) : cfg;
   const sim::PlantTruth unit = sim::draw_unit(dev, seed);
   sim::SimulatedRobot plant(plant_cfg, mode == AssistMode::kNoExo ? arm_only(unit) : unit, seed);
   model::RobotModel model(cfg);

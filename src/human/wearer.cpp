@@ -60,6 +60,8 @@ WearerParams WearerParams::from_params(const core::ParamTree& p, const model::De
   w.var_com = p.non_negative("subject.variation.segment_com");
   w.var_impedance = p.non_negative("subject.variation.impedance");
   w.var_strength = p.non_negative("subject.variation.strength");
+  w.trial_rest = p.non_negative("subject.variation.trial_rest_deg") * kPi / 180.0;
+  w.trial_tone = p.non_negative("subject.variation.trial_tone");
   w.passive_k = list(p, "subject.passive_stiffness_nm_per_rad", 2, false);
   w.passive_b = list(p, "subject.passive_damping_nms_per_rad", 2, false);
   const auto rest = p.numbers("subject.rest_deg", 2);
@@ -112,7 +114,25 @@ Wearer::Wearer(const WearerParams& nominal, uint64_t seed) : p_(nominal) {
     b_pas_[j] *= fp;
     mvt_[j] *= draw(rs, nominal.var_strength);
   }
+  k_pas_ind_ = k_pas_;
+  b_pas_ind_ = b_pas_;
+  rest_q_ = nominal.rest_q;
+  seed_ = seed;
   reset(0);
+}
+
+void Wearer::begin_trial(uint64_t trial) {
+  k_pas_ = k_pas_ind_;
+  b_pas_ = b_pas_ind_;
+  rest_q_ = p_.rest_q;
+  if (trial == 0) return;
+  core::RandomStream rs(seed_ * 0x100000001B3ULL + trial, core::kStreamWearerTrial);
+  for (int j = 0; j < 2; ++j) {
+    rest_q_[j] += p_.trial_rest * (2.0 * rs.uniform() - 1.0);
+    const double tone = 1.0 + p_.trial_tone * (2.0 * rs.uniform() - 1.0);
+    k_pas_[j] *= tone;
+    b_pas_[j] *= tone;
+  }
 }
 
 void Wearer::attach(sim::SimulatedRobot& plant) const {
@@ -146,8 +166,8 @@ void Wearer::act(double t, sim::SimulatedRobot& plant) {
   }
   const double dt = t_prev_ >= 0.0 ? t - t_prev_ : 0.0;
   if (mode_ == Mode::kPassive) {
-    tau_ = k_pas_.cwiseProduct(p_.rest_q - tr.q) - b_pas_.cwiseProduct(tr.qd);
-    q_int_ = p_.rest_q;
+    tau_ = k_pas_.cwiseProduct(rest_q_ - tr.q) - b_pas_.cwiseProduct(tr.qd);
+    q_int_ = rest_q_;
   } else {
     intent_(t, q_int_, qd_int_);
     const VecJ e = q_int_ - tr.q;

@@ -226,9 +226,9 @@ std::vector<KeySpec> build_keys() {
   KeySpec counts = list("sensing.encoder_counts_per_rev", D, LengthRule::kPerJoint,
                         Range::closed(4.0, 1e9), "counts/rev", "encoder counts per revolution");
   counts.kind = ValueKind::kIntegerList;
-  KeySpec cogging = list("plant.cogging.periods_per_rev", D, LengthRule::kPerJoint,
-                         Range::closed(0.0, 1000.0), "-",
-                         "cogging periods per motor revolution (0 = none)");
+  KeySpec cogging =
+      list("plant.cogging.periods_per_rev", D, LengthRule::kPerJoint, Range::closed(0.0, 1000.0),
+           "-", "cogging periods per motor revolution (0 = none)");
   cogging.kind = ValueKind::kIntegerList;
   bool first_blank = true;
   for (auto& s : k)
@@ -366,11 +366,19 @@ std::vector<KeySpec> build_keys() {
       number(su + "variation.segment_com", W, Range::non_negative(0.5), "-", "1-sigma spread"),
       number(su + "variation.impedance", W, Range::non_negative(1.0), "-", "1-sigma spread"),
       number(su + "variation.strength", W, Range::non_negative(1.0), "-", "1-sigma spread"),
+      number(su + "variation.trial_rest_deg", W, Range::non_negative(30.0), "deg",
+             "trial-to-trial change of the relaxed posture (half-width of a uniform draw)"),
+      number(su + "variation.trial_tone", W, Range::non_negative(0.5), "-",
+             "trial-to-trial change of the relaxed arm's stiffness and damping (relative)"),
       joints(su + "passive_stiffness_nm_per_rad", W, Range::non_negative(1e3), "N m/rad",
              "relaxed arm joint stiffness"),
       joints(su + "passive_damping_nms_per_rad", W, Range::non_negative(100.0), "N m s/rad",
              "relaxed arm joint damping"),
       joints(su + "rest_deg", W, kAngleDeg, "deg", "relaxed posture"),
+      joints(su + "range_min_deg", W, kAngleDeg, "deg",
+             "the arm's anatomical range of motion, lower end (the workspace of a run without "
+             "the exoskeleton)"),
+      joints(su + "range_max_deg", W, kAngleDeg, "deg", "anatomical range of motion, upper end"),
       joints(su + "active_stiffness_nm_per_rad", W, Range::positive(1e4), "N m/rad",
              "voluntary tracking stiffness"),
       joints(su + "active_damping_nms_per_rad", W, Range::positive(1e3), "N m s/rad",
@@ -462,6 +470,27 @@ void check_cross_key_rules(const Device& dev, std::vector<core::Problem>& proble
       add(problems, p, prismatic ? "safety.max_force_n" : "safety.max_torque_nm",
           "above joint " + std::to_string(j) + "'s peak effort " + std::to_string(peak[j]) +
               " (peak torque x transmission): the supervisor would never trip");
+  }
+
+  // Cogging must be resolved by the physics step: at the fastest joint speed the supervisor
+  // allows, at least four physics steps per ripple period (else it aliases into a bias).
+  // (Runs before the loader moves the plant block out of dev.params.)
+  if (has_all(p, {"plant.cogging.periods_per_rev", "plant.cogging.amplitude_nm"})) {
+    const auto periods = p.numbers("plant.cogging.periods_per_rev");
+    const auto amp = p.numbers("plant.cogging.amplitude_nm");
+    for (int j = 0; j < n && j < static_cast<int>(periods.size()); ++j) {
+      if (amp[j] == 0.0 || periods[j] == 0.0) continue;
+      const double hz =
+          periods[j] * c.transmission_ratio[j] * c.safety.max_joint_velocity[j] / (2.0 * kPi);
+      const double resolvable = 0.25 / c.physics_timestep_s;
+      if (!(hz <= resolvable))
+        problems.push_back(
+            {p.origin("plant.cogging.periods_per_rev"), "plant.cogging.periods_per_rev",
+             "joint " + std::to_string(j) + ": the cogging ripple reaches " + std::to_string(hz) +
+                 " Hz at safety.max_joint_velocity; the physics step resolves " + "at most " +
+                 std::to_string(resolvable) +
+                 " Hz (4 steps per period): set its amplitude to 0 or shorten the step"});
+    }
   }
 
   if (p.has("controller.velocity_filter_hz") &&

@@ -11,7 +11,9 @@ VecJ list(const core::ParamTree& p, const std::string& key, int n) {
 }
 
 /// Uniform in [-1, 1).
-double symmetric(core::RandomStream& rng) { return 2.0 * rng.uniform() - 1.0; }
+double symmetric(core::RandomStream& rng) {
+  return 2.0 * rng.uniform() - 1.0;
+}
 
 /// Levels by direction drawn independently: +: L (1 + a)(1 + s u1), -: L (1 - a)(1 + s u2);
 /// returns the new mean and asymmetry in `level` and `asym`.
@@ -101,22 +103,21 @@ nlohmann::ordered_json friction_truth_json(const PlantTruth& unit) {
   // a force reference; it is also what compensation needs, since it commands current.
   const VecJ datasheet = one.cwiseQuotient(unit.torque_constant_factor);
   // Breakaway by direction is Fc (1 +- a) x stribeck_ratio; the mean of both is Fc x ratio.
-  return {
-      {"static_n", core::to_json_list(breakaway)},
-      {"static_pos_n", core::to_json_list(breakaway.cwiseProduct(one + f.direction_asymmetry))},
-      {"static_neg_n", core::to_json_list(breakaway.cwiseProduct(one - f.direction_asymmetry))},
-      {"viscous_ns_per_m", core::to_json_list(f.viscous)},
-      {"viscous_pos_ns_per_m",
-       core::to_json_list(f.viscous.cwiseProduct(one + f.viscous_direction_asymmetry))},
-      {"viscous_neg_ns_per_m",
-       core::to_json_list(f.viscous.cwiseProduct(one - f.viscous_direction_asymmetry))},
-      {"torque_constant_factor", core::to_json_list(unit.torque_constant_factor)},
-      {"static_datasheet_n", core::to_json_list(breakaway.cwiseProduct(datasheet))},
-      {"viscous_datasheet_ns_per_m", core::to_json_list(f.viscous.cwiseProduct(datasheet))},
-      {"note",
-       "the unit's friction when cold, mean over the travel (ripple and warm-up excluded); "
-       "*_datasheet_* = true / torque_constant_factor, what a current-based calibration "
-       "identifies"}};
+  return {{"static_n", core::to_json_list(breakaway)},
+          {"static_pos_n", core::to_json_list(breakaway.cwiseProduct(one + f.direction_asymmetry))},
+          {"static_neg_n", core::to_json_list(breakaway.cwiseProduct(one - f.direction_asymmetry))},
+          {"viscous_ns_per_m", core::to_json_list(f.viscous)},
+          {"viscous_pos_ns_per_m",
+           core::to_json_list(f.viscous.cwiseProduct(one + f.viscous_direction_asymmetry))},
+          {"viscous_neg_ns_per_m",
+           core::to_json_list(f.viscous.cwiseProduct(one - f.viscous_direction_asymmetry))},
+          {"torque_constant_factor", core::to_json_list(unit.torque_constant_factor)},
+          {"static_datasheet_n", core::to_json_list(breakaway.cwiseProduct(datasheet))},
+          {"viscous_datasheet_ns_per_m", core::to_json_list(f.viscous.cwiseProduct(datasheet))},
+          {"note",
+           "the unit's friction when cold, mean over the travel (ripple and warm-up excluded); "
+           "*_datasheet_* = true / torque_constant_factor, what a current-based calibration "
+           "identifies"}};
 }
 
 nlohmann::ordered_json unit_json(const PlantTruth& unit) {

@@ -30,7 +30,8 @@ model::MjModelPtr build_unit_model(const model::DeviceConfig& cfg, const PlantTr
   for (int j = 0; j < cfg.dofs; ++j) {
     if (u.rotor_inertia_factor[j] == 1.0) continue;
     varied = true;
-    m->dof_armature[m->jnt_dofadr[j]] += (u.rotor_inertia_factor[j] - 1.0) * cfg.reflected_inertia[j];
+    m->dof_armature[m->jnt_dofadr[j]] +=
+        (u.rotor_inertia_factor[j] - 1.0) * cfg.reflected_inertia[j];
   }
   if (varied) {
     model::MjDataPtr d(mj_makeData(m.get()));
@@ -142,8 +143,7 @@ void SimulatedRobot::step() {
     const double ratio = cfg_.transmission_ratio[j];
     const double motor_angle = d_->qpos[m_->jnt_qposadr[j]] * ratio;
     cogging_effort_[j] =
-        cog.amplitude_nm[j] * ratio *
-        std::sin(cog.periods_per_rev[j] * motor_angle + cog.phase[j]);
+        cog.amplitude_nm[j] * ratio * std::sin(cog.periods_per_rev[j] * motor_angle + cog.phase[j]);
   }
   if (cmd_.mode == Command::Mode::kCurrent) {
     truth_.motor_current = loop_state_;

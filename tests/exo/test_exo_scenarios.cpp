@@ -4,6 +4,7 @@
 // an unknown load is weighed. Ground truth comes from the plant and the simulated wearer.
 #include <gtest/gtest.h>
 
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "../test_util.hpp"
@@ -15,38 +16,47 @@ using namespace rehab;
 
 namespace {
 
-const experiments::ExoFrictionResult& identified() {
-  static const auto r = experiments::identify_exo_friction(model::load_device("tti-exo"), 1);
-  return r;
+/// The ramp identification of unit `seed` (each seed a drawn unit: a task runs on the unit it
+/// identified), made once per seed.
+const experiments::ExoFrictionResult& identified(uint64_t seed = 1) {
+  static std::map<uint64_t, experiments::ExoFrictionResult> cache;
+  auto it = cache.find(seed);
+  if (it == cache.end())
+    it =
+        cache.emplace(seed, experiments::identify_exo_friction(model::load_device("tti-exo"), seed))
+            .first;
+  return it->second;
 }
 
-void expect_within_10pct(const experiments::ExoFrictionResult& r, const model::Device& dev) {
-  sim::LuGreFriction truth(sim::nominal_unit(dev).friction);
+/// Within 5 % of the drawn unit's friction as torque commands see it (true / torque-gain factor).
+void expect_within_5pct(const experiments::ExoFrictionResult& r) {
+  sim::LuGreFriction truth(r.unit.friction);
   for (int j = 0; j < 2; ++j) {
-    EXPECT_TRUE(test::near(r.fits[j].stiction_pos, truth.coulomb(j, 1), 0, 0.10)) << j;
-    EXPECT_TRUE(test::near(r.fits[j].stiction_neg, truth.coulomb(j, -1), 0, 0.10)) << j;
-    EXPECT_TRUE(test::near(r.fits[j].viscous_pos, truth.viscous(j, 1), 0, 0.10)) << j;
-    EXPECT_TRUE(test::near(r.fits[j].viscous_neg, truth.viscous(j, -1), 0, 0.10)) << j;
+    const double g = r.unit.torque_constant_factor[j];
+    EXPECT_TRUE(test::near(r.fits[j].stiction_pos, truth.coulomb(j, 1) / g, 0, 0.05)) << j;
+    EXPECT_TRUE(test::near(r.fits[j].stiction_neg, truth.coulomb(j, -1) / g, 0, 0.05)) << j;
+    EXPECT_TRUE(test::near(r.fits[j].viscous_pos, truth.viscous(j, 1) / g, 0, 0.05)) << j;
+    EXPECT_TRUE(test::near(r.fits[j].viscous_neg, truth.viscous(j, -1) / g, 0, 0.05)) << j;
   }
 }
 
 }  // namespace
 
 TEST(ExoFriction, RampIdentificationRecoversEq9And10) {
-  expect_within_10pct(identified(), model::load_device("tti-exo"));
+  expect_within_5pct(identified());
 }
 
 TEST(ExoFriction, RampIdentificationFollowsAChangedTruth) {
   const auto dev = model::load_device(
       "tti-exo", {"plant.friction.coulomb=[0.6,0.45]", "plant.friction.viscous=[0.12,0.03]",
                   "plant.friction.direction_asymmetry=[-0.2,0.1]", "plant.mass_scale=1.07"});
-  expect_within_10pct(experiments::identify_exo_friction(dev, 4), dev);
+  expect_within_5pct(experiments::identify_exo_friction(dev, 4));
 }
 
 TEST(ExoPassive, ProposedKeepsErrorBelowQuarterDegreeAndCutsPeakToPeakBy85Percent) {
   const auto dev = model::load_device("tti-exo");
-  const auto pid = experiments::run_passive(dev, 2, false, identified().friction);
-  const auto prop = experiments::run_passive(dev, 2, true, identified().friction);
+  const auto pid = experiments::run_passive(dev, 2, false, identified(2).friction);
+  const auto prop = experiments::run_passive(dev, 2, true, identified(2).friction);
   for (int j = 0; j < 2; ++j) {
     EXPECT_LE(prop.max_error_deg[j], 0.25);
     EXPECT_LE(prop.peak_to_peak_error_deg[j], 0.15 * pid.peak_to_peak_error_deg[j]) << j;
@@ -55,8 +65,9 @@ TEST(ExoPassive, ProposedKeepsErrorBelowQuarterDegreeAndCutsPeakToPeakBy85Percen
 
 TEST(ExoActive, DobEstimatesWearerTorqueWithin5PercentAndSoftNeedsLess) {
   const auto dev = model::load_device("tti-exo");
-  const auto stiff = experiments::run_active(dev, 3, true, identified().friction);
-  const auto soft = experiments::run_active(dev, 3, false, identified().friction);
+  const auto& friction = identified(3).friction;
+  const auto stiff = experiments::run_active(dev, 3, true, friction);
+  const auto soft = experiments::run_active(dev, 3, false, friction);
   for (int j = 0; j < 2; ++j) {
     EXPECT_LE(stiff.error_pct[j], 5.0) << j;
     EXPECT_LE(soft.error_pct[j], 5.0) << j;
@@ -72,11 +83,11 @@ TEST(ExoAssist, FullCompensationLowersEffortBelowGravityAndNoExo) {
     for (double load : {5.0, 3.0}) {
       using M = experiments::AssistMode;
       const auto none =
-          experiments::run_assist(dev, 5, M::kNoExo, load, false, identified().friction);
+          experiments::run_assist(dev, 5, M::kNoExo, load, false, identified(5).friction);
       const auto grav =
-          experiments::run_assist(dev, 5, M::kGravity, load, false, identified().friction);
+          experiments::run_assist(dev, 5, M::kGravity, load, false, identified(5).friction);
       const auto full =
-          experiments::run_assist(dev, 5, M::kFull, load, false, identified().friction);
+          experiments::run_assist(dev, 5, M::kFull, load, false, identified(5).friction);
       EXPECT_LE(full.effort_rms, 0.3 * none.effort_rms) << load;
       EXPECT_LE(full.effort_rms, 0.85 * grav.effort_rms) << load;
     }
@@ -88,8 +99,8 @@ TEST(ExoAssist, WeighedLoadIsWithin10PercentAndGivesTheSameEffort) {
   for (double load : {1.0, 5.0}) {
     using M = experiments::AssistMode;
     const auto known =
-        experiments::run_assist(dev, 6, M::kFull, load, false, identified().friction);
-    const auto est = experiments::run_assist(dev, 6, M::kFull, load, true, identified().friction);
+        experiments::run_assist(dev, 6, M::kFull, load, false, identified(6).friction);
+    const auto est = experiments::run_assist(dev, 6, M::kFull, load, true, identified(6).friction);
     EXPECT_TRUE(test::near(est.load_estimate_kg, load, 0, 0.10));
     EXPECT_TRUE(test::near(est.effort_rms, known.effort_rms, 0, 0.05));
   }
@@ -111,4 +122,21 @@ TEST(ExoCli, IdentifyFrictionJsonHasTheContractKeys) {
 TEST(ExoCli, AssistRejectsAnUnknownMode) {
   std::string out, err;
   EXPECT_EQ(test::run_cli("assist --device tti-exo --mode levitate --json", &out, &err), 2);
+}
+
+TEST(ExoCli, AssistRefusesALoadTheDrivesCannotCarry) {
+  // With the supervisor's torque limit at 30 N m the largest load is below 5 kg: refused before
+  // the run (exit 2, the largest load stated), not met by a trip mid-lift.
+  std::string out, err;
+  EXPECT_EQ(
+      test::run_cli("assist --device tti-exo --load-kg 5 --set safety.max_torque_nm=30 --json",
+                    &out, &err),
+      2);
+  EXPECT_NE(err.find("the largest load is"), std::string::npos) << err;
+  EXPECT_TRUE(out.empty());
+  const auto dev = model::load_device("tti-exo", {"safety.max_torque_nm=30"});
+  const double max_load = experiments::max_assist_load_kg(dev);
+  EXPECT_GT(max_load, 1.0);
+  EXPECT_LT(max_load, 5.0);
+  EXPECT_LT(max_load, experiments::max_assist_load_kg(model::load_device("tti-exo")));
 }

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "../test_util.hpp"
+#include "rehab/experiments/calibration.hpp"
 #include "rehab/experiments/planar.hpp"
 
 using namespace rehab;
@@ -31,8 +32,11 @@ std::pair<double, double> clock_axes(const std::vector<std::string>& sets) {
 }  // namespace
 
 TEST(Foundation, ClockWithCompensationMeetsZolloTable1WorstTarget) {
+  // Each seed a drawn unit, calibrated at power-on as `rehab clock` does (Zollo sec. 4).
+  const auto dev = model::load_device("cbm-motus");
   for (uint64_t seed : {1u, 2u, 3u}) {
-    const auto run = experiments::run_clock(model::load_device("cbm-motus"), seed);
+    const auto friction = experiments::run_calibration(dev, seed, false).friction_model();
+    const auto run = experiments::run_clock(dev, seed, &friction);
     ASSERT_TRUE(run.episode.completed);
     EXPECT_LE(run.report.mean, 0.0022) << "seed " << seed;
     ASSERT_EQ(run.report.segments.size(), 8u);

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -23,15 +24,21 @@ json cli_json(const std::string& args) {
   return rc == 0 ? json::parse(out) : json::object();
 }
 
-void expect_friction_within(const json& j, const std::string& what) {
+/// Within `tol` (relative) of the unit's truth: 5 % is the contract at the defaults; other plants
+/// get 10 %, since cogging and the travel ripple leave errors of ~0.1 N s/m whatever the level
+/// (5 % of the 2 N s/m override below).
+void expect_friction_within(const json& j, const std::string& what, double tol = 0.05) {
   ASSERT_TRUE(j.contains("static_n") && j.contains("static_ci_n") &&
               j.contains("viscous_ns_per_m") && j.contains("truth"))
       << what;
   for (int a = 0; a < 2; ++a) {
-    const double fs = j["static_n"][a], fs_t = j["truth"]["static_n"][a];
-    const double fv = j["viscous_ns_per_m"][a], fv_t = j["truth"]["viscous_ns_per_m"][a];
-    EXPECT_NEAR(fs, fs_t, 0.10 * fs_t) << what << " axis " << a;
-    EXPECT_NEAR(fv, fv_t, 0.05 * fv_t) << what << " axis " << a;
+    // Against the drawn unit's truth as a current-based calibration sees it (true / Kt factor).
+    const double fs = j["static_n"][a], fs_t = j["truth"]["static_datasheet_n"][a];
+    const double fv = j["viscous_ns_per_m"][a], fv_t = j["truth"]["viscous_datasheet_ns_per_m"][a];
+    EXPECT_NEAR(fs, fs_t, tol * fs_t) << what << " axis " << a;
+    EXPECT_NEAR(fv, fv_t, tol * fv_t) << what << " axis " << a;
+    EXPECT_NEAR(double(j["score"]["static_abs_error_pct"][a]), 100.0 * std::abs(fs - fs_t) / fs_t,
+                1e-9);
     EXPECT_GT(double(j["static_ci_n"][a]), 0.0);
   }
 }
@@ -65,7 +72,7 @@ TEST(ZolloCalibration, FrictionIdentifiedWithinTolerance) {
       cli_json(
           "identify friction --device cbm-motus --seed 2 --set plant.friction.coulomb=[3.0,1.5] "
           "--set plant.friction.viscous=[2.0,6.0]"),
-      "issue override");
+      "issue override", 0.10);
   // Other plausible plants: soft bristles, direction asymmetry, a Stribeck peak, heavy friction.
   expect_friction_within(
       cli_json("identify friction --seed 4 --set plant.friction.direction_asymmetry=[0.2,-0.25] "
@@ -79,9 +86,19 @@ TEST(ZolloCalibration, FrictionIdentifiedWithinTolerance) {
 }
 
 TEST(ZolloCalibration, FrictionTruthIsThePlantsBreakaway) {
-  const auto j = cli_json("identify friction --set plant.friction.stribeck_ratio=[1.5,1.0]");
+  // The nominal unit (no unit-to-unit variation): the truth is the device file's values.
+  const auto j = cli_json(
+      "identify friction --set plant.friction.stribeck_ratio=[1.5,1.0] --set "
+      "plant.variation.scale=0");
   EXPECT_NEAR(double(j["truth"]["static_n"][0]), 2.02 * 1.5, 1e-12);
   EXPECT_NEAR(double(j["truth"]["viscous_ns_per_m"][1]), 4.59, 1e-12);
+  EXPECT_NEAR(double(j["truth"]["static_pos_n"][0]), 2.02 * 1.5 * (1 - 0.03), 1e-12);
+  // A drawn unit: its own friction, and the Kt factor relates the two truths.
+  const auto d = cli_json("identify friction --seed 4");
+  const double kt = d["truth"]["torque_constant_factor"][0];
+  EXPECT_NE(double(d["truth"]["static_n"][0]), 2.02);
+  EXPECT_NEAR(double(d["truth"]["static_datasheet_n"][0]), double(d["truth"]["static_n"][0]) / kt,
+              1e-12);
 }
 
 TEST(ZolloCalibration, ForceCurrentModel) {

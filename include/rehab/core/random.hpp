@@ -49,8 +49,9 @@ enum StreamId : uint64_t {
   kStreamTrials = 3,
   kStreamForceSensor = 10,        ///< calibration rig's F/T sensor noise (experiments/calibration)
   kStreamCalibrationTrials = 11,  ///< where the calibration's friction trials are placed
-  kStreamWearer = 20,  ///< exoskeleton wearer's person-to-person variation (human/wearer)
-  kStreamPlantUnit = 30,  ///< the unit a seed draws from a design (sim/plant_truth)
+  kStreamWearer = 20,       ///< exoskeleton wearer's person-to-person variation (human/wearer)
+  kStreamWearerTrial = 21,  ///< one wearer's trial-to-trial changes (human/wearer)
+  kStreamPlantUnit = 30,    ///< the unit a seed draws from a design (sim/plant_truth)
 };
 
 }  // namespace rehab::core

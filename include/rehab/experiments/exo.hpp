@@ -166,6 +166,15 @@ struct AssistRun {
 /// compensation of robot, arm and load; full: full dynamics and friction compensation.
 /// estimate_load: the load is weighed first (tare hold, then hold with the dumbbell) and the
 /// estimate is used instead of load_kg.
+/// Largest dumbbell mass [kg] the drives can carry through the assistance task and the weighing
+/// hold: at every posture of the lift (and the hold), the exoskeleton's and the (population)
+/// arm's gravity torque plus the load's must stay within kLiftMargin of the command limit
+/// (control::ActuatorMap::effort_limit: the peak torque, below the supervisor's trip level).
+/// The margin leaves room for the lift's acceleration, the person's spread and the model's
+/// error. From the design and the controller's model only.
+double max_assist_load_kg(const model::Device& dev);
+constexpr double kLiftMargin = 0.85;
+
 AssistRun run_assist(const model::Device& dev, uint64_t seed, AssistMode mode, double load_kg,
                      bool estimate_load, const identification::IdentifiedFriction& friction);
 nlohmann::ordered_json assist_json(const AssistRun& r);

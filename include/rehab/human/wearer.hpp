@@ -33,6 +33,8 @@ struct WearerParams {
   double upper_length_m = 0.28, lower_length_m = 0.275;  ///< = the exoskeleton's links
   SegmentFractions upper_arm, forearm_hand;
   double var_mass = 0, var_com = 0, var_impedance = 0, var_strength = 0;  ///< 1-sigma, relative
+  double trial_rest = 0;                    ///< [rad] half-width, trial to trial
+  double trial_tone = 0;                    ///< relative half-width, trial to trial
   VecJ passive_k, passive_b, rest_q;        ///< [N m/rad], [N m s/rad], [rad]
   VecJ active_k, active_b, feedforward_ki;  ///< [N m/rad], [N m s/rad], [N m/(rad s)]
   VecJ max_voluntary_torque;                ///< [N m]
@@ -56,6 +58,10 @@ class Wearer final : public Subject {
   /// Straps the arm segments to the plant's links (before the episode).
   void attach(sim::SimulatedRobot& plant) const;
   void set_passive() { mode_ = Mode::kPassive; }
+  /// This person on another trial: the relaxed posture and tone drawn anew around the
+  /// individual's (subject.variation.trial_*), from the individual's seed and `trial`.
+  /// Trial 0 is the individual's own values.
+  void begin_trial(uint64_t trial);
   void set_active(Intent intent) {
     mode_ = Mode::kActive;
     intent_ = std::move(intent);
@@ -89,6 +95,9 @@ class Wearer final : public Subject {
   WearerParams p_;
   TwoLinkArm arm_;
   VecJ k_act_, b_act_, ki_act_, k_pas_, b_pas_, mvt_;
+  VecJ k_pas_ind_, b_pas_ind_;  ///< the individual's relaxed tone (trial 0)
+  VecJ rest_q_;                 ///< relaxed posture of this trial [rad]
+  uint64_t seed_ = 0;
   Mode mode_ = Mode::kPassive;
   Intent intent_;
   VecJ q_int_, qd_int_, ff_, tau_, q_prev_, qd_prev_;

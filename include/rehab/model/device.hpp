@@ -24,8 +24,8 @@ enum class EncoderLocation { kMotor, kJoint };
 /// The friction a controller is given (a calibration, or the catalogue values): levels by
 /// direction of motion, and their means.
 struct FrictionModel {
-  VecJ coulomb;  ///< [N] or [N m], mean of both directions
-  VecJ viscous;  ///< [N s/m] or [N m s/rad], mean of both directions
+  VecJ coulomb;                   ///< [N] or [N m], mean of both directions
+  VecJ viscous;                   ///< [N s/m] or [N m s/rad], mean of both directions
   VecJ coulomb_pos, coulomb_neg;  ///< moving towards + / - (magnitudes)
   VecJ viscous_pos, viscous_neg;
   /// The same level in both directions.

@@ -104,8 +104,8 @@ class SimulatedRobot final : public RobotIO {
   double operating_time_ = 0.0;
   VecJ coulomb_factor_, viscous_factor_;  ///< ripple x warm-up, per joint
   VecJ cogging_effort_;                   ///< joint effort of the motor's cogging [N] / [N m]
-  VecJ loop_state_;  ///< current [A] (current mode) or effort (torque mode)
-  VecJ loop_alpha_;  ///< first-order loop gain per physics step
+  VecJ loop_state_;                       ///< current [A] (current mode) or effort (torque mode)
+  VecJ loop_alpha_;                       ///< first-order loop gain per physics step
   VecJ loop_limit_;
   VecT ee_force_cmd_;
   VecJ joint_effort_cmd_;
