@@ -42,6 +42,12 @@ nlohmann::ordered_json reproduce(const std::string& out, uint64_t seed,
       << "default parameters: the plant has direction-dependent LuGre friction, a first-order "
       << "current loop with saturation, quantized encoders, noisy quantized current measurement, "
       << "zero-order hold at the control rate and a controller model whose masses are 5 % off. "
+      << "Each seed draws one unit of each design (plant.variation: per-body mass, centre of "
+      << "mass and inertia, rotor inertia, torque constant, friction per joint and direction, "
+      << "current-sensor offset), whose friction also ripples along the travel and falls as it "
+      << "warms up; the figures are of seed " << seed << "'s units. Where a plant default is a "
+      << "paper's identified value it says so: agreement there is recovery, and the per-unit "
+      << "truth and the spread over 50 units (`rehab sweep`, docs/SWEEP.md) are the result. "
       << "Do not edit by hand: run `make results`.\n\n";
   reproduce_zollo_design(ctx);
   reproduce_zollo_clock(ctx);

@@ -27,8 +27,12 @@ void reproduce_ugurlu(ReproduceContext& ctx) {
   md << "### Ramp friction identification (sec. III-D, eq. 9-10, Fig. 5-6)\n\n"
      << "Each joint swept alone at constant speeds 0.03-2 rad/s in both directions; Ceres fit of "
      << "stiction, Stribeck and viscous terms per direction plus the model's gravity error. The "
-     << "plant's truth is the paper's eq. (9)-(10) with a Stribeck rise (1.5 x below ~0.05 "
-        "rad/s).\n\n"
+     << "plant's nominal design is the paper's eq. (9)-(10) with a Stribeck rise (1.5 x below "
+        "~0.05 rad/s), so agreement with the paper's column is a recovery of our input; the "
+        "real result is ours against the truth of this seed's drawn unit (levels +-15 % per "
+        "joint and direction, torque gain +-3 %, per-body mass and centre-of-mass errors), "
+        "and the robustness over 50 units (`rehab sweep --seeds 50 -- identify friction "
+        "--device tti-exo`).\n\n"
      << "| joint | dir | stiction paper [N m] | truth | ours | viscous paper [N m s/rad] | truth | "
         "ours |\n"
      << "|---|---|---|---|---|---|---|---|\n";
@@ -43,8 +47,10 @@ void reproduce_ugurlu(ReproduceContext& ctx) {
          << fixed(d == 0 ? f.viscous_pos : f.viscous_neg, 3) << " |\n";
     }
   md << "\nIdentified gravity error κ (plant/model − 1): " << fixed(fr.fits[0].gravity_error, 4)
-     << ", " << fixed(fr.fits[1].gravity_error, 4) << " (truth " << fixed(1.0 / 1.03 - 1.0, 4)
-     << ").\n\n![Fig. 5](fig/ugurlu_fig5_friction.png)\n\n![Fig. "
+     << ", " << fixed(fr.fits[1].gravity_error, 4) << " (nominal design "
+     << fixed(1.0 / 1.03 - 1.0, 4)
+     << ", the model's +3 % masses; a drawn unit's own bodies move it).\n\n![Fig. "
+        "5](fig/ugurlu_fig5_friction.png)\n\n![Fig. "
         "6](fig/ugurlu_fig6_residual.png)\n\n";
 
   // Patient-passive, Fig. 12.

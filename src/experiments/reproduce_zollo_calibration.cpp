@@ -45,16 +45,26 @@ void reproduce_zollo_calibration(ReproduceContext& ctx) {
      << fc.moves << " moves with 0-2 kg hanging from a string and an F/T sensor for the "
      << "force/current lines. The record is `calibration.json`. The plant's truth is shown for "
      << "scoring only (static: mean of both directions' breakaway force).\n\n"
-     << "| quantity | axis | paper | ours | plant truth |\n|---|---|---|---|---|\n";
+     << "**Recovery, not validation:** the CBM-Motus plant's nominal friction is the paper's own "
+     << "identified values (Coulomb 2.02 / 2.43 N, eq. (11); viscous 3.42 / 4.59 N s/m, eq. "
+     << "(16)), so agreement with the paper's column recovers our input. The result is ours "
+     << "against the truth of this seed's drawn unit (levels +-15 % per axis and direction, Kt "
+     << "+-5 %, ripple along the travel, warm-up, cogging; truth in datasheet newtons = true / "
+     << "Kt factor, what a current-based calibration identifies) and the spread over 50 units "
+     << "(`rehab sweep --seeds 50 -- identify friction`).\n\n"
+     << "| quantity | axis | paper | ours | unit truth (datasheet N) | unit truth (true N) "
+        "|\n|---|---|---|---|---|---|\n";
   const char* ax[2] = {"x", "y"};
   for (int j = 0; j < 2; ++j)
     md << "| static friction F_s [N], eq. (11) | " << ax[j] << " | " << fixed(kPaperStatic[j], 2)
        << " ± " << fixed(kPaperStaticCi[j], 2) << " | " << fixed(st.static_n[j], 3) << " ± "
-       << fixed(st.static_ci_n[j], 3) << " | " << fixed(truth["static_n"][j].get<double>(), 3)
-       << " |\n";
+       << fixed(st.static_ci_n[j], 3) << " | "
+       << fixed(truth["static_datasheet_n"][j].get<double>(), 3) << " | "
+       << fixed(truth["static_n"][j].get<double>(), 3) << " |\n";
   for (int j = 0; j < 2; ++j)
     md << "| viscous friction F_v [N s/m], eq. (16) | " << ax[j] << " | "
        << fixed(kPaperViscous[j], 2) << " | " << fixed(vf.viscous[j], 3) << " | "
+       << fixed(truth["viscous_datasheet_ns_per_m"][j].get<double>(), 3) << " | "
        << fixed(truth["viscous_ns_per_m"][j].get<double>(), 3) << " |\n";
   md << "\n| line, eq. (22) | paper slope [N/A] | paper intercept [N] | ours slope | ours "
         "intercept | ours R |\n|---|---|---|---|---|---|\n";
