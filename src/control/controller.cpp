@@ -19,15 +19,7 @@ ActuatorMap::ActuatorMap(const model::DeviceConfig& cfg) {
 }
 
 VecJ ActuatorMap::effort_limit(const model::DeviceConfig& cfg) {
-  const VecJ peak = cfg.peak_joint_effort();
-  VecJ lim(cfg.dofs);
-  for (int j = 0; j < cfg.dofs; ++j) {
-    const double trip = cfg.joint_types[j] == model::JointType::kPrismatic
-                            ? cfg.safety.max_force_n
-                            : cfg.safety.max_torque_nm;
-    lim[j] = std::min(peak[j], kTripMargin * trip);
-  }
-  return lim;
+  return cfg.peak_joint_effort().cwiseMin(kTripMargin * cfg.effort_trip_level());
 }
 
 void ActuatorMap::to_command(const VecJ& effort, Command& cmd) const {

@@ -30,9 +30,7 @@ DynamicsCompensation::DynamicsCompensation(model::RobotModel& model, const VecJ&
   tgr_.setZero(n);
   acc_.setZero(m);
   // Holding a mass against gravity takes +m g along world z, in task coordinates.
-  g_task_.setZero(m);
-  for (int r = 0; r < m; ++r)
-    if (model.config().task_axes[r] == 2) g_task_[r] = kGravity;
+  g_task_ = model.config().gravity_task();
 }
 
 void DynamicsCompensation::compute(const VecJ& q, const VecJ& qd, const VecJ& qdd) {

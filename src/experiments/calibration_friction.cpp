@@ -77,12 +77,7 @@ StaticFrictionResult identify_static_friction(const model::Device& dev, uint64_t
   core::RandomStream rng(seed, core::kStreamCalibrationTrials);
   const VecJ effort_per_amp = cfg.torque_constant.cwiseProduct(cfg.transmission_ratio);
   // The probe never asks for more than the software force limit allows.
-  VecJ i_limit(n);
-  for (int j = 0; j < n; ++j)
-    i_limit[j] = 0.9 *
-                 (cfg.joint_types[j] == model::JointType::kPrismatic ? cfg.safety.max_force_n
-                                                                     : cfg.safety.max_torque_nm) /
-                 effort_per_amp[j];
+  const VecJ i_limit = 0.9 * cfg.effort_trip_level().cwiseQuotient(effort_per_amp);
   const double i_cap = i_limit.minCoeff();
 
   StaticFrictionResult res;

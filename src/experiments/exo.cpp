@@ -710,9 +710,7 @@ double weigh_load(const model::Device& dev, uint64_t seed, double true_load_kg,
   // A point mass m at the hand needs tau = m J^T g (g = +9.81 along world z).
   model::RobotModel model(cfg);
   model.update(hold, VecJ::Zero(n));
-  VecT g = VecT::Zero(m);
-  for (int r = 0; r < m; ++r)
-    if (cfg.task_axes[r] == 2) g[r] = kGravity;
+  const VecT g = cfg.gravity_task();
   const VecJ jtg = model.jacobian().transpose() * g;
   const VecJ d = residual[1] - residual[0];
   return jtg.dot(d) / jtg.squaredNorm();
@@ -721,16 +719,14 @@ double weigh_load(const model::Device& dev, uint64_t seed, double true_load_kg,
 double max_assist_load_kg(const model::Device& dev) {
   const auto& p = dev.params;
   const auto& cfg = dev.config;
-  const int n = cfg.dofs, m = static_cast<int>(cfg.task_axes.size());
+  const int n = cfg.dofs;
   const VecJ limit = kLiftMargin * control::ActuatorMap::effort_limit(cfg);
   const VecJ lo = deg_list(p, "exercise.assist.low_deg", n);
   const VecJ hi = deg_list(p, "exercise.assist.high_deg", n);
   const VecJ hold = deg_list(p, "exercise.weigh.hold_deg", n);
   const human::TwoLinkArm arm = human::WearerParams::from_params(p, cfg).nominal_arm();
   model::RobotModel model(cfg);
-  VecT g = VecT::Zero(m);
-  for (int r = 0; r < m; ++r)
-    if (cfg.task_axes[r] == 2) g[r] = kGravity;
+  const VecT g = cfg.gravity_task();
   double best = std::numeric_limits<double>::infinity();
   auto check = [&](const VecJ& q) {
     model.update(q, VecJ::Zero(n));

@@ -54,6 +54,21 @@ VecJ DeviceConfig::peak_joint_effort() const {
   return peak_torque.cwiseProduct(transmission_ratio);
 }
 
+VecJ DeviceConfig::effort_trip_level() const {
+  VecJ lim(dofs);
+  for (int j = 0; j < dofs; ++j)
+    lim[j] = joint_types[j] == JointType::kPrismatic ? safety.max_force_n : safety.max_torque_nm;
+  return lim;
+}
+
+VecT DeviceConfig::gravity_task() const {
+  const int m = static_cast<int>(task_axes.size());
+  VecT g = VecT::Zero(m);
+  for (int r = 0; r < m; ++r)
+    if (task_axes[r] == 2) g[r] = kGravity;
+  return g;
+}
+
 VecJ DeviceConfig::effort_from_current(const VecJ& current) const {
   return current.cwiseProduct(torque_constant).cwiseProduct(transmission_ratio);
 }

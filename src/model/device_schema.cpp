@@ -460,13 +460,13 @@ void check_cross_key_rules(const Device& dev, std::vector<core::Problem>& proble
 
   // Limits within the hardware: a supervisor limit above what the drive can produce never trips.
   const VecJ peak = c.peak_joint_effort();
+  const VecJ trip = c.effort_trip_level();
   for (int j = 0; j < n; ++j) {
     if (!(c.rated_torque[j] <= c.peak_torque[j]))
       add(problems, p, "actuation.rated_torque_nm",
           "joint " + std::to_string(j) + ": rated torque above the peak torque");
     const bool prismatic = c.joint_types[j] == JointType::kPrismatic;
-    const double limit = prismatic ? c.safety.max_force_n : c.safety.max_torque_nm;
-    if (!(limit <= peak[j] * (1.0 + 1e-9)))
+    if (!(trip[j] <= peak[j] * (1.0 + 1e-9)))
       add(problems, p, prismatic ? "safety.max_force_n" : "safety.max_torque_nm",
           "above joint " + std::to_string(j) + "'s peak effort " + std::to_string(peak[j]) +
               " (peak torque x transmission): the supervisor would never trip");

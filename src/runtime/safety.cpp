@@ -20,10 +20,7 @@ SafetySupervisor::SafetySupervisor(const model::DeviceConfig& cfg) : lim_(cfg.sa
   effort_per_command_ = mode_ == Command::Mode::kCurrent
                             ? VecJ(cfg.torque_constant.cwiseProduct(cfg.transmission_ratio))
                             : VecJ(VecJ::Ones(n));
-  effort_limit_.resize(n);
-  for (int j = 0; j < n; ++j)
-    effort_limit_[j] =
-        cfg.joint_types[j] == model::JointType::kPrismatic ? lim_.max_force_n : lim_.max_torque_nm;
+  effort_limit_ = cfg.effort_trip_level();
   out_.mode = mode_;
   out_.value.setZero(n);
 }

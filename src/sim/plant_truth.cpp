@@ -120,18 +120,4 @@ nlohmann::ordered_json friction_truth_json(const PlantTruth& unit) {
            "identifies"}};
 }
 
-nlohmann::ordered_json unit_json(const PlantTruth& unit) {
-  auto first = [](const std::array<double, kMaxVariedBodies>& a) {
-    // The devices have few bodies; the first eight slots show the draw.
-    return std::vector<double>(a.begin(), a.begin() + 8);
-  };
-  return {{"body_mass_factor", first(unit.body_mass)},
-          {"body_com_factor", first(unit.body_com)},
-          {"body_inertia_factor", first(unit.body_inertia)},
-          {"rotor_inertia_factor", core::to_json_list(unit.rotor_inertia_factor)},
-          {"torque_constant_factor", core::to_json_list(unit.torque_constant_factor)},
-          {"current_offset_a", core::to_json_list(unit.current_offset_a)},
-          {"friction", friction_truth_json(unit)}};
-}
-
 }  // namespace rehab::sim

@@ -83,6 +83,12 @@ struct DeviceConfig {
 
   /// Peak joint effort (motor peak torque through the transmission): [N] or [N m].
   VecJ peak_joint_effort() const;
+  /// The supervisor's commanded-effort trip level per joint: safety.max_force_n on prismatic
+  /// joints, safety.max_torque_nm on revolute ones [N] or [N m].
+  VecJ effort_trip_level() const;
+  /// Holding a unit mass against gravity in task coordinates: +g along world z, 0 elsewhere
+  /// [m/s^2] (a mass m needs the end-effector force m x this).
+  VecT gravity_task() const;
   /// Joint effort produced by motor currents (Kt * i * ratio), datasheet model.
   VecJ effort_from_current(const VecJ& current) const;
   /// Motor current that produces a joint effort (inverse of effort_from_current).

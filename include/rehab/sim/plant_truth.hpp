@@ -80,7 +80,5 @@ PlantTruth draw_unit(const model::Device& dev, uint64_t seed);
 ///  "viscous_ns_per_m": mean viscous level, plus both per direction}: the unit's friction when
 /// cold and averaged over the travel, what friction identification is scored against.
 nlohmann::ordered_json friction_truth_json(const PlantTruth& unit);
-/// The drawn unit as JSON (its deviations from the nominal design), for metadata and reports.
-nlohmann::ordered_json unit_json(const PlantTruth& unit);
 
 }  // namespace rehab::sim
