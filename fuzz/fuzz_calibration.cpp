@@ -4,16 +4,16 @@
 // power-on calibration) and read_exo_calibration() (the TTI-Exo ramp friction). Bad input must
 // throw rehab::ConfigError; anything else escaping is a bug. A record that reads must also
 // serialize again.
-#include <unistd.h>
 
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <string>
+#include <string_view>
 
+#include "fuzz_support.hpp"
 #include "rehab/core/error.hpp"
 #include "rehab/experiments/calibration.hpp"
 #include "rehab/experiments/exo.hpp"
@@ -21,28 +21,13 @@
 
 namespace {
 
-std::string g_dir, g_path;
+std::string g_path;  // the input, in the per-process scratch folder
 std::unique_ptr<rehab::model::Device> g_motus, g_exo;
-
-void remove_dir() {
-  if (!g_dir.empty()) {
-    std::error_code ec;
-    std::filesystem::remove_all(g_dir, ec);
-  }
-}
 
 }  // namespace
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  std::string tmpl =
-      (std::filesystem::temp_directory_path() / "rehab-fuzz-calibration-XXXXXX").string();
-  if (!::mkdtemp(tmpl.data())) {
-    std::perror("fuzz_calibration: mkdtemp");
-    std::abort();
-  }
-  g_dir = tmpl;
-  g_path = g_dir + "/calibration.json";
-  std::atexit(remove_dir);
+  g_path = rehab::fuzz::make_scratch_dir("rehab-fuzz-calibration") + "/calibration.json";
   // Not caught: the built-in devices must load.
   const std::string devices = REHAB_DEVICES_DIR;
   g_motus =
@@ -52,14 +37,7 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  {
-    std::ofstream f(g_path, std::ios::binary | std::ios::trunc);
-    f.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
-    if (!f) {
-      std::fprintf(stderr, "fuzz_calibration: cannot write %s\n", g_path.c_str());
-      std::abort();
-    }
-  }
+  rehab::fuzz::write_or_abort(g_path, std::string_view(reinterpret_cast<const char*>(data), size));
   try {
     const auto rec = rehab::experiments::read_calibration(g_path, *g_motus);
     (void)rec.friction_model();

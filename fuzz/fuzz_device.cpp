@@ -6,7 +6,6 @@
 // throw rehab::ConfigError; anything else escaping (another exception, a crash, a sanitizer
 // report, a hang) is a bug. A device that loads must also serialize, as every run's
 // metadata.json and `rehab params --json` do.
-#include <unistd.h>
 
 #include <cstdint>
 #include <cstdio>
@@ -18,6 +17,7 @@
 #include <string_view>
 #include <vector>
 
+#include "fuzz_support.hpp"
 #include "rehab/core/error.hpp"
 #include "rehab/io/output.hpp"
 #include "rehab/model/device.hpp"
@@ -34,32 +34,10 @@ std::string read_text(const std::string& path) {
   return s.str();
 }
 
-void write_text(const std::string& path, std::string_view text) {
-  std::ofstream f(path, std::ios::binary | std::ios::trunc);
-  f.write(text.data(), static_cast<std::streamsize>(text.size()));
-  if (!f) {
-    std::fprintf(stderr, "fuzz_device: cannot write %s\n", path.c_str());
-    std::abort();
-  }
-}
-
-void remove_dir() {
-  if (!g_dir.empty()) {
-    std::error_code ec;
-    std::filesystem::remove_all(g_dir, ec);
-  }
-}
-
 }  // namespace
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  std::string tmpl = (std::filesystem::temp_directory_path() / "rehab-fuzz-device-XXXXXX").string();
-  if (!::mkdtemp(tmpl.data())) {
-    std::perror("fuzz_device: mkdtemp");
-    std::abort();
-  }
-  g_dir = tmpl;
-  std::atexit(remove_dir);
+  g_dir = rehab::fuzz::make_scratch_dir("rehab-fuzz-device");
   g_default_xml = read_text(std::string(REHAB_DEVICES_DIR) + "/cbm-motus/model.xml");
   if (g_default_xml.empty()) {
     std::fprintf(stderr, "fuzz_device: cannot read the built-in cbm-motus model.xml\n");
@@ -91,8 +69,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::error_code ec;
   std::filesystem::remove_all(g_dir, ec);
   std::filesystem::create_directories(g_dir);
-  write_text(g_dir + "/device.yaml", yaml);
-  write_text(g_dir + "/model.xml", xml);
+  rehab::fuzz::write_or_abort(g_dir + "/device.yaml", yaml);
+  rehab::fuzz::write_or_abort(g_dir + "/model.xml", xml);
   try {
     const rehab::model::Device dev = rehab::model::load_device(g_dir, overrides);
     const std::string meta = rehab::io::run_metadata(dev, 1, "fuzz").dump(2);
