@@ -26,7 +26,7 @@ void register_active(CLI::App& app) {
       ->check(CLI::IsMember({"stiff", "soft"}));
   sub->add_option("--calibration", o->calibration,
                   "calibration record (calibration.json from `rehab identify friction --device "
-                  "tti-exo`); without it the ramp identification runs first");
+                  "tti-exo`); without it the calibration (drive gains, friction ramps) runs first");
   sub->callback([o, spring] {
     if (*spring != "stiff" && *spring != "soft")
       throw ConfigError("", "--spring", "expected stiff or soft, got '" + *spring + "'");
@@ -35,16 +35,16 @@ void register_active(CLI::App& app) {
                             "active");
     if (o->calibration.empty()) model::require_features(dev, {"ramp_identification"}, "active");
     const auto out = open_output(*o);
-    const auto friction = record_stop(out.get(), *o, dev, "active (friction identification)", [&] {
-      return experiments::obtain_exo_friction(dev, o->seed, o->calibration);
+    const auto calibration = record_stop(out.get(), *o, dev, "active (calibration)", [&] {
+      return experiments::obtain_exo_calibration(dev, o->seed, o->calibration);
     });
     const bool stiff = *spring == "stiff";
     const auto run = record_stop(out.get(), *o, dev, "active --spring " + *spring, [&] {
-      return experiments::run_active(dev, o->seed, stiff, friction);
+      return experiments::run_active(dev, o->seed, stiff, calibration);
     });
     const auto j = experiments::active_json(run);
     if (out) {
-      const auto other = experiments::run_active(dev, o->seed, !stiff, friction);
+      const auto other = experiments::run_active(dev, o->seed, !stiff, calibration);
       std::ostringstream csv;
       csv << "t [s]";
       for (const auto& jn : dev.config.joint_names)

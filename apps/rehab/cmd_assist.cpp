@@ -32,7 +32,7 @@ void register_assist(CLI::App& app) {
              0.0, 10.0);
   sub->add_option("--calibration", o->calibration,
                   "calibration record (calibration.json from `rehab identify friction --device "
-                  "tti-exo`); without it the ramp identification runs first");
+                  "tti-exo`); without it the calibration (drive gains, friction ramps) runs first");
   sub->add_flag("--estimate-load", *estimate, "weigh the load first and assist with the estimate");
   sub->callback([o, mode, load_kg, estimate] {
     const auto m = experiments::parse_assist_mode(*mode);
@@ -42,12 +42,13 @@ void register_assist(CLI::App& app) {
     if (o->calibration.empty()) model::require_features(dev, {"ramp_identification"}, "assist");
     const double load =
         load_kg->has_value() ? **load_kg : dev.params.non_negative("exercise.assist.load_kg");
+    experiments::check_assist_load(dev, load);  // before the calibration and any output
     const auto out = open_output(*o);
-    const auto friction = record_stop(out.get(), *o, dev, "assist (friction identification)", [&] {
-      return experiments::obtain_exo_friction(dev, o->seed, o->calibration);
+    const auto calibration = record_stop(out.get(), *o, dev, "assist (calibration)", [&] {
+      return experiments::obtain_exo_calibration(dev, o->seed, o->calibration);
     });
     const auto run = record_stop(out.get(), *o, dev, "assist --mode " + *mode, [&] {
-      return experiments::run_assist(dev, o->seed, m, load, *estimate, friction);
+      return experiments::run_assist(dev, o->seed, m, load, *estimate, calibration);
     });
     const auto j = experiments::assist_json(run);
     if (out) {
@@ -55,7 +56,8 @@ void register_assist(CLI::App& app) {
       for (auto mm : {experiments::AssistMode::kNoExo, experiments::AssistMode::kGravity,
                       experiments::AssistMode::kFull})
         runs.push_back(
-            mm == m ? run : experiments::run_assist(dev, o->seed, mm, load, *estimate, friction));
+            mm == m ? run
+                    : experiments::run_assist(dev, o->seed, mm, load, *estimate, calibration));
       std::ostringstream csv;
       csv << "t [s]";
       for (const auto& r : runs)

@@ -24,10 +24,11 @@ void register_passive(CLI::App& app) {
   sub->add_option("--controller", *ctl, "pid | proposed")
       ->capture_default_str()
       ->check(CLI::IsMember({"pid", "proposed"}));
-  sub->add_option("--calibration", o->calibration,
-                  "calibration record (calibration.json from `rehab identify friction --device "
-                  "tti-exo`) whose identified friction the controller uses; without it the ramp "
-                  "identification runs first (Ugurlu sec. III-D)");
+  sub->add_option(
+      "--calibration", o->calibration,
+      "calibration record (calibration.json from `rehab identify friction --device "
+      "tti-exo`) whose drive gains and identified friction the controller uses; without it "
+      "the calibration (known-mass drive gains, then the ramps of Ugurlu sec. III-D) runs first");
   sub->callback([o, ctl] {
     if (*ctl != "pid" && *ctl != "proposed")
       throw ConfigError("", "--controller", "expected pid or proposed, got '" + *ctl + "'");
@@ -36,15 +37,15 @@ void register_passive(CLI::App& app) {
                             "passive");
     if (o->calibration.empty()) model::require_features(dev, {"ramp_identification"}, "passive");
     const auto out = open_output(*o);
-    const auto friction = record_stop(out.get(), *o, dev, "passive (friction identification)", [&] {
-      return experiments::obtain_exo_friction(dev, o->seed, o->calibration);
+    const auto calibration = record_stop(out.get(), *o, dev, "passive (calibration)", [&] {
+      return experiments::obtain_exo_calibration(dev, o->seed, o->calibration);
     });
     const auto run = record_stop(out.get(), *o, dev, "passive --controller " + *ctl, [&] {
-      return experiments::run_passive(dev, o->seed, *ctl == "proposed", friction);
+      return experiments::run_passive(dev, o->seed, *ctl == "proposed", calibration);
     });
     const auto j = experiments::passive_json(run);
     if (out) {
-      const auto other = experiments::run_passive(dev, o->seed, *ctl != "proposed", friction);
+      const auto other = experiments::run_passive(dev, o->seed, *ctl != "proposed", calibration);
       const auto& pid = *ctl == "pid" ? run : other;
       const auto& prop = *ctl == "pid" ? other : run;
       std::ostringstream csv;

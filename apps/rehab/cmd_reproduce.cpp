@@ -1,8 +1,10 @@
 // `rehab reproduce`: every implemented experiment of the reference papers, RESULTS.md + plots.
 #include <iostream>
+#include <thread>
 
 #include "common.hpp"
 #include "rehab/experiments/reproduce.hpp"
+#include "rehab/io/sweep.hpp"
 
 namespace rehab::cli {
 
@@ -19,9 +21,21 @@ void register_reproduce(CLI::App& app) {
   sub->add_flag("--keep-plot-data", o->keep_plot_data,
                 "keep gnuplot's scripts and data (.gp, .dat) under OUT/work");
   sub->add_flag("--json", o->json, "print the headline figures as one JSON object");
-  sub->callback([o] {
+  auto robust = std::make_shared<experiments::RobustnessOptions>();
+  const unsigned cores = std::thread::hardware_concurrency();
+  robust->jobs = cores > 0 ? static_cast<int>(cores) : 1;
+  sub->add_option("--units", robust->units,
+                  "drawn units (seeds SEED .. SEED+N-1) of the robustness table, each headline "
+                  "run as `rehab sweep` runs it; 0 leaves the table out")
+      ->capture_default_str()
+      ->check(CLI::Range(uint64_t{0}, io::kMaxSweepSeeds));
+  sub->add_option("--jobs", robust->jobs, "robustness runs at a time (default: the cores)")
+      ->check(CLI::Range(1, io::kMaxSweepJobs));
+  sub->callback([o, robust] {
     const auto out = open_output(*o);
-    const auto summary = experiments::reproduce(out->dir(), o->seed, o->out);
+    experiments::RobustnessOptions r = *robust;
+    if (r.units > 0) r.exe = io::self_executable();
+    const auto summary = experiments::reproduce(out->dir(), o->seed, o->out, r);
     out->commit();
     if (o->json)
       print_json(summary);

@@ -6,7 +6,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cerrno>
 #include <cstdlib>
 #include <filesystem>
@@ -53,15 +52,6 @@ uint64_t parse_whole(const std::string& name, const std::string& s, uint64_t lo,
   const unsigned long long v = std::strtoull(s.c_str(), nullptr, 10);
   if (errno == ERANGE || v < lo || v > hi) throw CLI::ValidationError(name, range);
   return v;
-}
-
-/// The running binary, so that every child is this same build.
-std::string self_exe() {
-  std::string buf(4096, '\0');
-  const ssize_t n = ::readlink("/proc/self/exe", buf.data(), buf.size() - 1);
-  if (n <= 0) throw RunFailure("cannot find the rehab binary (/proc/self/exe)");
-  buf.resize(static_cast<size_t>(n));
-  return buf;
 }
 
 const CLI::App* find_sub(const CLI::App& app, const std::string& name) {
@@ -185,23 +175,10 @@ class Progress {
 
 std::vector<io::RunOutcome> run_all(const std::string& exe, const std::vector<io::SweepJob>& jobs,
                                     int n_workers, double timeout_s) {
-  std::vector<io::RunOutcome> outcomes(jobs.size());
-  std::atomic<size_t> next{0};
   Progress progress(jobs.size());
-  // Each worker writes only its own slots; the aggregation reads them in seed order after the
-  // join, so the output is the same whatever the number of workers.
-  auto worker = [&] {
-    for (size_t i = next++; i < jobs.size(); i = next++) {
-      outcomes[i] = io::run_job(exe, jobs[i], timeout_s);
-      progress.finished(!io::failure_reason(outcomes[i]).empty());
-    }
-  };
-  {
-    std::vector<std::jthread> pool;
-    const size_t n = std::min<size_t>(static_cast<size_t>(n_workers), jobs.size());
-    for (size_t k = 0; k < n; ++k) pool.emplace_back(worker);
-  }
-  return outcomes;
+  return io::run_jobs(exe, jobs, n_workers, timeout_s, [&](const io::RunOutcome& o) {
+    progress.finished(!io::failure_reason(o).empty());
+  });
 }
 
 void emit_jobs(const SweepOptions& o, const io::SweepPlan& plan,
@@ -280,7 +257,7 @@ void run_one_job(const SweepOptions& o, const std::string& exe) {
 }
 
 void run_sweep(const CLI::App& root, const SweepOptions& o, bool dashdash) {
-  const std::string exe = self_exe();
+  const std::string exe = io::self_executable();
   if (!o.collect.empty()) {
     if (o.seeds || !o.command.empty() || !o.vary.empty() || !o.emit_jobs.empty() ||
         !o.run_job.empty())

@@ -144,9 +144,12 @@ identification:
   speeds_rad_s: [0.03, 0.06, 0.1, 0.2, 0.4, 0.7, 1.0, 1.5, 2.0]
   min_travel_rad: 0.12          # each sweep covers at least this
   sweep_time_s: 1.5             # ... and at most this long at speed (travel = speed x time)
-  max_travel_rad: 1.1
+  max_travel_rad: 1.4           # 2 rad/s: 0.1 s of samples centred on the sweep centre
   accel_rad_s2: 20.0            # speed changes at this acceleration
-  settle_s: 0.25                # samples are taken after this at constant speed
+  settle_s: 0.25                # samples from this after reaching the speed to this before braking
+  # [A] A window covers whole periods of the harmonic drive's friction ripple, known from the
+  # gear: two per wave-generator turn, 2 pi / (2 x 100) rad at the joint.
+  friction_period_rad: [0.0314159, 0.0314159]
   # Centre of each joint's sweeps, and where each joint is held while the other is swept [A]:
   # chosen so that the swept joint's gravity torque changes a lot over the sweep (sin(q1) over
   # 0.05..1.15 rad; sin(q1+q2) through pi for the elbow), which separates the model's gravity
@@ -161,6 +164,18 @@ identification:
   kp: [2000.0, 1500.0]          # N m/rad, stiff position loop of the ramp controller
   ki: [20000.0, 15000.0]        # N m/(rad s)
   kd: [40.0, 30.0]              # N m s/rad
+  # The first calibration step [A]: the drives' torque gains (delivered / datasheet torque per
+  # command; a unit's differ by plant.variation.torque_constant) from a dithered position hold,
+  # empty and then with a known mass fixed at the hand, no wearer. The ramps above then run
+  # through the calibrated drives. A 5 kg bench weight in the weighing posture gives each drive
+  # 10-20 N m of known torque; two dither cycles per hold average the friction out.
+  drive_gain:
+    mass_kg: 5.0
+    hold_deg: [30.0, 90.0]
+    dither_deg: 1.0
+    dither_hz: 1.0
+    settle_s: 1.0
+    average_s: 2.0
 
 exercise:
   passive:                      # [U] sec. IV-C: sine of 5 deg amplitude at 0.3 Hz

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "rehab/control/friction_compensation.hpp"
 
@@ -10,12 +11,22 @@ namespace rehab::control {
 ActuatorMap::ActuatorMap(const model::DeviceConfig& cfg) {
   if (cfg.command == model::CommandInterface::kCurrent) {
     mode_ = Command::Mode::kCurrent;
-    effort_per_command_ = cfg.torque_constant.cwiseProduct(cfg.transmission_ratio);
+    datasheet_effort_per_command_ = cfg.torque_constant.cwiseProduct(cfg.transmission_ratio);
   } else {
     mode_ = Command::Mode::kJointTorque;
-    effort_per_command_.setOnes(cfg.dofs);
+    datasheet_effort_per_command_.setOnes(cfg.dofs);
   }
+  effort_per_command_ = datasheet_effort_per_command_;
   effort_limit_ = effort_limit(cfg);
+}
+
+void ActuatorMap::set_torque_gain(const VecJ& gain) {
+  if (gain.size() != datasheet_effort_per_command_.size())
+    throw std::invalid_argument("ActuatorMap::set_torque_gain: one gain per joint expected");
+  for (int j = 0; j < gain.size(); ++j)
+    if (!(gain[j] > 0.5 && gain[j] < 2.0))  // also refuses NaN
+      throw std::invalid_argument("ActuatorMap::set_torque_gain: gain outside (0.5, 2)");
+  effort_per_command_ = datasheet_effort_per_command_.cwiseProduct(gain);
 }
 
 VecJ ActuatorMap::effort_limit(const model::DeviceConfig& cfg) {
@@ -27,10 +38,18 @@ void ActuatorMap::to_command(const VecJ& effort, Command& cmd) const {
   cmd.value.resize(effort.size());
   for (int j = 0; j < effort.size(); ++j) {
     // NaN passes through unclamped (std::clamp would keep it too): the supervisor trips on it.
-    const double e = std::isnan(effort[j])
-                         ? effort[j]
-                         : std::clamp(effort[j], -effort_limit_[j], effort_limit_[j]);
-    cmd.value[j] = e / effort_per_command_[j];
+    const double c = effort[j] / effort_per_command_[j];
+    const double limit = effort_limit_[j] / datasheet_effort_per_command_[j];
+    cmd.value[j] = std::isnan(c) ? c : std::clamp(c, -limit, limit);
+  }
+}
+
+void ActuatorMap::applied_effort(const VecJ& effort, VecJ& applied) const {
+  applied.resize(effort.size());
+  for (int j = 0; j < effort.size(); ++j) {
+    const double limit =
+        effort_limit_[j] / datasheet_effort_per_command_[j] * effort_per_command_[j];
+    applied[j] = std::isnan(effort[j]) ? effort[j] : std::clamp(effort[j], -limit, limit);
   }
 }
 

@@ -108,6 +108,8 @@ void JointController::reset() {
   u_prev_.setZero(n);
   u_.setZero(n);
   integ_.setZero(n);
+  err_.setZero(n);
+  applied_.setZero(n);
   q0_.setZero(n);
   tinp_.setZero(n);
   tfr_.setZero(n);
@@ -137,9 +139,10 @@ const Command& JointController::update(const RobotState& s, const Reference& r) 
   tau_ += tfr_;
   switch (o_.input) {
     case JointControlOptions::Input::kPid: {
-      const VecJ e = r.q - s.q;
-      integ_ += e * T;
-      tinp_ = o_.kp.cwiseProduct(e) + o_.ki.cwiseProduct(integ_) + o_.kd.cwiseProduct(r.qd - s.qd);
+      err_ = r.q - s.q;
+      integ_ += err_ * T;
+      tinp_ =
+          o_.kp.cwiseProduct(err_) + o_.ki.cwiseProduct(integ_) + o_.kd.cwiseProduct(r.qd - s.qd);
       break;
     }
     case JointControlOptions::Input::kSpring:  // eq. (13): T_inp = -K q - B q'
@@ -157,6 +160,15 @@ const Command& JointController::update(const RobotState& s, const Reference& r) 
   tau_ += u_;
   u_prev_ = u_;
   map_.to_command(tau_, cmd_);
+  map_.applied_effort(tau_, applied_);
+  for (int j = 0; j < n; ++j) {
+    if (applied_[j] == tau_[j]) continue;
+    // Saturated (anti-windup): the DOB is told the input the drive was actually asked for, not
+    // the one it could not give (else it reads the shortfall as a disturbance and feeds it back
+    // on top), and the PID integral stops while the command is at its limit.
+    u_prev_[j] = applied_[j] - model_part[j];
+    if (o_.input == JointControlOptions::Input::kPid) integ_[j] -= err_[j] * T;
+  }
   if (rec_.size() < rec_.capacity()) {
     Sample smp;
     smp.t = s.t;
@@ -184,6 +196,7 @@ RampSchedule RampSchedule::from_params(const core::ParamTree& p, int joint, int 
   const double tsweep = p.positive("identification.sweep_time_s");
   const double a = p.positive("identification.accel_rad_s2");
   const double settle = p.non_negative("identification.settle_s");
+  const double period = p.numbers("identification.friction_period_rad", n)[joint];
   const double c = s.hold[joint];
   double t = 0.0, q = c;
   // Each phase: constant acceleration from (t, q, v0) for dt.
@@ -222,8 +235,23 @@ RampSchedule RampSchedule::from_params(const core::ParamTree& p, int joint, int 
     pause(0.2);
     for (double dir : {1.0, -1.0}) {
       const auto w = move(c + dir * 0.5 * d, v);
-      if (w.second - w.first > settle + 0.05)
-        s.sweeps.push_back({w.first + settle, w.second, dir * v});
+      // Samples from `settle` after reaching the speed to `settle` before braking: the window
+      // then spans the same positions, centred on c, in both directions and at every speed, so
+      // the model's gravity over a window does not change with the speed or the direction and
+      // its error kappa does not trade against the viscous slope or the stiction asymmetry.
+      if (w.second - w.first > 2.0 * settle + 0.05) {
+        // Trimmed about its middle to whole periods of the gear's friction ripple (when it
+        // covers one): a ripple that repeats along the travel then averages out of every window
+        // alike, instead of biasing slow and fast sweeps differently.
+        double t0 = w.first + settle, t1 = w.second - settle;
+        const double periods = std::floor(v * (t1 - t0) / period);
+        if (periods >= 1.0) {
+          const double mid = 0.5 * (t0 + t1), half = 0.5 * periods * period / v;
+          t0 = mid - half;
+          t1 = mid + half;
+        }
+        s.sweeps.push_back({t0, t1, dir * v});
+      }
       pause(0.2);
     }
   }

@@ -119,6 +119,48 @@ struct ExoRig {
   }
 };
 
+/// A dithered position hold (the load weighing and the drive-gain calibration): the keys
+/// <prefix>{hold_deg, dither_deg, dither_hz, settle_s, average_s}.
+struct HoldSpec {
+  VecJ q;
+  double dither_rad, dither_hz, settle_s, average_s;
+  static HoldSpec from_params(const core::ParamTree& p, const std::string& prefix, int n) {
+    return {deg_list(p, prefix + "hold_deg", n), p.non_negative(prefix + "dither_deg") * kDeg,
+            p.positive(prefix + "dither_hz"), p.non_negative(prefix + "settle_s"),
+            p.positive(prefix + "average_s")};
+  }
+};
+
+/// Holds `spec` under PID + the calibrated model + DOB feedback and returns the mean over the
+/// averaging window of u = T_cmd - T_model, what the model does not explain [N m].
+VecJ hold_residual(sim::SimulatedRobot& plant, model::RobotModel& model, human::Wearer* wearer,
+                   const ExoCalibration& cal, const model::Device& dev, const HoldSpec& spec,
+                   const std::string& what) {
+  const auto& cfg = dev.config;
+  const int n = cfg.dofs, m = static_cast<int>(cfg.task_axes.size());
+  const DitherHoldExercise ex(spec.q, spec.dither_rad, spec.dither_hz,
+                              spec.settle_s + spec.average_s, m);
+  auto o = control::JointControlOptions::from_params(dev.params, n);
+  o.input = control::JointControlOptions::Input::kPid;
+  o.dob_feedback = true;
+  o.friction_on_reference = true;
+  control::JointController ctl(model, cfg.reflected_inertia, cal.friction, o);
+  ctl.set_torque_gain(cal.torque_gain);
+  const size_t ticks = ticks_of(cfg, ex.duration());
+  ctl.reserve(ticks);
+  if (wearer) wearer->reset(ticks);
+  run_checked(plant, model, ctl, ex, wearer, dev, what);
+  VecJ mean = VecJ::Zero(n);
+  int cnt = 0;
+  for (const auto& r : ctl.records()) {
+    if (r.t < spec.settle_s || r.t >= spec.settle_s + spec.average_s) continue;
+    mean += r.cmd - r.model;  // u = T_inp - T^_d
+    ++cnt;
+  }
+  if (cnt == 0) throw RunFailure(what + ": empty averaging window");
+  return mean / cnt;
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------- exercises
@@ -222,6 +264,65 @@ void DitherHoldExercise::joint(double t, VecJ& q, VecJ& qd, VecJ& qdd) const {
 
 // ---------------------------------------------------------------- friction identification
 
+// ---------------------------------------------------------------- calibration
+
+DriveGainResult calibrate_drive_gain(const model::Device& dev, uint64_t seed) {
+  require_exo(dev);
+  const auto& p = dev.params;
+  const auto& cfg = dev.config;
+  const int n = cfg.dofs;
+  const std::string key = "identification.drive_gain.";
+  const HoldSpec spec = HoldSpec::from_params(p, key, n);
+  DriveGainResult out;
+  out.mass_kg = p.positive(key + "mass_kg");
+  model::RobotModel model(cfg);
+  model.update(spec.q, VecJ::Zero(n));
+  // A point mass m at the hand needs tau = m J^T g (g = +9.81 along world z).
+  out.lever_nm_per_kg = model.jacobian().transpose() * cfg.gravity_task();
+  const VecJ limit = kLiftMargin * control::ActuatorMap::effort_limit(cfg);
+  for (int j = 0; j < n; ++j) {
+    // Below 1 cm of horizontal lever the mass says little about this drive.
+    if (!(std::abs(out.lever_nm_per_kg[j]) >= 0.098))
+      p.fail(key + "hold_deg", "the " + cfg.joint_names[j] +
+                                   " joint has (almost) no lever on a mass at the hand in this "
+                                   "posture; choose one with the hand away from the joint's "
+                                   "vertical");
+    const double needed =
+        std::abs(model.bias()[j]) + out.mass_kg * std::abs(out.lever_nm_per_kg[j]);
+    if (!(needed <= limit[j]))
+      p.fail(key + "mass_kg", "the " + cfg.joint_names[j] + " drive cannot hold it in this " +
+                                  "posture (needs " + std::to_string(needed) + " N m, limit " +
+                                  std::to_string(limit[j]) + " N m)");
+  }
+  // Before calibration: datasheet gains, no friction known (the friction of the hold is the same
+  // empty and loaded and drops out of the difference).
+  const ExoCalibration datasheet{VecJ::Ones(n), identification::IdentifiedFriction::zero(n)};
+  const sim::PlantTruth unit = sim::draw_unit(dev, seed);
+  VecJ residual[2];
+  double session_s = 0.0;
+  for (int phase = 0; phase < 2; ++phase) {
+    // One unit, two trials: the loaded one follows the empty one in the session and has its own
+    // sensor noise.
+    sim::SimulatedRobot plant(cfg, unit, seed * 2654435761ULL + 1000003ULL + phase);
+    plant.set_operating_time(session_s);
+    if (phase == 1)
+      plant.add_body_mass(n - 1, out.mass_kg, plant.ee_site_local(), Eigen::Vector3d::Zero());
+    residual[phase] =
+        hold_residual(plant, model, nullptr, datasheet, dev, spec, "drive-gain calibration");
+    session_s = plant.operating_time();
+  }
+  out.extra_command_nm = residual[1] - residual[0];
+  out.gain.resize(n);
+  for (int j = 0; j < n; ++j) {
+    out.gain[j] = out.mass_kg * out.lever_nm_per_kg[j] / out.extra_command_nm[j];
+    if (!(out.gain[j] > 0.5 && out.gain[j] < 2.0))
+      throw RunFailure("drive-gain calibration: the " + cfg.joint_names[j] + " drive delivers " +
+                       std::to_string(out.gain[j]) +
+                       " x its datasheet torque, outside (0.5, 2): a drive fault, not a gain");
+  }
+  return out;
+}
+
 ExoFrictionResult identify_exo_friction(const model::Device& dev, uint64_t seed) {
   require_exo(dev);
   const auto& p = dev.params;
@@ -231,6 +332,7 @@ ExoFrictionResult identify_exo_friction(const model::Device& dev, uint64_t seed)
   const VecJ kp = num_list(p, "identification.kp", n), ki = num_list(p, "identification.ki", n),
              kd = num_list(p, "identification.kd", n);
   ExoFrictionResult out;
+  out.drive = calibrate_drive_gain(dev, seed);
   out.unit = sim::draw_unit(dev, seed);
   for (int j = 0; j < n; ++j) {
     const auto sch = control::RampSchedule::from_params(p, j, n);
@@ -238,6 +340,7 @@ ExoFrictionResult identify_exo_friction(const model::Device& dev, uint64_t seed)
     model::RobotModel model(cfg);
     control::RampFrictionController ctl(model, cfg.reflected_inertia, sch, kp, ki, kd,
                                         p.positive("controller.accel_filter_hz"));
+    ctl.set_torque_gain(out.drive.gain);
     ctl.reserve(ticks_of(cfg, sch.duration));
     DitherHoldExercise hold(sch.hold, 0.0, 1.0, sch.duration, m);
     run_checked(plant, model, ctl, hold, nullptr, dev, "friction ramp of " + cfg.joint_names[j]);
@@ -262,17 +365,17 @@ nlohmann::ordered_json exo_friction_json(const ExoFrictionResult& r, const model
   const auto& cfg = dev.config;
   sim::LuGreFriction truth(r.unit.friction);
   nlohmann::ordered_json id = nlohmann::ordered_json::array(), tr = nlohmann::ordered_json::array();
-  // Scored against what torque commands can identify: the true level / the drive's torque-gain
-  // factor (the datasheet gain turns a command into torque), beside the true level.
-  std::vector<double> stiction_err, viscous_err;
+  // Scored against the unit's true friction [N m]: the ramps ran through the calibrated drives,
+  // so the drive-gain calibration's error is part of the score.
+  std::vector<double> stiction_err, viscous_err, gain_err;
   auto pct = [](double id_v, double truth_v) { return 100.0 * std::abs(id_v - truth_v) / truth_v; };
   for (int j = 0; j < cfg.dofs; ++j) {
     const auto& f = r.fits[j];
-    const double g = r.unit.torque_constant_factor[j];
-    stiction_err.push_back(pct(f.stiction_pos, truth.coulomb(j, 1.0) / g));
-    stiction_err.push_back(pct(f.stiction_neg, truth.coulomb(j, -1.0) / g));
-    viscous_err.push_back(pct(f.viscous_pos, truth.viscous(j, 1.0) / g));
-    viscous_err.push_back(pct(f.viscous_neg, truth.viscous(j, -1.0) / g));
+    gain_err.push_back(pct(r.drive.gain[j], r.unit.torque_constant_factor[j]));
+    stiction_err.push_back(pct(f.stiction_pos, truth.coulomb(j, 1.0)));
+    stiction_err.push_back(pct(f.stiction_neg, truth.coulomb(j, -1.0)));
+    viscous_err.push_back(pct(f.viscous_pos, truth.viscous(j, 1.0)));
+    viscous_err.push_back(pct(f.viscous_neg, truth.viscous(j, -1.0)));
     id.push_back(
         {{"name", cfg.joint_names[j]},
          {"pos", {{"stiction_nm", f.stiction_pos}, {"viscous_nms_per_rad", f.viscous_pos}}},
@@ -292,10 +395,18 @@ nlohmann::ordered_json exo_friction_json(const ExoFrictionResult& r, const model
   }
   return {
       {"joints", id},
+      {"drive_gain",
+       {{"gain", r.drive.gain},
+        {"calibration_mass_kg", r.drive.mass_kg},
+        {"lever_nm_per_kg", r.drive.lever_nm_per_kg},
+        {"extra_command_nm", r.drive.extra_command_nm}}},
       {"score",
        {{"stiction_abs_error_pct", stiction_err},
         {"viscous_abs_error_pct", viscous_err},
-        {"order", "joint 0 +, joint 0 -, joint 1 +, joint 1 -; vs truth / torque_gain_factor"}}},
+        {"drive_gain_abs_error_pct", gain_err},
+        {"order",
+         "friction: joint 0 +, joint 0 -, joint 1 +, joint 1 -, vs the true N m; drive gain: per "
+         "joint, vs truth.joints[].torque_gain_factor"}}},
       {"truth",
        {{"joints", tr},
         {"note",
@@ -353,7 +464,7 @@ void plot_exo_friction(const ExoFrictionResult& r, const model::Device& dev,
 }
 
 namespace {
-constexpr const char* kExoFormat = "rehab-exo-friction/1";
+constexpr const char* kExoFormat = "rehab-exo-calibration/2";
 
 }  // namespace
 
@@ -366,6 +477,9 @@ nlohmann::ordered_json exo_calibration_json(const ExoFrictionResult& r, const mo
           {"device", dev.config.name},
           {"seed", seed},
           {"joint_names", dev.config.joint_names},
+          {"drive",
+           {{"torque_gain", core::to_json_list(r.drive.gain)},
+            {"calibration_mass_kg", r.drive.mass_kg}}},
           {"friction",
            {{"stiction_pos_nm", core::to_json_list(f.stiction_pos)},
             {"viscous_pos_nms_per_rad", core::to_json_list(f.viscous_pos)},
@@ -379,8 +493,7 @@ nlohmann::ordered_json exo_calibration_json(const ExoFrictionResult& r, const mo
           {"fits", fits}};
 }
 
-identification::IdentifiedFriction read_exo_calibration(const std::string& path,
-                                                        const model::Device& dev) {
+ExoCalibration read_exo_calibration(const std::string& path, const model::Device& dev) {
   const io::JsonRecord r = io::JsonRecord::read(path);
   if (r.text("format") != kExoFormat)
     r.fail("format", std::string("expected '") + kExoFormat +
@@ -388,7 +501,12 @@ identification::IdentifiedFriction read_exo_calibration(const std::string& path,
   if (r.text("device") != dev.config.name)
     r.fail("device", "the record is for '" + r.text("device") + "', not '" + dev.config.name + "'");
   const int n = dev.config.dofs;
-  identification::IdentifiedFriction f;
+  ExoCalibration cal;
+  cal.torque_gain = r.vec("drive.torque_gain", n);
+  for (int j = 0; j < n; ++j)
+    if (!(cal.torque_gain[j] > 0.5 && cal.torque_gain[j] < 2.0))
+      r.fail("drive.torque_gain", "entries must lie in (0.5, 2) (delivered / datasheet torque)");
+  auto& f = cal.friction;
   f.stiction_pos = r.non_negative_vec("friction.stiction_pos_nm", n);
   f.viscous_pos = r.non_negative_vec("friction.viscous_pos_nms_per_rad", n);
   f.stiction_neg = r.non_negative_vec("friction.stiction_neg_nm", n);
@@ -401,12 +519,12 @@ identification::IdentifiedFriction read_exo_calibration(const std::string& path,
   for (int j = 0; j < n; ++j)
     if (!(std::abs(f.gravity_error[j]) < 1.0))
       r.fail("friction.gravity_error", "entries must lie in (-1, 1)");
-  return f;
+  return cal;
 }
 
-identification::IdentifiedFriction obtain_exo_friction(const model::Device& dev, uint64_t seed,
-                                                       const std::string& path) {
-  if (path.empty()) return identify_exo_friction(dev, seed).friction;
+ExoCalibration obtain_exo_calibration(const model::Device& dev, uint64_t seed,
+                                      const std::string& path) {
+  if (path.empty()) return identify_exo_friction(dev, seed).calibration();
   return read_exo_calibration(path, dev);
 }
 
@@ -450,7 +568,7 @@ void print_exo_friction_table(const ExoFrictionResult& r, const model::Device& d
 // ---------------------------------------------------------------- patient-passive
 
 PassiveRun run_passive(const model::Device& dev, uint64_t seed, bool proposed,
-                       const identification::IdentifiedFriction& friction) {
+                       const ExoCalibration& calibration) {
   require_exo(dev);
   const auto& p = dev.params;
   const auto& cfg = dev.config;
@@ -467,7 +585,8 @@ PassiveRun run_passive(const model::Device& dev, uint64_t seed, bool proposed,
     o.inertia = o.coriolis = o.gravity = o.friction = false;
     o.dob_feedback = false;
   }
-  control::JointController ctl(model, cfg.reflected_inertia, friction, o);
+  control::JointController ctl(model, cfg.reflected_inertia, calibration.friction, o);
+  ctl.set_torque_gain(calibration.torque_gain);
   const double duration = p.positive("exercise.passive.duration_s");
   SineExercise ex(deg_list(p, "exercise.passive.centre_deg", n),
                   p.positive("exercise.passive.amplitude_deg") * kDeg,
@@ -542,7 +661,7 @@ void plot_passive(const PassiveRun& pid, const PassiveRun& prop, const model::De
 // ---------------------------------------------------------------- patient-active
 
 ActiveRun run_active(const model::Device& dev, uint64_t seed, bool stiff,
-                     const identification::IdentifiedFriction& friction) {
+                     const ExoCalibration& calibration) {
   require_exo(dev);
   const auto& p = dev.params;
   const auto& cfg = dev.config;
@@ -562,7 +681,8 @@ ActiveRun run_active(const model::Device& dev, uint64_t seed, bool stiff,
   o.spring_k = num_list(p, stiff ? "controller.spring.stiff_k" : "controller.spring.soft_k", n);
   o.spring_b = num_list(p, "controller.spring.b", n);
   o.dob_feedback = false;  // force control: the DOB only estimates (sec. III-C)
-  control::JointController ctl(model, cfg.reflected_inertia, friction, o);
+  control::JointController ctl(model, cfg.reflected_inertia, calibration.friction, o);
+  ctl.set_torque_gain(calibration.torque_gain);
   const size_t ticks = ticks_of(cfg, ex.duration());
   ctl.reserve(ticks);
   wearer.reset(ticks);
@@ -663,16 +783,11 @@ std::string assist_mode_name(AssistMode m) {
 }
 
 double weigh_load(const model::Device& dev, uint64_t seed, double true_load_kg,
-                  const identification::IdentifiedFriction& friction) {
+                  const ExoCalibration& calibration) {
   require_exo(dev);
-  const auto& p = dev.params;
   const auto& cfg = dev.config;
-  const int n = cfg.dofs, m = static_cast<int>(cfg.task_axes.size());
-  const VecJ hold = deg_list(p, "exercise.weigh.hold_deg", n);
-  const double settle = p.non_negative("exercise.weigh.settle_s");
-  const double avg = p.positive("exercise.weigh.average_s");
-  const DitherHoldExercise ex(hold, p.non_negative("exercise.weigh.dither_deg") * kDeg,
-                              p.positive("exercise.weigh.dither_hz"), settle + avg, m);
+  const int n = cfg.dofs;
+  const HoldSpec spec = HoldSpec::from_params(dev.params, "exercise.weigh.", n);
   VecJ residual[2];
   double session_s = 0.0;
   for (int phase = 0; phase < 2; ++phase) {
@@ -687,31 +802,13 @@ double weigh_load(const model::Device& dev, uint64_t seed, double true_load_kg,
     wearer.begin_trial(static_cast<uint64_t>(phase) + 1);
     if (phase == 1)
       plant.add_body_mass(n - 1, true_load_kg, plant.ee_site_local(), Eigen::Vector3d::Zero());
-    auto o = control::JointControlOptions::from_params(p, n);
-    o.input = control::JointControlOptions::Input::kPid;
-    o.dob_feedback = true;
-    o.friction_on_reference = true;
-    control::JointController ctl(model, cfg.reflected_inertia, friction, o);
-    const size_t ticks = ticks_of(cfg, ex.duration());
-    ctl.reserve(ticks);
-    wearer.reset(ticks);
-    run_checked(plant, model, ctl, ex, &wearer, dev, "load weighing");
+    residual[phase] = hold_residual(plant, model, &wearer, calibration, dev, spec, "load weighing");
     session_s = plant.operating_time();
-    residual[phase].setZero(n);
-    int cnt = 0;
-    for (const auto& r : ctl.records()) {
-      if (r.t < settle || r.t >= settle + avg) continue;
-      residual[phase] += r.cmd - r.model;  // u = T_inp - T^_d: what the model does not explain
-      ++cnt;
-    }
-    if (cnt == 0) throw RunFailure("load weighing: empty averaging window");
-    residual[phase] /= cnt;
   }
   // A point mass m at the hand needs tau = m J^T g (g = +9.81 along world z).
   model::RobotModel model(cfg);
-  model.update(hold, VecJ::Zero(n));
-  const VecT g = cfg.gravity_task();
-  const VecJ jtg = model.jacobian().transpose() * g;
+  model.update(spec.q, VecJ::Zero(n));
+  const VecJ jtg = model.jacobian().transpose() * cfg.gravity_task();
   const VecJ d = residual[1] - residual[0];
   return jtg.dot(d) / jtg.squaredNorm();
 }
@@ -744,8 +841,7 @@ double max_assist_load_kg(const model::Device& dev) {
   return std::max(best, 0.0);
 }
 
-AssistRun run_assist(const model::Device& dev, uint64_t seed, AssistMode mode, double load_kg,
-                     bool estimate_load, const identification::IdentifiedFriction& friction) {
+void check_assist_load(const model::Device& dev, double load_kg) {
   require_exo(dev);
   if (!(load_kg >= 0.0 && load_kg <= 10.0))
     throw ConfigError("", "--load-kg", "expected 0 to 10 kg (5 kg continuous payload, Table I)");
@@ -759,6 +855,11 @@ AssistRun run_assist(const model::Device& dev, uint64_t seed, AssistMode mode, d
         << " of the command limit at every posture of the lift and the weighing hold)";
     throw ConfigError("", "--load-kg", why.str());
   }
+}
+
+AssistRun run_assist(const model::Device& dev, uint64_t seed, AssistMode mode, double load_kg,
+                     bool estimate_load, const ExoCalibration& calibration) {
+  check_assist_load(dev, load_kg);
   const auto& p = dev.params;
   const auto& cfg = dev.config;
   const int n = cfg.dofs, m = static_cast<int>(cfg.task_axes.size());
@@ -766,7 +867,7 @@ AssistRun run_assist(const model::Device& dev, uint64_t seed, AssistMode mode, d
   out.mode = mode;
   out.load_kg = load_kg;
   out.estimated = estimate_load;
-  out.load_estimate_kg = estimate_load ? weigh_load(dev, seed, load_kg, friction) : load_kg;
+  out.load_estimate_kg = estimate_load ? weigh_load(dev, seed, load_kg, calibration) : load_kg;
 
   const model::DeviceConfig plant_cfg = mode == AssistMode::kNoExo ? arm_only(cfg, p) : cfg;
   const sim::PlantTruth unit = sim::draw_unit(dev, seed);
@@ -792,7 +893,8 @@ AssistRun run_assist(const model::Device& dev, uint64_t seed, AssistMode mode, d
   o.inertia = o.coriolis = mode == AssistMode::kFull;
   o.friction = mode == AssistMode::kFull;
   o.gravity = mode != AssistMode::kNoExo;
-  control::JointController ctl(model, cfg.reflected_inertia, friction, o);
+  control::JointController ctl(model, cfg.reflected_inertia, calibration.friction, o);
+  ctl.set_torque_gain(calibration.torque_gain);
   // The tip weight (known, or the weighed estimate) is part of the compensated dynamics
   // (sec. IV-B3); the exoskeleton also carries the weight of the strapped arm, taken from the
   // population table at the stated body mass (the individual differs), in both modes.

@@ -54,8 +54,8 @@ void reproduce_ugurlu(ReproduceContext& ctx) {
         "6](fig/ugurlu_fig6_residual.png)\n\n";
 
   // Patient-passive, Fig. 12.
-  const auto pid = run_passive(dev, seed, false, fr.friction);
-  const auto prop = run_passive(dev, seed, true, fr.friction);
+  const auto pid = run_passive(dev, seed, false, fr.calibration());
+  const auto prop = run_passive(dev, seed, true, fr.calibration());
   plot_passive(pid, prop, dev, ctx.fig + "/ugurlu_fig12_passive_error.png", ctx.work);
   md << "### Patient-passive task (sec. IV-B2, Fig. 12)\n\n"
      << "Sine of 5 deg at 0.3 Hz on both joints, relaxed wearer, scored after 2 s.\n\n"
@@ -78,8 +78,8 @@ void reproduce_ugurlu(ReproduceContext& ctx) {
      << "![Fig. 12](fig/ugurlu_fig12_passive_error.png)\n\n";
 
   // Patient-active, Fig. 11.
-  const auto stiff = run_active(dev, seed, true, fr.friction);
-  const auto soft = run_active(dev, seed, false, fr.friction);
+  const auto stiff = run_active(dev, seed, true, fr.calibration());
+  const auto soft = run_active(dev, seed, false, fr.calibration());
   plot_active(stiff, soft, dev, ctx.fig + "/ugurlu_fig11_human_torque.png", ctx.work);
   md << "### Patient-active task (sec. IV-B1, eq. 13-14, Fig. 11)\n\n"
      << "Virtual spring-damper, wearer moving up and down about the rest (3 s period); DOB "
@@ -102,7 +102,7 @@ void reproduce_ugurlu(ReproduceContext& ctx) {
   using M = AssistMode;
   std::vector<AssistRun> runs;
   for (M m : {M::kNoExo, M::kGravity, M::kFull})
-    runs.push_back(run_assist(dev, seed, m, 5.0, false, fr.friction));
+    runs.push_back(run_assist(dev, seed, m, 5.0, false, fr.calibration()));
   plot_assist(runs, ctx.fig + "/ugurlu_fig13_effort.png", ctx.work);
   md << "### Power assistance with a 5 kg dumbbell (sec. IV-B3, Fig. 13)\n\n"
      << "Effort = RMS muscle torque / maximum voluntary torque (stands in for normalized EMG).\n\n"
@@ -124,8 +124,8 @@ void reproduce_ugurlu(ReproduceContext& ctx) {
         "|\n|---|---|---|---|\n";
   nlohmann::ordered_json loads = nlohmann::ordered_json::array();
   for (double load : {1.0, 3.0, 5.0}) {
-    const auto known = run_assist(dev, seed, M::kFull, load, false, fr.friction);
-    const auto est = run_assist(dev, seed, M::kFull, load, true, fr.friction);
+    const auto known = run_assist(dev, seed, M::kFull, load, false, fr.calibration());
+    const auto est = run_assist(dev, seed, M::kFull, load, true, fr.calibration());
     md << "| " << fixed(load, 1) << " | " << fixed(est.load_estimate_kg, 3) << " | "
        << fixed(known.effort_rms, 4) << " | " << fixed(est.effort_rms, 4) << " |\n";
     loads.push_back({{"load_kg", load}, {"estimate_kg", est.load_estimate_kg}});

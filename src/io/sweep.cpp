@@ -1,6 +1,9 @@
 #include "rehab/io/sweep.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <atomic>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -8,7 +11,9 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <mutex>
 #include <sstream>
+#include <thread>
 #include <unordered_map>
 
 #include "rehab/core/error.hpp"
@@ -284,6 +289,38 @@ RunOutcome run_job(const std::string& exe, const SweepJob& job, double timeout_s
   o.err = std::move(r.err);
   o.error = std::move(r.error);
   return o;
+}
+
+std::vector<RunOutcome> run_jobs(const std::string& exe, const std::vector<SweepJob>& jobs,
+                                 int workers, double timeout_s,
+                                 const std::function<void(const RunOutcome&)>& on_finished) {
+  std::vector<RunOutcome> outcomes(jobs.size());
+  std::atomic<size_t> next{0};
+  std::mutex report;
+  // Each worker writes only its own slots; the caller reads them in job order after the join.
+  auto worker = [&] {
+    for (size_t i = next++; i < jobs.size(); i = next++) {
+      outcomes[i] = run_job(exe, jobs[i], timeout_s);
+      if (on_finished) {
+        std::lock_guard<std::mutex> lock(report);
+        on_finished(outcomes[i]);
+      }
+    }
+  };
+  {
+    std::vector<std::jthread> pool;
+    const size_t n = std::min<size_t>(static_cast<size_t>(std::max(workers, 1)), jobs.size());
+    for (size_t k = 0; k < n; ++k) pool.emplace_back(worker);
+  }
+  return outcomes;
+}
+
+std::string self_executable() {
+  std::string buf(4096, '\0');
+  const ssize_t n = ::readlink("/proc/self/exe", buf.data(), buf.size() - 1);
+  if (n <= 0) throw RunFailure("cannot find the rehab binary (/proc/self/exe)");
+  buf.resize(static_cast<size_t>(n));
+  return buf;
 }
 
 int reported_exit(const RunOutcome& o) {

@@ -313,11 +313,22 @@ std::vector<KeySpec> build_keys() {
       number(id + "max_travel_rad", I, Range::positive(6.3), "rad", "largest travel of a sweep"),
       number(id + "accel_rad_s2", I, Range::positive(1e4), "rad/s^2", "speed changes"),
       number(id + "settle_s", I, Range::non_negative(10.0), "s", "samples start after this"),
+      joints(id + "friction_period_rad", I, Range::positive(6.3), "rad",
+             "period of the gear's friction ripple along the travel (windows cover whole ones)"),
       joints(id + "sweep_centre_rad", I, kAngleRad, "rad", "centre of each joint's sweeps"),
       joints(id + "held_at_rad", I, kAngleRad, "rad", "where each joint is held"),
       joints(id + "kp", I, Range::non_negative(1e6), "N m/rad", "ramp controller proportional"),
       joints(id + "ki", I, Range::non_negative(1e7), "N m/(rad s)", "ramp controller integral"),
       joints(id + "kd", I, Range::non_negative(1e5), "N m s/rad", "ramp controller derivative"),
+      number(id + "drive_gain.mass_kg", I, Range::positive(50.0), "kg",
+             "known calibration mass fixed at the hand (drive-gain calibration)"),
+      joints(id + "drive_gain.hold_deg", I, kAngleDeg, "deg", "posture of the drive-gain holds"),
+      number(id + "drive_gain.dither_deg", I, Range::non_negative(10.0), "deg",
+             "dither amplitude of the drive-gain holds"),
+      number(id + "drive_gain.dither_hz", I, Range::positive(10.0), "Hz",
+             "dither frequency of the drive-gain holds"),
+      number(id + "drive_gain.settle_s", I, kPause, "s", "settling before averaging"),
+      number(id + "drive_gain.average_s", I, kDuration, "s", "averaging time of each hold"),
   };
   k.insert(k.end(), ri.begin(), ri.end());
 

@@ -924,6 +924,38 @@ TEST(BadInput, IdentifyFrictionTtiExoWritesCalibration) {
   ASSERT_TRUE(fs::is_regular_file(d.out() / "calibration.json")) << describe(argv, r);
   EXPECT_TRUE(nlohmann::json::accept(read_text(d.out() / "calibration.json")));
   EXPECT_TRUE(fs::is_regular_file(d.out() / "metadata.json"));
+
+  // The record's drive gains are checked like its friction: the file, the key, exit 2.
+  const auto good = nlohmann::ordered_json::parse(read_text(d.out() / "calibration.json"));
+  ASSERT_EQ(good["drive"]["torque_gain"].size(), 2u) << good.dump(2).substr(0, 400);
+  struct Variant {
+    std::string name, key;
+    std::function<void(nlohmann::ordered_json&)> edit;
+  };
+  const std::vector<Variant> variants = {
+      {"gain_too_small", "drive.torque_gain",
+       [](nlohmann::ordered_json& j) { j["drive"]["torque_gain"][1] = 0.2; }},
+      {"gain_missing", "drive.torque_gain",
+       [](nlohmann::ordered_json& j) { j["drive"].erase("torque_gain"); }},
+      {"old_format", "format",
+       [](nlohmann::ordered_json& j) { j["format"] = "rehab-exo-friction/1"; }}};
+  for (const auto& v : variants) {
+    const Dirs b = make_dirs("exo_calibration_" + v.name);
+    auto j = good;
+    v.edit(j);
+    write_text(b.in / "cal.json", j.dump());
+    const auto before = snapshot(b.work);
+    const auto rb = run_cli(b,
+                            {"active", "--device", "tti-exo", "--calibration", "{IN}/cal.json",
+                             "--out", "{OUT}", "--json"},
+                            &argv);
+    const std::string what = v.name + "\n" + describe(argv, rb);
+    EXPECT_EQ(rb.exit_code, 2) << what;
+    EXPECT_NE(rb.err.find((b.in / "cal.json").string()), std::string::npos) << what;
+    EXPECT_NE(rb.err.find(v.key), std::string::npos) << what;
+    EXPECT_EQ(rb.out, "") << what;
+    EXPECT_EQ(snapshot(b.work), before) << what;
+  }
 }
 
 }  // namespace

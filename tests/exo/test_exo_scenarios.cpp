@@ -8,9 +8,11 @@
 #include <nlohmann/json.hpp>
 
 #include "../test_util.hpp"
+#include "rehab/core/error.hpp"
 #include "rehab/experiments/exo.hpp"
 #include "rehab/model/device.hpp"
 #include "rehab/sim/friction.hpp"
+#include "rehab/sim/plant_truth.hpp"
 
 using namespace rehab;
 
@@ -28,15 +30,16 @@ const experiments::ExoFrictionResult& identified(uint64_t seed = 1) {
   return it->second;
 }
 
-/// Within 5 % of the drawn unit's friction as torque commands see it (true / torque-gain factor).
-void expect_within_5pct(const experiments::ExoFrictionResult& r) {
+/// The drive gains within 1 % and the friction within 5 % of the drawn unit's truth [N m] (the
+/// ramps run through the calibrated drives), viscous within 5 % + `viscous_floor` [N m s/rad].
+void expect_within_5pct(const experiments::ExoFrictionResult& r, double viscous_floor = 0.0) {
   sim::LuGreFriction truth(r.unit.friction);
   for (int j = 0; j < 2; ++j) {
-    const double g = r.unit.torque_constant_factor[j];
-    EXPECT_TRUE(test::near(r.fits[j].stiction_pos, truth.coulomb(j, 1) / g, 0, 0.05)) << j;
-    EXPECT_TRUE(test::near(r.fits[j].stiction_neg, truth.coulomb(j, -1) / g, 0, 0.05)) << j;
-    EXPECT_TRUE(test::near(r.fits[j].viscous_pos, truth.viscous(j, 1) / g, 0, 0.05)) << j;
-    EXPECT_TRUE(test::near(r.fits[j].viscous_neg, truth.viscous(j, -1) / g, 0, 0.05)) << j;
+    EXPECT_TRUE(test::near(r.drive.gain[j], r.unit.torque_constant_factor[j], 0, 0.01)) << j;
+    EXPECT_TRUE(test::near(r.fits[j].stiction_pos, truth.coulomb(j, 1), 0, 0.05)) << j;
+    EXPECT_TRUE(test::near(r.fits[j].stiction_neg, truth.coulomb(j, -1), 0, 0.05)) << j;
+    EXPECT_TRUE(test::near(r.fits[j].viscous_pos, truth.viscous(j, 1), viscous_floor, 0.05)) << j;
+    EXPECT_TRUE(test::near(r.fits[j].viscous_neg, truth.viscous(j, -1), viscous_floor, 0.05)) << j;
   }
 }
 
@@ -50,13 +53,18 @@ TEST(ExoFriction, RampIdentificationFollowsAChangedTruth) {
   const auto dev = model::load_device(
       "tti-exo", {"plant.friction.coulomb=[0.6,0.45]", "plant.friction.viscous=[0.12,0.03]",
                   "plant.friction.direction_asymmetry=[-0.2,0.1]", "plant.mass_scale=1.07"});
-  expect_within_5pct(experiments::identify_exo_friction(dev, 4));
+  // The elbow's viscous level is here a fifteenth of its Coulomb level (a fifth by default): the
+  // Coulomb level's warm-up drift over the 30 s of ramps (0.4 %, about 0.002 N m, while the speeds
+  // rise) then shows as 0.001 N m s/rad of viscous slope, 3 % of this truth. Over 40 units the
+  // elbow's viscous error is 0.0015 N m s/rad at the median whatever the level, so the bound is
+  // 5 % plus that floor (docs/TTI_EXO.md).
+  expect_within_5pct(experiments::identify_exo_friction(dev, 4), 0.002);
 }
 
 TEST(ExoPassive, ProposedKeepsErrorBelowQuarterDegreeAndCutsPeakToPeakBy85Percent) {
   const auto dev = model::load_device("tti-exo");
-  const auto pid = experiments::run_passive(dev, 2, false, identified(2).friction);
-  const auto prop = experiments::run_passive(dev, 2, true, identified(2).friction);
+  const auto pid = experiments::run_passive(dev, 2, false, identified(2).calibration());
+  const auto prop = experiments::run_passive(dev, 2, true, identified(2).calibration());
   for (int j = 0; j < 2; ++j) {
     EXPECT_LE(prop.max_error_deg[j], 0.25);
     EXPECT_LE(prop.peak_to_peak_error_deg[j], 0.15 * pid.peak_to_peak_error_deg[j]) << j;
@@ -65,9 +73,9 @@ TEST(ExoPassive, ProposedKeepsErrorBelowQuarterDegreeAndCutsPeakToPeakBy85Percen
 
 TEST(ExoActive, DobEstimatesWearerTorqueWithin5PercentAndSoftNeedsLess) {
   const auto dev = model::load_device("tti-exo");
-  const auto& friction = identified(3).friction;
-  const auto stiff = experiments::run_active(dev, 3, true, friction);
-  const auto soft = experiments::run_active(dev, 3, false, friction);
+  const auto calibration = identified(3).calibration();
+  const auto stiff = experiments::run_active(dev, 3, true, calibration);
+  const auto soft = experiments::run_active(dev, 3, false, calibration);
   for (int j = 0; j < 2; ++j) {
     EXPECT_LE(stiff.error_pct[j], 5.0) << j;
     EXPECT_LE(soft.error_pct[j], 5.0) << j;
@@ -83,11 +91,11 @@ TEST(ExoAssist, FullCompensationLowersEffortBelowGravityAndNoExo) {
     for (double load : {5.0, 3.0}) {
       using M = experiments::AssistMode;
       const auto none =
-          experiments::run_assist(dev, 5, M::kNoExo, load, false, identified(5).friction);
+          experiments::run_assist(dev, 5, M::kNoExo, load, false, identified(5).calibration());
       const auto grav =
-          experiments::run_assist(dev, 5, M::kGravity, load, false, identified(5).friction);
+          experiments::run_assist(dev, 5, M::kGravity, load, false, identified(5).calibration());
       const auto full =
-          experiments::run_assist(dev, 5, M::kFull, load, false, identified(5).friction);
+          experiments::run_assist(dev, 5, M::kFull, load, false, identified(5).calibration());
       EXPECT_LE(full.effort_rms, 0.3 * none.effort_rms) << load;
       EXPECT_LE(full.effort_rms, 0.85 * grav.effort_rms) << load;
     }
@@ -99,8 +107,9 @@ TEST(ExoAssist, WeighedLoadIsWithin10PercentAndGivesTheSameEffort) {
   for (double load : {1.0, 5.0}) {
     using M = experiments::AssistMode;
     const auto known =
-        experiments::run_assist(dev, 6, M::kFull, load, false, identified(6).friction);
-    const auto est = experiments::run_assist(dev, 6, M::kFull, load, true, identified(6).friction);
+        experiments::run_assist(dev, 6, M::kFull, load, false, identified(6).calibration());
+    const auto est =
+        experiments::run_assist(dev, 6, M::kFull, load, true, identified(6).calibration());
     EXPECT_TRUE(test::near(est.load_estimate_kg, load, 0, 0.10));
     EXPECT_TRUE(test::near(est.effort_rms, known.effort_rms, 0, 0.05));
   }
@@ -117,6 +126,32 @@ TEST(ExoCli, IdentifyFrictionJsonHasTheContractKeys) {
     EXPECT_TRUE(j["joints"][1][d].contains("stiction_nm"));
     EXPECT_TRUE(j["truth"]["joints"][0][d].contains("viscous_nms_per_rad"));
   }
+}
+
+TEST(ExoCalibration, DriveGainPostureWithoutLeverOrAMassTooHeavyIsRefused) {
+  // Arm hanging straight down: the hand is on both joints' vertical, no lever on either.
+  EXPECT_THROW(experiments::calibrate_drive_gain(
+                   model::load_device("tti-exo", {"identification.drive_gain.hold_deg=[0,0]"}), 1),
+               ConfigError);
+  EXPECT_THROW(experiments::calibrate_drive_gain(
+                   model::load_device("tti-exo", {"identification.drive_gain.mass_kg=40"}), 1),
+               ConfigError);
+}
+
+TEST(ExoCalibration, DriveGainsFollowAChangedTorqueConstantSpread) {
+  // With the spread doubled (+-6 %) the calibration follows each unit's gains to 1 %; over five
+  // units some gain lies well away from the datasheet's 1, so following it is not a no-op.
+  const auto dev = model::load_device("tti-exo", {"plant.variation.torque_constant=0.06"});
+  double farthest = 0.0;
+  for (uint64_t seed = 1; seed <= 5; ++seed) {
+    const auto r = experiments::calibrate_drive_gain(dev, seed);
+    const auto unit = sim::draw_unit(dev, seed);
+    for (int j = 0; j < 2; ++j) {
+      EXPECT_TRUE(test::near(r.gain[j], unit.torque_constant_factor[j], 0, 0.01)) << seed << j;
+      farthest = std::max(farthest, std::abs(unit.torque_constant_factor[j] - 1.0));
+    }
+  }
+  EXPECT_GT(farthest, 0.02);
 }
 
 TEST(ExoCli, AssistRejectsAnUnknownMode) {

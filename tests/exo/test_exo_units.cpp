@@ -185,3 +185,71 @@ TEST(JointController, UpdateDoesNotAllocate) {
   });
   EXPECT_EQ(n, 0);
 }
+
+TEST(ActuatorMap, CalibratedGainDividesTheCommandAndTheLimitStaysTheDatasheets) {
+  const auto dev = tti();
+  control::ActuatorMap map(dev.config);
+  const VecJ limit = map.effort_limit();
+  VecJ gain(2);
+  gain << 0.9, 1.1;
+  map.set_torque_gain(gain);
+  Command cmd;
+  VecJ effort(2);
+  effort << 10.0, -10.0;
+  map.to_command(effort, cmd);
+  // The drive delivers gain x the datasheet torque of the command: command = effort / gain.
+  EXPECT_DOUBLE_EQ(cmd.value[0], 10.0 / 0.9);
+  EXPECT_DOUBLE_EQ(cmd.value[1], -10.0 / 1.1);
+  // Saturation is on the command the supervisor judges (datasheet torque), not on the effort.
+  effort << 0.99 * limit[0], -10.0 * limit[1];
+  map.to_command(effort, cmd);
+  EXPECT_DOUBLE_EQ(cmd.value[0], limit[0]);
+  EXPECT_DOUBLE_EQ(cmd.value[1], -limit[1]);
+  effort << std::nan(""), 0.0;
+  map.to_command(effort, cmd);
+  EXPECT_TRUE(std::isnan(cmd.value[0]));  // left for the supervisor to trip on
+  for (double bad : {std::nan(""), 0.0, -1.0, 2.5}) {
+    gain << 1.0, bad;
+    EXPECT_THROW(map.set_torque_gain(gain), std::invalid_argument) << bad;
+  }
+  EXPECT_THROW(map.set_torque_gain(VecJ::Ones(3)), std::invalid_argument);
+}
+
+TEST(JointController, PidIntegralDoesNotWindUpWhileTheCommandIsSaturated) {
+  // PID alone (no model terms, no DOB) against a 1.9 N m command limit (trip level 2 N m x 0.95):
+  // a 0.5 rad error saturates the command; while it does the integral must not grow, so that
+  // once the error is gone the command is zero at once (k_i x the wound-up integral otherwise:
+  // 5400 N m/(rad s) x 0.5 rad x 0.1 s = 270 N m, the wrong way after an overshoot).
+  const auto dev = model::load_device("tti-exo", {"safety.max_torque_nm=2"});
+  model::RobotModel rm(dev.config);
+  auto o = control::JointControlOptions::from_params(dev.params, 2);
+  o.input = control::JointControlOptions::Input::kPid;
+  o.inertia = o.coriolis = o.gravity = o.friction = false;
+  o.dob_feedback = false;
+  control::JointController ctl(rm, dev.config.reflected_inertia,
+                               identification::IdentifiedFriction::zero(2), o);
+  ctl.reset();
+  const double limit = control::ActuatorMap(dev.config).effort_limit()[0];
+  ASSERT_NEAR(limit, 1.9, 1e-12);
+  Measurements meas;
+  meas.q.setConstant(2, 0.5);
+  control::RobotState s;
+  s.q = meas.q;
+  s.qd.setZero(2);
+  s.meas = &meas;
+  control::Reference r;
+  r.joint_space = true;
+  r.q.setConstant(2, 1.0);
+  r.qd.setZero(2);
+  r.qdd.setZero(2);
+  for (int k = 0; k < 100; ++k) {
+    s.t = k * 1e-3;
+    const auto& cmd = ctl.update(s, r);
+    EXPECT_DOUBLE_EQ(cmd.value[0], limit);
+  }
+  r.q = s.q;
+  s.t = 0.1;
+  const auto& cmd = ctl.update(s, r);
+  EXPECT_NEAR(cmd.value[0], 0.0, 1e-9);
+  EXPECT_NEAR(cmd.value[1], 0.0, 1e-9);
+}

@@ -482,6 +482,28 @@ TEST(SweepRecord, JobRecordsReadBackAsTheSameOutcome) {
 
 // --- the command, end to end ---------------------------------------------------------------------
 
+TEST(SweepRun, JobsOnSeveralWorkersComeBackInJobOrderAndEachIsReported) {
+  // The runner alone: /bin/echo prints each job's argument, so every outcome must hold its own
+  // job's words whatever worker ran it.
+  std::vector<SweepJob> jobs;
+  for (uint64_t s = 1; s <= 9; ++s) {
+    SweepJob j;
+    j.seed = s;
+    j.args = {"{\"seed\":" + std::to_string(s) + "}"};
+    jobs.push_back(j);
+  }
+  size_t reported = 0;
+  const auto out = run_jobs("/bin/echo", jobs, 3, 30.0, [&](const RunOutcome&) { ++reported; });
+  ASSERT_EQ(out.size(), jobs.size());
+  EXPECT_EQ(reported, jobs.size());
+  for (size_t k = 0; k < jobs.size(); ++k) {
+    nlohmann::ordered_json j;
+    EXPECT_EQ(failure_reason(out[k], &j), "") << k;
+    EXPECT_EQ(j["seed"], k + 1);
+    EXPECT_EQ(out[k].seed, k + 1);
+  }
+}
+
 TEST(SweepCli, SeedIndependentExperimentGivesOneValuePerMetric) {
   const Cli r =
       run_cli({"sweep", "--seeds", "3", "--json", "--", "ellipses", "--device", "cbm-motus"});

@@ -156,7 +156,8 @@ TEST(FoundationCli, SafetyStopLeavesACompleteFolderMarkedIncomplete) {
   const std::vector<std::vector<std::string>> runs = {
       {"clock", "--device", "cbm-motus", "--set", "safety.max_force_n=0.5", "--out",
        base + "/clock"},
-      {"passive", "--device", "tti-exo", "--set", "safety.max_torque_nm=2", "--out",
+      // (a torque limit too low for the calibration mass is refused before the run, exit 2)
+      {"passive", "--device", "tti-exo", "--set", "safety.max_joint_velocity=[0.5,0.5]", "--out",
        base + "/passive"}};
   for (const auto& args : runs) {
     std::string err;

@@ -58,18 +58,27 @@ class Controller {
   virtual const VecJ& effort() const = 0;
 };
 
-/// Converts joint efforts to the device's command with datasheet values only (Kt, transmission),
-/// saturated at what the actuators may give: the drive's peak effort, and a margin below the
-/// supervisor's trip level (kTripMargin), so that a controller limits itself and the supervisor
-/// stays the last line. Every controller sends its command through this.
+/// Converts joint efforts to the device's command with datasheet values (Kt, transmission) and,
+/// once a calibration has measured them, each drive's actual torque gain; saturated at what the
+/// actuators may give: the drive's peak effort, and a margin below the supervisor's trip level
+/// (kTripMargin), so that a controller limits itself and the supervisor stays the last line.
+/// Every controller sends its command through this.
 class ActuatorMap {
  public:
   /// The command limit as a fraction of the supervisor's effort trip level.
   static constexpr double kTripMargin = 0.95;
 
   explicit ActuatorMap(const model::DeviceConfig& cfg);
-  /// cmd = effort / (Kt ratio), each joint clamped to +-limit(j). Real-time safe.
+  /// The calibrated gain of each drive: effort delivered per effort the datasheet promises for
+  /// the same command [-] (1 = datasheet). Every entry finite and in (0.5, 2); throws
+  /// std::invalid_argument otherwise. Not real-time (call before the loop).
+  void set_torque_gain(const VecJ& gain);
+  /// cmd = effort / (Kt ratio x gain), each joint clamped to the command that the datasheet
+  /// turns into +-limit(j) (the supervisor judges commands by the datasheet). Real-time safe.
   void to_command(const VecJ& effort, Command& cmd) const;
+  /// The effort the drives are asked for once to_command has saturated `effort`: `effort` itself
+  /// on every joint within its limit (bit for bit), the limit on the others. Real-time safe.
+  void applied_effort(const VecJ& effort, VecJ& applied) const;
   /// Largest joint effort a command may ask for [N] / [N m].
   const VecJ& effort_limit() const { return effort_limit_; }
   /// The largest of the drive's peak effort and this map's limit on every joint:
@@ -78,7 +87,8 @@ class ActuatorMap {
 
  private:
   Command::Mode mode_;
-  VecJ effort_per_command_;
+  VecJ datasheet_effort_per_command_;
+  VecJ effort_per_command_;  ///< datasheet x calibrated gain
   VecJ effort_limit_;
 };
 

@@ -97,6 +97,8 @@ class JointController final : public Controller {
 
   DynamicsCompensation& compensation() { return comp_; }
   const JointControlOptions& options() const { return o_; }
+  /// The drives' calibrated torque gains (ActuatorMap::set_torque_gain); datasheet until set.
+  void set_torque_gain(const VecJ& gain) { map_.set_torque_gain(gain); }
   /// Spring rest position (the first measured position after reset, sec. IV-B1).
   const VecJ& spring_rest() const { return q0_; }
 
@@ -120,7 +122,7 @@ class JointController final : public Controller {
   estimation::DisturbanceObserver dob_;
   ApproximateDifferentiator acc_;
   Command cmd_;
-  VecJ tau_, u_prev_, integ_, q0_, tinp_, tfr_, u_;
+  VecJ tau_, u_prev_, integ_, err_, applied_, q0_, tinp_, tfr_, u_;
   bool first_ = true;
   size_t capacity_ = 0;
   std::vector<Sample> rec_;
@@ -151,6 +153,8 @@ class RampFrictionController final : public Controller {
   void reset() override;
   const Command& update(const RobotState& s, const Reference& r) override;
   const VecJ& effort() const override { return tau_; }
+  /// The drives' calibrated torque gains (ActuatorMap::set_torque_gain); datasheet until set.
+  void set_torque_gain(const VecJ& gain) { map_.set_torque_gain(gain); }
 
   struct Sample {
     double t = 0, q = 0, v = 0, cmd = 0, g_model = 0;

@@ -82,33 +82,58 @@ class DitherHoldExercise final : public JointExercise {
   double a_, w_;
 };
 
-// ---------------------------------------------------------------- friction identification
+// ---------------------------------------------------------------- calibration
+
+/// The drives' torque gains from a known mass (the exoskeleton's first calibration step, done
+/// without a wearer): a dithered position hold at identification.drive_gain.hold_deg, once empty
+/// and once with the calibration mass fixed at the hand. The mass needs m J^T g more torque; the
+/// command rises by that over the gain (delivered / datasheet torque per command).
+struct DriveGainResult {
+  VecJ gain;              ///< delivered / datasheet torque per joint [-]
+  VecJ lever_nm_per_kg;   ///< (J^T g)_j of a point mass at the hand in the hold [N m/kg]
+  VecJ extra_command_nm;  ///< mean command loaded minus empty, in datasheet N m
+  double mass_kg = 0;     ///< the calibration mass [kg]
+};
+/// ConfigError on a posture without lever on a joint or a mass the drives cannot hold.
+DriveGainResult calibrate_drive_gain(const model::Device& dev, uint64_t seed);
+
+/// What the exoskeleton's calibration gives its controllers: the drives' torque gains (applied
+/// in every controller's ActuatorMap) and the ramp-identified friction and gravity error, in the
+/// torque the calibrated drives deliver.
+struct ExoCalibration {
+  VecJ torque_gain;                             ///< delivered / datasheet torque [-]
+  identification::IdentifiedFriction friction;  ///< eq. (9)-(12) and kappa [N m]
+};
 
 struct ExoFrictionResult {
+  DriveGainResult drive;  ///< the first step: drive gains from the known mass
   identification::IdentifiedFriction friction;
   std::vector<identification::JointFit> fits;
   std::vector<std::vector<identification::RampSample>> samples;  ///< per joint
   sim::PlantTruth unit;  ///< the unit identified (for scoring only; the fit never reads it)
+  ExoCalibration calibration() const { return {drive.gain, friction}; }
 };
-/// Runs the ramp of each joint (one episode per joint) and fits eq. (9)-(10) per direction.
+/// The calibration of the exoskeleton: the drive gains (calibrate_drive_gain), then the ramp of
+/// each joint (one episode per joint) through the calibrated drives, fitting eq. (9)-(10) per
+/// direction.
 ExoFrictionResult identify_exo_friction(const model::Device& dev, uint64_t seed);
-/// {"joints":[{"name","pos":{stiction_nm, viscous_nms_per_rad},"neg":{...}}],"truth":{...}}
+/// {"joints":[{"name","pos":{stiction_nm, viscous_nms_per_rad},"neg":{...}}],"drive_gain":{...},
+/// "score":{...},"truth":{...}}
 nlohmann::ordered_json exo_friction_json(const ExoFrictionResult& r, const model::Device& dev);
 /// Fig. 5 (friction data and fitted model) and Fig. 6 (what remains after compensation).
 void plot_exo_friction(const ExoFrictionResult& r, const model::Device& dev,
                        const std::string& png_fig5, const std::string& png_fig6,
                        const std::string& work_dir);
-/// The identified friction as a calibration record (`calibration.json`, format
-/// "rehab-exo-friction/1"): what `rehab identify friction --device tti-exo --out D` writes and
-/// passive, active and assist read with --calibration.
+/// The calibration as a record (`calibration.json`, format "rehab-exo-calibration/2"): what
+/// `rehab identify friction --device tti-exo --out D` writes and passive, active and assist
+/// read with --calibration.
 nlohmann::ordered_json exo_calibration_json(const ExoFrictionResult& r, const model::Device& dev,
                                             uint64_t seed);
 /// Reads and validates a record for `dev`; ConfigError(path, key, reason) on any problem.
-identification::IdentifiedFriction read_exo_calibration(const std::string& path,
-                                                        const model::Device& dev);
-/// `path` empty: runs the ramp identification now (as at power-on), else reads the record.
-identification::IdentifiedFriction obtain_exo_friction(const model::Device& dev, uint64_t seed,
-                                                       const std::string& path);
+ExoCalibration read_exo_calibration(const std::string& path, const model::Device& dev);
+/// `path` empty: runs the calibration now (as at power-on), else reads the record.
+ExoCalibration obtain_exo_calibration(const model::Device& dev, uint64_t seed,
+                                      const std::string& path);
 /// The friction samples as CSV (joint, v, residual, model gravity; units in the header).
 std::string exo_friction_samples_csv(const ExoFrictionResult& r, const model::Device& dev);
 /// The table printed by `rehab identify friction` on a torque-controlled exoskeleton.
@@ -125,7 +150,7 @@ struct PassiveRun {
 /// proposed = false: high-gain PID only; true: PID + friction and dynamics compensation + DOB
 /// feedback (Fig. 8). The wearer is relaxed; their arm's weight rests on the exoskeleton.
 PassiveRun run_passive(const model::Device& dev, uint64_t seed, bool proposed,
-                       const identification::IdentifiedFriction& friction);
+                       const ExoCalibration& calibration);
 nlohmann::ordered_json passive_json(const PassiveRun& r);
 void plot_passive(const PassiveRun& pid, const PassiveRun& proposed, const model::Device& dev,
                   const std::string& png, const std::string& work_dir);
@@ -139,7 +164,7 @@ struct ActiveRun {
 };
 /// Virtual spring-damper (stiff or soft), DOB estimate of the wearer's torque (eq. 14).
 ActiveRun run_active(const model::Device& dev, uint64_t seed, bool stiff,
-                     const identification::IdentifiedFriction& friction);
+                     const ExoCalibration& calibration);
 nlohmann::ordered_json active_json(const ActiveRun& r);
 void plot_active(const ActiveRun& stiff, const ActiveRun& soft, const model::Device& dev,
                  const std::string& png, const std::string& work_dir);
@@ -175,8 +200,11 @@ struct AssistRun {
 double max_assist_load_kg(const model::Device& dev);
 constexpr double kLiftMargin = 0.85;
 
+/// Refuses (ConfigError on --load-kg, the reason and the largest load) a load outside 0-10 kg or
+/// more than max_assist_load_kg: called before any run of the task, calibration included.
+void check_assist_load(const model::Device& dev, double load_kg);
 AssistRun run_assist(const model::Device& dev, uint64_t seed, AssistMode mode, double load_kg,
-                     bool estimate_load, const identification::IdentifiedFriction& friction);
+                     bool estimate_load, const ExoCalibration& calibration);
 nlohmann::ordered_json assist_json(const AssistRun& r);
 void plot_assist(const std::vector<AssistRun>& runs, const std::string& png,
                  const std::string& work_dir);
@@ -184,6 +212,6 @@ void plot_assist(const std::vector<AssistRun>& runs, const std::string& png,
 /// Weighs a load held at the hand: tare and loaded holds under position control; the mass
 /// from the change of the compensation residual u = T_inp - T^_d projected on J^T g [kg].
 double weigh_load(const model::Device& dev, uint64_t seed, double true_load_kg,
-                  const identification::IdentifiedFriction& friction);
+                  const ExoCalibration& calibration);
 
 }  // namespace rehab::experiments

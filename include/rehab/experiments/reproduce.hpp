@@ -16,6 +16,9 @@ struct ReproduceContext {
   std::string fig;   ///< OUT/fig: the PNGs RESULTS.md links as fig/NAME.png
   std::string work;  ///< OUT/work: scratch files (plot data, scripts)
   uint64_t seed = 1;
+  uint64_t sweep_seeds = 50;       ///< units of the robustness table (0: no table)
+  int sweep_jobs = 1;              ///< child processes at a time for it
+  std::string exe;                 ///< the rehab binary the robustness runs start
   std::ostringstream md;           ///< RESULTS.md text
   nlohmann::ordered_json summary;  ///< headline figures (reproduce --json)
 };
@@ -27,12 +30,23 @@ void reproduce_zollo_clock(ReproduceContext& ctx);   // Zollo 2011 Table 1 (cloc
 void reproduce_zollo_calibration(ReproduceContext& ctx);
 // Ugurlu 2015 (TTI-Exo): eq. (9)-(10), Fig. 5, 6, 11, 12, 13 (reproduce_ugurlu.cpp)
 void reproduce_ugurlu(ReproduceContext& ctx);
+// Every headline over ctx.sweep_seeds drawn units, as `rehab sweep` runs them
+// (reproduce_robustness.cpp)
+void reproduce_robustness(ReproduceContext& ctx);
+
+/// How `reproduce` runs the robustness table.
+struct RobustnessOptions {
+  uint64_t units = 50;  ///< drawn units (0: no table)
+  int jobs = 1;         ///< child processes at a time
+  std::string exe;      ///< the rehab binary (io::self_executable() from the CLI)
+};
 
 /// Writes OUT/RESULTS.md and OUT/fig/*.png; returns the headline figures as JSON.
 /// `shown_out` is the folder name printed in RESULTS.md (the files go to `out_dir`, a staging
 /// folder); empty: `out_dir`.
 nlohmann::ordered_json reproduce(const std::string& out_dir, uint64_t seed,
-                                 const std::string& shown_out = "");
+                                 const std::string& shown_out = "",
+                                 const RobustnessOptions& robustness = {0, 1, ""});
 
 /// Fixed-point number for tables.
 std::string fixed(double v, int precision = 4);

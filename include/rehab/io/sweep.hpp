@@ -11,6 +11,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
@@ -118,6 +119,17 @@ struct RunOutcome {
 
 /// Runs one job: `exe job.args...` with the plan's timeout; never throws for a child's failure.
 RunOutcome run_job(const std::string& exe, const SweepJob& job, double timeout_s);
+
+/// Runs `jobs` on `workers` threads, one child process of `exe` each at a time; the outcomes
+/// are in job order whatever the number of workers. `on_finished` (optional) is called after each
+/// run from the worker that ran it, one call at a time.
+std::vector<RunOutcome> run_jobs(const std::string& exe, const std::vector<SweepJob>& jobs,
+                                 int workers, double timeout_s,
+                                 const std::function<void(const RunOutcome&)>& on_finished = {});
+
+/// This process's binary (/proc/self/exe), so that every child is the same build. Throws
+/// RunFailure when it cannot be found.
+std::string self_executable();
 
 /// The exit status reported for an outcome: the exit code, 128 + the signal number when a signal
 /// ended the child (the shell's convention), -1 when it never ran.

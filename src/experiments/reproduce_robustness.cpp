@@ -1,0 +1,354 @@
+// The robustness section of RESULTS.md: each headline over many drawn units (issue 8), run as
+// `rehab sweep` runs them (a child `rehab` process per seed, all sweeps' runs on all cores), and
+// summarized per seed so that paired quantities (a reduction of one controller against another
+// on the same unit) are formed unit by unit before the median and p95 are taken.
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <iostream>
+#include <limits>
+#include <map>
+
+#include "rehab/core/error.hpp"
+#include "rehab/experiments/reproduce.hpp"
+#include "rehab/io/sweep.hpp"
+
+namespace rehab::experiments {
+namespace {
+
+using Json = nlohmann::ordered_json;
+
+/// One experiment run over the units: its name (the key of its results) and its command.
+struct Study {
+  std::string name;
+  std::vector<std::string> command;
+};
+
+/// Per seed, the successful runs' JSON of every study; failures listed.
+struct StudyRuns {
+  std::map<uint64_t, Json> by_seed;
+  std::vector<std::string> failures;  ///< "seed S: exit E: reason"
+};
+
+/// The largest entry of a JSON list of numbers (the worst joint, axis or direction).
+double worst(const Json& list) {
+  double m = -std::numeric_limits<double>::infinity();
+  for (const auto& v : list) m = std::max(m, v.get<double>());
+  return m;
+}
+
+/// One row of the table: a quantity formed per unit from one or more studies.
+struct Row {
+  std::string device, quantity, paper, target;
+  std::vector<std::string> studies;  ///< those it needs, all on the same seed
+  std::function<double(const std::vector<const Json*>&)> value;
+  double limit = std::numeric_limits<double>::quiet_NaN();  ///< the p95 target, NaN: none
+  bool upper = true;                                        ///< the target is a p95 ceiling
+  int precision = 4;
+};
+
+}  // namespace
+
+void reproduce_robustness(ReproduceContext& ctx) {
+  if (ctx.sweep_seeds == 0) return;
+  if (ctx.exe.empty())
+    throw RunFailure("reproduce: the robustness sweeps need the rehab binary (context exe)");
+  const std::vector<Study> studies = {
+      {"clock", {"clock", "--device", "cbm-motus"}},
+      {"clock_latency", {"clock", "--device", "cbm-motus", "--set", "sensing.latency_s=0.01"}},
+      {"cbm_friction", {"identify", "friction", "--device", "cbm-motus"}},
+      {"backdrive", {"backdrive", "--device", "cbm-motus"}},
+      {"exo_friction", {"identify", "friction", "--device", "tti-exo"}},
+      {"passive_proposed", {"passive", "--device", "tti-exo", "--controller", "proposed"}},
+      {"passive_pid", {"passive", "--device", "tti-exo", "--controller", "pid"}},
+      {"active_stiff", {"active", "--device", "tti-exo", "--spring", "stiff"}},
+      {"active_soft", {"active", "--device", "tti-exo", "--spring", "soft"}},
+      {"assist_1",
+       {"assist", "--device", "tti-exo", "--mode", "full", "--load-kg", "1", "--estimate-load"}},
+      {"assist_3",
+       {"assist", "--device", "tti-exo", "--mode", "full", "--load-kg", "3", "--estimate-load"}},
+      {"assist_5",
+       {"assist", "--device", "tti-exo", "--mode", "full", "--load-kg", "5", "--estimate-load"}},
+      {"assist_5_gravity",
+       {"assist", "--device", "tti-exo", "--mode", "gravity", "--load-kg", "5"}},
+      {"assist_5_noexo", {"assist", "--device", "tti-exo", "--mode", "no-exo", "--load-kg", "5"}},
+  };
+
+  // Every study's jobs in one list, so that both cores stay busy across studies.
+  std::vector<io::SweepJob> jobs;
+  std::vector<size_t> owner;
+  for (size_t k = 0; k < studies.size(); ++k) {
+    io::SweepPlan plan;
+    plan.command = studies[k].command;
+    plan.first_seed = ctx.seed;
+    plan.runs = ctx.sweep_seeds;
+    for (auto& j : io::make_jobs(plan)) {
+      jobs.push_back(std::move(j));
+      owner.push_back(k);
+    }
+  }
+  size_t done = 0, last_decile = 0;
+  const auto outcomes = io::run_jobs(
+      ctx.exe, jobs, ctx.sweep_jobs, io::kDefaultSweepTimeoutS, [&](const io::RunOutcome&) {
+        const size_t decile = ++done * 10 / jobs.size();
+        if (decile != last_decile || done == jobs.size()) {
+          last_decile = decile;
+          std::cerr << "reproduce: robustness runs " << done << "/" << jobs.size() << std::endl;
+        }
+      });
+  std::map<std::string, StudyRuns> runs;
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    auto& r = runs[studies[owner[i]].name];
+    Json result;
+    const std::string why = io::failure_reason(outcomes[i], &result);
+    if (why.empty())
+      r.by_seed[jobs[i].seed] = std::move(result);
+    else
+      r.failures.push_back("seed " + std::to_string(jobs[i].seed) + ": exit " +
+                           std::to_string(io::reported_exit(outcomes[i])) + ": " + why);
+  }
+
+  auto field = [](const char* key) {
+    return [key](const std::vector<const Json*>& j) { return (*j[0])[key].get<double>(); };
+  };
+  auto worst_of = [](const char* a, const char* b) {
+    return [a, b](const std::vector<const Json*>& j) { return worst((*j[0])[a][b]); };
+  };
+  auto worst_entry = [](const char* key) {
+    return [key](const std::vector<const Json*>& j) { return worst((*j[0])[key]); };
+  };
+  auto load_error = [](double load) {
+    return [load](const std::vector<const Json*>& j) {
+      return 100.0 * std::abs((*j[0])["load_estimate_kg"].get<double>() - load) / load;
+    };
+  };
+  auto reduction = [](const char* key) {  // 1 - study0 / study1, per joint, the smallest [%]
+    return [key](const std::vector<const Json*>& j) {
+      double least = std::numeric_limits<double>::infinity();
+      const auto &a = (*j[0])[key], &b = (*j[1])[key];
+      for (size_t k = 0; k < a.size(); ++k)
+        least = std::min(least, 100.0 * (1.0 - a[k].get<double>() / b[k].get<double>()));
+      return least;
+    };
+  };
+  auto effort_reduction = [](const std::vector<const Json*>& j) {
+    return 100.0 *
+           (1.0 - (*j[0])["effort_rms"].get<double>() / (*j[1])["effort_rms"].get<double>());
+  };
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const std::vector<Row> rows = {
+      {"CBM-Motus",
+       "clock mean position error [m]",
+       "0.0020 (Table 1 mean)",
+       "p95 ≤ 0.0022",
+       {"clock"},
+       field("mean_error_m"),
+       0.0022,
+       true,
+       5},
+      {"CBM-Motus",
+       "the same, 10 ms measurement-to-actuation latency [m]",
+       "—",
+       "p95 ≤ 0.0022",
+       {"clock_latency"},
+       field("mean_error_m"),
+       0.0022,
+       true,
+       5},
+      {"CBM-Motus",
+       "static friction vs the unit's truth (datasheet N), worse axis [%]",
+       "—",
+       "p95 ≤ 5",
+       {"cbm_friction"},
+       worst_of("score", "static_abs_error_pct"),
+       5.0,
+       true,
+       2},
+      {"CBM-Motus",
+       "viscous friction vs the unit's truth (datasheet N s/m), worse axis [%]",
+       "—",
+       "p95 ≤ 5",
+       {"cbm_friction"},
+       worst_of("score", "viscous_abs_error_pct"),
+       5.0,
+       true,
+       2},
+      {"CBM-Motus",
+       "minimum achievable force [N]",
+       "0.26 (Table 2)",
+       "p95 ≤ 0.5",
+       {"backdrive"},
+       field("min_force_n"),
+       0.5,
+       true,
+       3},
+      {"TTI-Exo",
+       "drive torque gain vs the unit's truth, worse joint [%]",
+       "— (ours)",
+       "",
+       {"exo_friction"},
+       worst_of("score", "drive_gain_abs_error_pct"),
+       nan,
+       true,
+       3},
+      {"TTI-Exo",
+       "stiction vs the unit's truth, worst joint and direction [%]",
+       "eq. (9)-(10)",
+       "p95 ≤ 5",
+       {"exo_friction"},
+       worst_of("score", "stiction_abs_error_pct"),
+       5.0,
+       true,
+       2},
+      {"TTI-Exo",
+       "viscous friction vs the unit's truth, worst joint and direction [%]",
+       "eq. (9)-(10)",
+       "p95 ≤ 5",
+       {"exo_friction"},
+       worst_of("score", "viscous_abs_error_pct"),
+       5.0,
+       true,
+       2},
+      {"TTI-Exo",
+       "'proposed' max joint error, worse joint [deg]",
+       "≤ 0.25 (Fig. 12)",
+       "p95 ≤ 0.25",
+       {"passive_proposed"},
+       worst_entry("max_error_deg"),
+       0.25,
+       true,
+       4},
+      {"TTI-Exo",
+       "peak-to-peak error reduction vs 'pid' on the same unit, worse joint [%]",
+       "85-93",
+       "p5 ≥ 85",
+       {"passive_proposed", "passive_pid"},
+       reduction("peak_to_peak_error_deg"),
+       85.0,
+       false,
+       1},
+      {"TTI-Exo",
+       "DOB torque estimate error, stiff spring, worse joint [%]",
+       "≤ 5 (Fig. 11)",
+       "p95 ≤ 5",
+       {"active_stiff"},
+       worst_entry("torque_estimate_error_pct"),
+       5.0,
+       true,
+       2},
+      {"TTI-Exo",
+       "DOB torque estimate error, soft spring, worse joint [%]",
+       "≤ 5 (Fig. 11)",
+       "p95 ≤ 5",
+       {"active_soft"},
+       worst_entry("torque_estimate_error_pct"),
+       5.0,
+       true,
+       2},
+      {"TTI-Exo",
+       "weighed 1 kg load error [%]",
+       "(not done)",
+       "p95 ≤ 10",
+       {"assist_1"},
+       load_error(1.0),
+       10.0,
+       true,
+       2},
+      {"TTI-Exo",
+       "weighed 3 kg load error [%]",
+       "(not done)",
+       "p95 ≤ 10",
+       {"assist_3"},
+       load_error(3.0),
+       10.0,
+       true,
+       2},
+      {"TTI-Exo",
+       "weighed 5 kg load error [%]",
+       "(not done)",
+       "p95 ≤ 10",
+       {"assist_5"},
+       load_error(5.0),
+       10.0,
+       true,
+       2},
+      {"TTI-Exo",
+       "effort reduction, full assistance (5 kg, weighed) vs no exoskeleton [%]",
+       "72-85 (ζ)",
+       "",
+       {"assist_5", "assist_5_noexo"},
+       effort_reduction,
+       nan,
+       false,
+       1},
+      {"TTI-Exo",
+       "effort reduction, full vs gravity assistance (5 kg) [%]",
+       "17-25 (φ)",
+       "",
+       {"assist_5", "assist_5_gravity"},
+       effort_reduction,
+       nan,
+       false,
+       1},
+  };
+
+  auto& md = ctx.md;
+  md << "## Robustness over drawn units (`rehab sweep`)\n\n"
+     << "Each headline on " << ctx.sweep_seeds << " drawn units (seeds " << ctx.seed << " to "
+     << ctx.seed + ctx.sweep_seeds - 1
+     << "; each a different unit of the design and a different person), every run a child "
+        "process as `rehab sweep --seeds "
+     << ctx.sweep_seeds
+     << " -- COMMAND` starts it. A per-unit quantity takes the worst joint, axis or direction of "
+        "that unit; a reduction compares two runs on the same unit (reductions are shown "
+        "positive; their target is on the 5th percentile, the worst 5 % of units). This is the "
+        "result where a plant default is a paper's identified value.\n\n"
+     << "| device | quantity | paper | median | p95 (p5 for a reduction) | worst | target | "
+        "failures |\n|---|---|---|---|---|---|---|---|\n";
+  Json table = Json::array();
+  for (const auto& row : rows) {
+    std::vector<double> values;
+    size_t failed = 0;
+    for (const auto& s : row.studies) failed = std::max(failed, runs[s].failures.size());
+    for (const auto& [seed, j0] : runs[row.studies[0]].by_seed) {
+      std::vector<const Json*> js{&j0};
+      for (size_t k = 1; k < row.studies.size(); ++k) {
+        const auto it = runs[row.studies[k]].by_seed.find(seed);
+        if (it == runs[row.studies[k]].by_seed.end()) break;
+        js.push_back(&it->second);
+      }
+      if (js.size() == row.studies.size()) values.push_back(row.value(js));
+    }
+    if (values.empty()) throw RunFailure("reproduce: every run of " + row.studies[0] + " failed");
+    std::sort(values.begin(), values.end());
+    const double median = io::quantile_sorted(values, 0.5);
+    const double tail = io::quantile_sorted(values, row.upper ? 0.95 : 0.05);
+    const double extreme = row.upper ? values.back() : values.front();
+    const bool holds = std::isnan(row.limit) || (row.upper ? tail <= row.limit : tail >= row.limit);
+    md << "| " << row.device << " | " << row.quantity << " | " << row.paper << " | "
+       << fixed(median, row.precision) << " | " << fixed(tail, row.precision) << " | "
+       << fixed(extreme, row.precision) << " | "
+       << (row.target.empty() ? "—" : row.target + (holds ? " ✓" : " ✗")) << " | " << failed
+       << " |\n";
+    table.push_back({{"device", row.device},
+                     {"quantity", row.quantity},
+                     {"units", values.size()},
+                     {"median", median},
+                     {row.upper ? "p95" : "p5", tail},
+                     {"worst", extreme},
+                     {"target_holds", holds}});
+  }
+  md << "\n";
+  std::vector<std::string> all_failures;
+  for (const auto& s : studies)
+    for (const auto& f : runs[s.name].failures) all_failures.push_back(s.name + ", " + f);
+  if (!all_failures.empty()) {
+    md << "Failed runs:\n\n";
+    for (const auto& f : all_failures) md << "- " << f << "\n";
+    md << "\n";
+  }
+  ctx.summary["robustness"] = {
+      {"units", ctx.sweep_seeds}, {"rows", table}, {"failures", all_failures}};
+}
+
+}  // namespace rehab::experiments
