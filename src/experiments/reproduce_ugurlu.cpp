@@ -25,6 +25,14 @@ void reproduce_ugurlu(ReproduceContext& ctx) {
   sim::LuGreFriction truth(fr.unit.friction);
   const double paper[2][4] = {{0.368, 0.067, 0.236, 0.056}, {0.355, 0.078, 0.225, 0.068}};
   md << "### Ramp friction identification (sec. III-D, eq. 9-10, Fig. 5-6)\n\n"
+     << "First the drives' torque gains (delivered / datasheet torque; ours, the paper takes the "
+        "commanded torque as delivered, docs/TTI_EXO.md): dithered holds without a wearer, empty "
+        "and with a known "
+     << fixed(fr.drive.mass_kg, 1)
+     << " kg mass at the hand, give g = " << fixed(fr.drive.gain[0], 4) << ", "
+     << fixed(fr.drive.gain[1], 4) << " (unit truth " << fixed(fr.unit.torque_constant_factor[0], 4)
+     << ", " << fixed(fr.unit.torque_constant_factor[1], 4)
+     << "); every controller then commands through them. "
      << "Each joint swept alone at constant speeds 0.03-2 rad/s in both directions; Ceres fit of "
      << "stiction, Stribeck and viscous terms per direction plus the model's gravity error. The "
      << "plant's nominal design is the paper's eq. (9)-(10) with a Stribeck rise (1.5 x below "

@@ -322,15 +322,20 @@ std::vector<KeySpec> build_keys() {
       joints(id + "kd", I, Range::non_negative(1e5), "N m s/rad", "ramp controller derivative"),
       number(id + "drive_gain.mass_kg", I, Range::positive(50.0), "kg",
              "known calibration mass fixed at the hand (drive-gain calibration)"),
-      joints(id + "drive_gain.hold_deg", I, kAngleDeg, "deg", "posture of the drive-gain holds"),
-      number(id + "drive_gain.dither_deg", I, Range::non_negative(10.0), "deg",
-             "dither amplitude of the drive-gain holds"),
-      number(id + "drive_gain.dither_hz", I, Range::positive(10.0), "Hz",
-             "dither frequency of the drive-gain holds"),
-      number(id + "drive_gain.settle_s", I, kPause, "s", "settling before averaging"),
-      number(id + "drive_gain.average_s", I, kDuration, "s", "averaging time of each hold"),
   };
   k.insert(k.end(), ri.begin(), ri.end());
+  // A dithered position hold (experiments' HoldSpec): the drive-gain calibration and the load
+  // weighing.
+  auto hold_keys = [&k](const std::string& pre, const std::string& feature) {
+    k.push_back(joints(pre + "hold_deg", feature, kAngleDeg, "deg", "posture of the holds"));
+    k.push_back(
+        number(pre + "dither_deg", feature, Range::non_negative(10.0), "deg", "dither amplitude"));
+    k.push_back(
+        number(pre + "dither_hz", feature, Range::positive(10.0), "Hz", "dither frequency"));
+    k.push_back(number(pre + "settle_s", feature, kPause, "s", "settling before averaging"));
+    k.push_back(number(pre + "average_s", feature, kDuration, "s", "averaging time of each hold"));
+  };
+  hold_keys(id + "drive_gain.", I);
 
   const std::string pa = "exercise.passive.", ac = "exercise.active.", as = "exercise.assist.",
                     we = "exercise.weigh.";
@@ -350,13 +355,9 @@ std::vector<KeySpec> build_keys() {
       number(as + "hold_time_s", "assist", Range::non_negative(60.0), "s", "hold at each end"),
       whole(as + "cycles", "assist", Range::closed(1, 100), "lift cycles"),
       number(as + "load_kg", "assist", Range::non_negative(50.0), "kg", "dumbbell mass"),
-      joints(we + "hold_deg", "assist", kAngleDeg, "deg", "posture while weighing"),
-      number(we + "dither_deg", "assist", Range::non_negative(10.0), "deg", "dither amplitude"),
-      number(we + "dither_hz", "assist", Range::positive(10.0), "Hz", "dither frequency"),
-      number(we + "settle_s", "assist", kPause, "s", "settling before averaging"),
-      number(we + "average_s", "assist", kDuration, "s", "averaging time"),
   };
   k.insert(k.end(), ex.begin(), ex.end());
+  hold_keys(we, "assist");
 
   const std::string W = "wearer", su = "subject.";
   std::vector<KeySpec> we_keys = {

@@ -151,6 +151,28 @@ TEST(IdentifiedFriction, SignLogicOfEq11And12AndZeroVelocity) {
   EXPECT_NEAR(f.torque(0, 0.015, 0.01), 0.5 * (0.368 + 0.067 * 0.015), 1e-12);  // ramp
 }
 
+/// What a joint controller's update reads: both joints at q moving at qd (measured), a
+/// joint-space reference to q_ref at rest. Built in place (the state points at the measurement).
+struct JointTick {
+  Measurements meas;
+  control::RobotState s;
+  control::Reference r;
+  JointTick(double q, double qd, double q_ref) {
+    meas.q.setConstant(2, q);
+    s.q = meas.q;
+    s.qd.setConstant(2, qd);
+    s.meas = &meas;
+    r.joint_space = true;
+    r.q.setConstant(2, q_ref);
+    r.qd.setZero(2);
+    r.qdd.setZero(2);
+    r.x.setZero(2);
+    r.xd.setZero(2);
+    r.xdd.setZero(2);
+  }
+  JointTick(const JointTick&) = delete;
+};
+
 TEST(JointController, UpdateDoesNotAllocate) {
   const auto dev = tti();
   model::RobotModel rm(dev.config);
@@ -163,20 +185,8 @@ TEST(JointController, UpdateDoesNotAllocate) {
   ctl.compensation().set_tip_load(2.0);
   ctl.reserve(100);
   ctl.reset();
-  Measurements meas;
-  meas.q.setConstant(2, 0.5);
-  control::RobotState s;
-  s.q = meas.q;
-  s.qd.setConstant(2, 0.1);
-  s.meas = &meas;
-  control::Reference r;
-  r.joint_space = true;
-  r.q.setConstant(2, 0.6);
-  r.qd.setZero(2);
-  r.qdd.setZero(2);
-  r.x.setZero(2);
-  r.xd.setZero(2);
-  r.xdd.setZero(2);
+  JointTick tick(0.5, 0.1, 0.6);
+  auto& [meas, s, r] = tick;
   const long n = test::count_allocations([&] {
     for (int k = 0; k < 50; ++k) {
       s.t = k * 1e-3;
@@ -231,17 +241,8 @@ TEST(JointController, PidIntegralDoesNotWindUpWhileTheCommandIsSaturated) {
   ctl.reset();
   const double limit = control::ActuatorMap(dev.config).effort_limit()[0];
   ASSERT_NEAR(limit, 1.9, 1e-12);
-  Measurements meas;
-  meas.q.setConstant(2, 0.5);
-  control::RobotState s;
-  s.q = meas.q;
-  s.qd.setZero(2);
-  s.meas = &meas;
-  control::Reference r;
-  r.joint_space = true;
-  r.q.setConstant(2, 1.0);
-  r.qd.setZero(2);
-  r.qdd.setZero(2);
+  JointTick tick(0.5, 0.0, 1.0);
+  auto& [meas, s, r] = tick;
   for (int k = 0; k < 100; ++k) {
     s.t = k * 1e-3;
     const auto& cmd = ctl.update(s, r);
