@@ -107,9 +107,34 @@ controller:
   desired_mass_kg: 0.0      # M_d of eq. (20); 0 = the model's own apparent mass (no inertia shaping)
   friction_compensation: true
   velocity_filter_hz: 20.0  # low-pass on the encoder velocity
+  # The velocity of the compensation [A]: `reference` (the reference velocity while it moves,
+  # else the estimate) or `measured` (the estimate always, as eq. (18) writes f_s(q, q'));
+  # RESULTS.md shows both. The estimate is a 10 ms encoder difference through 20 Hz: it comes
+  # late, and has no sign at rest, where Coulomb friction matters most.
+  friction_velocity: reference
+  # Its dead band with `measured` [A]: 2 encoder counts per tick. A clock move (minimum jerk,
+  # 0.14 m in 2 s) gets its full Coulomb push 0.09 s after it starts and keeps it until 0.09 s
+  # before it stops; with the 5 counts of the rest band below that is 0.14 s at each end, and
+  # the clock error 4.8-5.4 mm instead of 1.5-2.1 mm (seeds 1-2).
+  friction_measured_deadband_mps: 0.002
   friction_sign_band_mps: 0.002   # ramp of sign() on the reference velocity
   # No Coulomb push from the velocity estimate below this speed (5 encoder counts per tick).
   friction_velocity_deadband_mps: 0.005
+  # Online friction adaptation (ours, docs/FRICTION.md), off by default as in the paper. [A] The
+  # Coulomb level follows the loop's correcting force with a 0.2 s time constant while the
+  # reference moves that way (gamma_c = 5 /s: caught up within the first tenth of a 2 s move);
+  # the viscous level ten times slower at the clock's 0.13 m/s peak speed (gamma_v = 0.5 /
+  # 0.13^2 = 30 /m^2), since along one move sgn(v) and v rise and fall together and only the
+  # spread of speeds tells them apart; neither faster than 2 N/s or 5 N s/m per s (a collision or
+  # a push is not friction), both within 0.5-2 x the calibration.
+  friction_adaptation: false
+  friction_adaptation_gains:
+    coulomb_per_s: 5.0
+    viscous_per_m2: 30.0
+    coulomb_slew: 2.0
+    viscous_slew: 5.0
+    min_factor: 0.5
+    max_factor: 2.0
 
 exercise:
   clock:

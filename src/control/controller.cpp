@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include "rehab/control/friction_compensation.hpp"
 
@@ -53,12 +54,34 @@ void ActuatorMap::applied_effort(const VecJ& effort, VecJ& applied) const {
   }
 }
 
+FrictionAdaptation FrictionAdaptation::from_params(const core::ParamTree& p) {
+  FrictionAdaptation a;
+  a.enabled = p.boolean("controller.friction_adaptation");
+  if (!a.enabled) return a;
+  const std::string g = "controller.friction_adaptation_gains.";
+  a.coulomb_per_s = p.non_negative(g + "coulomb_per_s");
+  a.viscous_per_m2 = p.non_negative(g + "viscous_per_m2");
+  a.coulomb_slew = p.non_negative(g + "coulomb_slew");
+  a.viscous_slew = p.non_negative(g + "viscous_slew");
+  a.min_factor = p.non_negative(g + "min_factor");
+  a.max_factor = p.positive(g + "max_factor");
+  if (!(a.min_factor <= 1.0 && a.max_factor >= 1.0))
+    p.fail(g + "min_factor", "the bounds must hold the calibration: min_factor <= 1 <= max_factor");
+  return a;
+}
+
 const VecJ& FrictionCompensation::compute(const VecJ& qd_ref, const VecJ& qd_est) {
   const int n = static_cast<int>(qd_ref.size());
   out_.resize(n);
+  sign_.resize(n);
+  v_.resize(n);
   for (int j = 0; j < n; ++j) {
     double v, s;
-    if (std::abs(qd_ref[j]) > band_) {
+    if (vel_ == FrictionVelocity::kMeasured) {
+      // Eq. (18): the measured velocity, zero inside the dead band, full sign after a second.
+      v = qd_est[j];
+      s = std::clamp((std::abs(v) - dead_) / dead_, 0.0, 1.0) * (v > 0.0 ? 1.0 : -1.0);
+    } else if (std::abs(qd_ref[j]) > band_) {
       v = qd_ref[j];
       s = v > 0.0 ? 1.0 : -1.0;
     } else if (std::abs(qd_est[j]) > dead_) {
@@ -72,8 +95,30 @@ const VecJ& FrictionCompensation::compute(const VecJ& qd_ref, const VecJ& qd_est
     // Per-direction levels (the calibration identifies both, Zollo eq. (14)-(15)).
     out_[j] = (s >= 0.0 ? f_.coulomb_pos[j] : f_.coulomb_neg[j]) * s +
               (v >= 0.0 ? f_.viscous_pos[j] : f_.viscous_neg[j]) * v;
+    sign_[j] = std::abs(qd_ref[j]) > band_ ? s : 0.0;  // adapt only where the direction is known
+    v_[j] = v;
   }
   return out_;
+}
+
+void FrictionCompensation::adapt(const VecJ& pd_effort, double dt) {
+  if (!ad_.enabled) return;
+  auto step = [&](double& level, double level0, double rate, double slew) {
+    const double d = std::clamp(rate * dt, -slew * dt, slew * dt);
+    if (!std::isfinite(d)) return;  // a NaN effort leaves the levels alone (the supervisor trips)
+    level = std::clamp(level + d, ad_.min_factor * level0, ad_.max_factor * level0);
+  };
+  for (int j = 0; j < sign_.size(); ++j) {
+    if (sign_[j] == 0.0) continue;
+    const bool pos = sign_[j] > 0.0;
+    const double f = pd_effort[j];
+    step(pos ? f_.coulomb_pos[j] : f_.coulomb_neg[j], pos ? f0_.coulomb_pos[j] : f0_.coulomb_neg[j],
+         ad_.coulomb_per_s * f * sign_[j], ad_.coulomb_slew);
+    step(pos ? f_.viscous_pos[j] : f_.viscous_neg[j], pos ? f0_.viscous_pos[j] : f0_.viscous_neg[j],
+         ad_.viscous_per_m2 * f * v_[j], ad_.viscous_slew);
+    f_.coulomb[j] = 0.5 * (f_.coulomb_pos[j] + f_.coulomb_neg[j]);
+    f_.viscous[j] = 0.5 * (f_.viscous_pos[j] + f_.viscous_neg[j]);
+  }
 }
 
 }  // namespace rehab::control

@@ -25,6 +25,15 @@ TaskGains TaskGains::from_params(const core::ParamTree& p, int m) {
   g.friction_compensation = p.boolean("controller.friction_compensation");
   g.friction_sign_band = p.positive("controller.friction_sign_band_mps");
   g.friction_deadband = p.positive("controller.friction_velocity_deadband_mps");
+  g.friction_adaptation = FrictionAdaptation::from_params(p);
+  const std::string v = p.text("controller.friction_velocity");
+  if (v == "reference")
+    g.friction_velocity = FrictionVelocity::kReference;
+  else if (v == "measured") {
+    g.friction_velocity = FrictionVelocity::kMeasured;
+    g.friction_deadband = p.positive("controller.friction_measured_deadband_mps");
+  } else
+    p.fail("controller.friction_velocity", "expected reference or measured, got '" + v + "'");
   return g;
 }
 
@@ -32,7 +41,8 @@ ImpedanceController::ImpedanceController(model::RobotModel& model, const TaskGai
                                          const model::FrictionModel& friction, ForceSource& force)
     : model_(model),
       g_(gains),
-      friction_(friction, gains.friction_sign_band, gains.friction_deadband),
+      friction_(friction, gains.friction_sign_band, gains.friction_deadband,
+                gains.friction_adaptation, gains.friction_velocity),
       force_(force),
       map_(model.config()) {
   reset();
@@ -48,6 +58,9 @@ void ImpedanceController::reset() {
   a_.setZero(m);
   h_.setZero(m);
   Md_.setZero(m, m);
+  pd_.setZero(m);
+  pd_joint_.setZero(n);
+  friction_.reset();
   cmd_.value.setZero(n);
 }
 
@@ -79,6 +92,10 @@ const Command& ImpedanceController::update(const RobotState& s, const Reference&
   if (g_.friction_compensation) {
     task_to_joint(J, r.xd, qd_ref_);
     tau_ += friction_.compute(qd_ref_, s.qd);
+    // The effort the tracking loop spends correcting the error drives the adaptation (if on).
+    pd_ = g_.kd.cwiseProduct(ed_) + g_.kp.cwiseProduct(e_);
+    pd_joint_.noalias() = J.transpose() * pd_;
+    friction_.adapt(pd_joint_, model_.config().control_period_s);
   }
   map_.to_command(tau_, cmd_);
   return cmd_;

@@ -6,6 +6,7 @@
 
 #include "rehab/control/impedance.hpp"
 #include "rehab/core/error.hpp"
+#include "rehab/core/json.hpp"
 #include "rehab/io/output.hpp"
 #include "rehab/model/robot_model.hpp"
 #include "rehab/runtime/safety.hpp"
@@ -122,6 +123,9 @@ ClockRun run_clock(const model::Device& dev, uint64_t seed, const model::Frictio
   run.segments = clock.segments();
   run.report = metrics::tracking_errors(run.episode.log, run.episode.col_t, run.episode.col_err,
                                         run.segments);
+  run.friction_adapted = gains.friction_adaptation.enabled;
+  run.friction_start = friction ? *friction : cfg.model_friction;
+  run.friction_end = controller.friction_levels();
   return run;
 }
 
@@ -129,10 +133,26 @@ nlohmann::ordered_json clock_json(const ClockRun& run) {
   nlohmann::ordered_json targets = nlohmann::ordered_json::array();
   for (const auto& s : run.report.segments)
     targets.push_back({{"name", s.name}, {"mean_error_m", s.mean}, {"max_error_m", s.max}});
-  return {{"targets", targets},
-          {"mean_error_m", run.report.mean},
-          {"max_error_m", run.report.max},
-          {"completed", run.episode.completed}};
+  nlohmann::ordered_json j = {{"targets", targets},
+                              {"mean_error_m", run.report.mean},
+                              {"max_error_m", run.report.max},
+                              {"completed", run.episode.completed}};
+  if (run.friction_adapted) {
+    auto levels = [](const model::FrictionModel& f) {
+      return nlohmann::ordered_json{{"coulomb_pos_n", core::to_json_list(f.coulomb_pos)},
+                                    {"coulomb_neg_n", core::to_json_list(f.coulomb_neg)},
+                                    {"viscous_pos_ns_per_m", core::to_json_list(f.viscous_pos)},
+                                    {"viscous_neg_ns_per_m", core::to_json_list(f.viscous_neg)}};
+    };
+    j["friction_adaptation"] = {{"start", levels(run.friction_start)},
+                                {"end", levels(run.friction_end)}};
+  }
+  return j;
+}
+
+std::vector<std::string> drifted_friction_overrides() {
+  // Device file: Coulomb 2.02 / 2.43 N, viscous 3.42 / 4.59 N s/m.
+  return {"plant.friction.coulomb=[2.626,3.159]", "plant.friction.viscous=[2.394,3.213]"};
 }
 
 void plot_clock(const ClockRun& run, const model::Device& dev, const std::string& png,

@@ -138,13 +138,55 @@ void reproduce_zollo_clock(ReproduceContext& ctx) {
     md << "| " << comp.report.segments[k].name << " | " << fixed(kTable1Comp[k]) << " | "
        << fixed(comp.report.segments[k].mean) << " | " << fixed(kTable1NoComp[k]) << " | "
        << fixed(nocomp.report.segments[k].mean) << " |\n";
-  md << "| mean | 0.0017 | " << fixed(comp.report.mean) << " | 0.0145 | "
-     << fixed(nocomp.report.mean) << " |\n"
-     << "| ratio not comp. / comp. | 8.5 | " << fixed(nocomp.report.mean / comp.report.mean, 1)
-     << " | | |\n\n"
+  double table_comp = 0, table_nocomp = 0;
+  for (int k = 0; k < 8; ++k) {
+    table_comp += kTable1Comp[k] / 8;
+    table_nocomp += kTable1NoComp[k] / 8;
+  }
+  md << "| mean of the table | " << fixed(table_comp) << " | " << fixed(comp.report.mean) << " | "
+     << fixed(table_nocomp) << " | " << fixed(nocomp.report.mean) << " |\n"
+     << "| mean in the text (P4's) | 0.0017 | | 0.0145 | |\n"
+     << "| ratio not comp. / comp. (table means) | " << fixed(table_nocomp / table_comp, 1) << " | "
+     << fixed(nocomp.report.mean / comp.report.mean, 1) << " | | |\n\n"
      << "![clock compensated](fig/zollo_fig9a_clock_comp.png)\n\n"
      << "![clock not compensated](fig/zollo_fig9b_clock_nocomp.png)\n\n";
-  ctx.summary["clock"] = {{"compensated", clock_json(comp)}, {"uncompensated", clock_json(nocomp)}};
+
+  // Variants of the compensation on the same unit: eq. (18) as written (the measured velocity),
+  // the online adaptation, and a calibration gone stale (docs/FRICTION.md).
+  auto with = [](std::vector<std::string> sets, const std::string& extra) {
+    sets.push_back(extra);
+    return model::load_device("cbm-motus", sets);
+  };
+  const auto nominal =
+      run_calibration(model::load_device("cbm-motus", {"plant.variation.scale=0"}), seed, false);
+  write_calibration(nominal, ctx.nominal_calibration = work + "/nominal_calibration.json");
+  const auto nominal_friction = nominal.friction_model();
+  const auto drifted = drifted_friction_overrides();
+  const auto measured =
+      run_clock(with({}, "controller.friction_velocity=measured"), seed, &identified);
+  const auto adapted =
+      run_clock(with({}, "controller.friction_adaptation=true"), seed, &identified);
+  const auto stale =
+      run_clock(with(drifted, "controller.friction_adaptation=false"), seed, &nominal_friction);
+  const auto stale_adapted =
+      run_clock(with(drifted, "controller.friction_adaptation=true"), seed, &nominal_friction);
+  md << "The compensation's velocity and its online adaptation (ours, docs/FRICTION.md), same "
+        "unit; "
+        "a stale calibration is the nominal unit's (`--set plant.variation.scale=0`) used on a "
+        "unit whose Coulomb friction has risen 30 % and viscous fallen 30 %:\n\n"
+     << "| compensation | mean error [m] |\n|---|---|\n"
+     << "| reference velocity while it moves (default) | " << fixed(comp.report.mean) << " |\n"
+     << "| measured velocity, eq. (18) as written | " << fixed(measured.report.mean) << " |\n"
+     << "| reference velocity + online adaptation | " << fixed(adapted.report.mean) << " |\n"
+     << "| stale calibration | " << fixed(stale.report.mean) << " |\n"
+     << "| stale calibration + online adaptation | " << fixed(stale_adapted.report.mean)
+     << " |\n\n";
+  ctx.summary["clock"] = {{"compensated", clock_json(comp)},
+                          {"uncompensated", clock_json(nocomp)},
+                          {"measured_velocity", clock_json(measured)},
+                          {"adapted", clock_json(adapted)},
+                          {"stale", clock_json(stale)},
+                          {"stale_adapted", clock_json(stale_adapted)}};
 }
 
 }  // namespace rehab::experiments

@@ -10,6 +10,7 @@
 #include <map>
 
 #include "rehab/core/error.hpp"
+#include "rehab/experiments/planar.hpp"
 #include "rehab/experiments/reproduce.hpp"
 #include "rehab/io/sweep.hpp"
 
@@ -53,9 +54,28 @@ void reproduce_robustness(ReproduceContext& ctx) {
   if (ctx.sweep_seeds == 0) return;
   if (ctx.exe.empty())
     throw RunFailure("reproduce: the robustness sweeps need the rehab binary (context exe)");
+  if (ctx.nominal_calibration.empty())
+    throw RunFailure("reproduce: the robustness runs need the clock section's nominal calibration");
+  std::vector<std::string> stale = {"clock", "--device", "cbm-motus", "--calibration",
+                                    ctx.nominal_calibration};
+  for (const auto& kv : drifted_friction_overrides()) {
+    stale.push_back("--set");
+    stale.push_back(kv);
+  }
+  auto plus = [](std::vector<std::string> c, const std::string& set) {
+    c.push_back("--set");
+    c.push_back(set);
+    return c;
+  };
   const std::vector<Study> studies = {
       {"clock", {"clock", "--device", "cbm-motus"}},
       {"clock_latency", {"clock", "--device", "cbm-motus", "--set", "sensing.latency_s=0.01"}},
+      {"clock_measured",
+       {"clock", "--device", "cbm-motus", "--set", "controller.friction_velocity=measured"}},
+      {"clock_adapted",
+       {"clock", "--device", "cbm-motus", "--set", "controller.friction_adaptation=true"}},
+      {"clock_stale", stale},
+      {"clock_stale_adapted", plus(stale, "controller.friction_adaptation=true")},
       {"cbm_friction", {"identify", "friction", "--device", "cbm-motus"}},
       {"backdrive", {"backdrive", "--device", "cbm-motus"}},
       {"exo_friction", {"identify", "friction", "--device", "tti-exo"}},
@@ -131,6 +151,11 @@ void reproduce_robustness(ReproduceContext& ctx) {
       return least;
     };
   };
+  auto ratio = [](const char* key) {  // study0 / study1
+    return [key](const std::vector<const Json*>& j) {
+      return (*j[0])[key].get<double>() / (*j[1])[key].get<double>();
+    };
+  };
   auto effort_reduction = [](const std::vector<const Json*>& j) {
     return 100.0 *
            (1.0 - (*j[0])["effort_rms"].get<double>() / (*j[1])["effort_rms"].get<double>());
@@ -151,6 +176,51 @@ void reproduce_robustness(ReproduceContext& ctx) {
        "—",
        "p95 ≤ 0.0022",
        {"clock_latency"},
+       field("mean_error_m"),
+       0.0022,
+       true,
+       5},
+      {"CBM-Motus",
+       "the same, friction compensated on the measured velocity (eq. 18) [m]",
+       "0.0020",
+       "",
+       {"clock_measured"},
+       field("mean_error_m"),
+       nan,
+       true,
+       5},
+      {"CBM-Motus",
+       "the same, with online friction adaptation [m]",
+       "— (ours)",
+       "",
+       {"clock_adapted"},
+       field("mean_error_m"),
+       nan,
+       true,
+       5},
+      {"CBM-Motus",
+       "adapted / not adapted on the same unit [-]",
+       "— (ours)",
+       "p95 ≤ 1.05",
+       {"clock_adapted", "clock"},
+       ratio("mean_error_m"),
+       1.05,
+       true,
+       3},
+      {"CBM-Motus",
+       "stale calibration (Coulomb +30 %, viscous −30 % since) [m]",
+       "—",
+       "",
+       {"clock_stale"},
+       field("mean_error_m"),
+       nan,
+       true,
+       5},
+      {"CBM-Motus",
+       "stale calibration with online friction adaptation [m]",
+       "— (ours)",
+       "p95 ≤ 0.0022",
+       {"clock_stale_adapted"},
        field("mean_error_m"),
        0.0022,
        true,

@@ -26,11 +26,13 @@ struct TaskGains {
   VecT kd;                  ///< [N s/m]
   double desired_mass = 0;  ///< M_d [kg]; 0: Lambda(q)
   bool friction_compensation = true;
-  double friction_sign_band = 0.002;  ///< ramp of ssign on the reference [m/s] or [rad/s]
-  double friction_deadband = 0.005;   ///< dead band on the velocity estimate [m/s] or [rad/s]
+  double friction_sign_band = 0.002;       ///< ramp of ssign on the reference [m/s] or [rad/s]
+  double friction_deadband = 0.005;        ///< dead band on the velocity estimate [m/s] or [rad/s]
+  FrictionAdaptation friction_adaptation;  ///< online adaptation of the levels (off by default)
+  FrictionVelocity friction_velocity = FrictionVelocity::kReference;
 
   /// Reads controller.kp, .kd, .desired_mass_kg, .friction_compensation, .friction_sign_band_mps,
-  /// .friction_velocity_deadband_mps.
+  /// .friction_velocity_deadband_mps, .friction_velocity, .friction_adaptation(_gains).
   static TaskGains from_params(const core::ParamTree& p, int task_dims);
 };
 
@@ -44,6 +46,8 @@ class ImpedanceController final : public Controller {
   const VecJ& effort() const override { return tau_; }
   /// Zollo's h of the last update: force the end-effector exerts on the environment [N].
   const VecT& last_h() const { return h_; }
+  /// The friction levels in use (adapted if controller.friction_adaptation is on).
+  const model::FrictionModel& friction_levels() const { return friction_.model(); }
 
  private:
   model::RobotModel& model_;
@@ -52,8 +56,8 @@ class ImpedanceController final : public Controller {
   ForceSource& force_;
   ActuatorMap map_;
   Command cmd_;
-  VecJ tau_, y_, qd_ref_;
-  VecT e_, ed_, a_, h_;
+  VecJ tau_, y_, qd_ref_, pd_joint_;
+  VecT e_, ed_, a_, h_, pd_;
   MatT Md_;
 };
 

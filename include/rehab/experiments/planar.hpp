@@ -33,6 +33,9 @@ struct ClockRun {
   task::EpisodeResult episode;
   metrics::TrackingReport report;
   std::vector<task::Segment> segments;
+  bool friction_adapted = false;        ///< controller.friction_adaptation was on
+  model::FrictionModel friction_start;  ///< the levels the compensation started from
+  model::FrictionModel friction_end;    ///< ... and ended with (adapted, if on)
 };
 
 /// The clock exercise under impedance control (eq. 18-20, h = 0), with the device's controller
@@ -41,6 +44,10 @@ struct ClockRun {
 ClockRun run_clock(const model::Device& dev, uint64_t seed,
                    const model::FrictionModel* friction = nullptr);
 nlohmann::ordered_json clock_json(const ClockRun& run);
+/// The --set overrides of a CBM-Motus whose friction has drifted since its calibration: the
+/// nominal design's Coulomb levels +30 %, viscous -30 % (the stale-calibration study of
+/// docs/FRICTION.md).
+std::vector<std::string> drifted_friction_overrides();
 /// Fig. 9: desired vs actual path, error norm, currents, forces from currents.
 void plot_clock(const ClockRun& run, const model::Device& dev, const std::string& png,
                 const std::string& work_dir, const std::string& title);

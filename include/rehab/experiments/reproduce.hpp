@@ -16,11 +16,12 @@ struct ReproduceContext {
   std::string fig;   ///< OUT/fig: the PNGs RESULTS.md links as fig/NAME.png
   std::string work;  ///< OUT/work: scratch files (plot data, scripts)
   uint64_t seed = 1;
-  uint64_t sweep_seeds = 50;       ///< units of the robustness table (0: no table)
-  int sweep_jobs = 1;              ///< child processes at a time for it
-  std::string exe;                 ///< the rehab binary the robustness runs start
-  std::ostringstream md;           ///< RESULTS.md text
-  nlohmann::ordered_json summary;  ///< headline figures (reproduce --json)
+  uint64_t sweep_seeds = 50;        ///< units of the robustness table (0: no table)
+  int sweep_jobs = 1;               ///< child processes at a time for it
+  std::string exe;                  ///< the rehab binary the robustness runs start
+  std::string nominal_calibration;  ///< the nominal unit's calibration.json (clock section)
+  std::ostringstream md;            ///< RESULTS.md text
+  nlohmann::ordered_json summary;   ///< headline figures (reproduce --json)
 };
 
 /// One section per paper part, each in its own source file, run in this order.
