@@ -198,6 +198,11 @@ exercise:
     hold_time_s: 0.5
     cycles: 3
     load_kg: 5.0                # [U] 5 kg dumbbell
+    # [U] sec. IV-C: Case 2 (--mode gravity) compensates the gravity of the robot and the tip
+    # weight, Case 3 the robot's and the tip's full dynamics and friction; neither the wearer's
+    # arm. [A] Our full mode also carries the arm's weight (population table at the stated body
+    # mass); false gives the paper's Case 3.
+    full_carries_arm_weight: true
   weigh:                        # --estimate-load: tare and weigh holds (with a small dither)
     hold_deg: [30.0, 90.0]
     dither_deg: 1.0

@@ -896,10 +896,13 @@ AssistRun run_assist(const model::Device& dev, uint64_t seed, AssistMode mode, d
   control::JointController ctl(model, cfg.reflected_inertia, calibration.friction, o);
   ctl.set_torque_gain(calibration.torque_gain);
   // The tip weight (known, or the weighed estimate) is part of the compensated dynamics
-  // (sec. IV-B3); the exoskeleton also carries the weight of the strapped arm, taken from the
-  // population table at the stated body mass (the individual differs), in both modes.
+  // (sec. IV-B3). Case 2 compensates the gravity of the robot and the tip only, as the paper's.
+  // Full assistance (Case 3) also carries the weight of the strapped arm unless
+  // exercise.assist.full_carries_arm_weight is false (the paper's Case 3): taken from the
+  // population table at the stated body mass (the individual differs).
   const human::TwoLinkArm nominal = wp.nominal_arm();
-  ctl.compensation().set_segments(&nominal, true);
+  if (mode == AssistMode::kFull && p.boolean("exercise.assist.full_carries_arm_weight"))
+    ctl.compensation().set_segments(&nominal, true);
   ctl.compensation().set_tip_load(std::max(out.load_estimate_kg, 0.0));
   const size_t ticks = ticks_of(cfg, ex.duration());
   ctl.reserve(ticks);

@@ -123,6 +123,8 @@ ClockRun run_clock(const model::Device& dev, uint64_t seed, const model::Frictio
   run.segments = clock.segments();
   run.report = metrics::tracking_errors(run.episode.log, run.episode.col_t, run.episode.col_err,
                                         run.segments);
+  run.outward = metrics::tracking_errors(run.episode.log, run.episode.col_t, run.episode.col_err,
+                                         clock.outward_segments());
   run.friction_adapted = gains.friction_adaptation.enabled;
   run.friction_start = friction ? *friction : cfg.model_friction;
   run.friction_end = controller.friction_levels();
@@ -133,10 +135,15 @@ nlohmann::ordered_json clock_json(const ClockRun& run) {
   nlohmann::ordered_json targets = nlohmann::ordered_json::array();
   for (const auto& s : run.report.segments)
     targets.push_back({{"name", s.name}, {"mean_error_m", s.mean}, {"max_error_m", s.max}});
-  nlohmann::ordered_json j = {{"targets", targets},
-                              {"mean_error_m", run.report.mean},
-                              {"max_error_m", run.report.max},
-                              {"completed", run.episode.completed}};
+  nlohmann::ordered_json outward = nlohmann::ordered_json::array();
+  for (const auto& s : run.outward.segments)
+    outward.push_back({{"name", s.name}, {"mean_error_m", s.mean}, {"max_error_m", s.max}});
+  nlohmann::ordered_json j = {
+      {"targets", targets},
+      {"mean_error_m", run.report.mean},
+      {"max_error_m", run.report.max},
+      {"outward", {{"targets", outward}, {"mean_error_m", run.outward.mean}}},
+      {"completed", run.episode.completed}};
   if (run.friction_adapted) {
     auto levels = [](const model::FrictionModel& f) {
       return nlohmann::ordered_json{{"coulomb_pos_n", core::to_json_list(f.coulomb_pos)},

@@ -131,23 +131,28 @@ void reproduce_zollo_clock(ReproduceContext& ctx) {
      << "calibration (Coulomb " << fixed(identified.coulomb[0], 2) << ", "
      << fixed(identified.coulomb[1], 2) << " N; viscous " << fixed(identified.viscous[0], 2) << ", "
      << fixed(identified.viscous[1], 2) << " N s/m; see the calibration section). "
-     << "Mean position error over each out-and-back move [m].\n\n"
-     << "| target | paper comp. | ours comp. | paper not comp. | ours not comp. |\n"
-     << "|---|---|---|---|---|\n";
+     << "Mean position error [m] over the paper's span, the outward move P1 -> Pi (sec. 6.2), "
+        "and over the whole out-and-back cycle with its holds (our `mean_error_m`).\n\n"
+     << "| target | paper comp. | ours comp., P1 -> Pi | ours comp., out and back | paper not "
+        "comp. | ours not comp., P1 -> Pi | ours not comp., out and back |\n"
+     << "|---|---|---|---|---|---|---|\n";
   for (int k = 0; k < 8; ++k)
     md << "| " << comp.report.segments[k].name << " | " << fixed(kTable1Comp[k]) << " | "
-       << fixed(comp.report.segments[k].mean) << " | " << fixed(kTable1NoComp[k]) << " | "
-       << fixed(nocomp.report.segments[k].mean) << " |\n";
+       << fixed(comp.outward.segments[k].mean) << " | " << fixed(comp.report.segments[k].mean)
+       << " | " << fixed(kTable1NoComp[k]) << " | " << fixed(nocomp.outward.segments[k].mean)
+       << " | " << fixed(nocomp.report.segments[k].mean) << " |\n";
   double table_comp = 0, table_nocomp = 0;
   for (int k = 0; k < 8; ++k) {
     table_comp += kTable1Comp[k] / 8;
     table_nocomp += kTable1NoComp[k] / 8;
   }
-  md << "| mean of the table | " << fixed(table_comp) << " | " << fixed(comp.report.mean) << " | "
-     << fixed(table_nocomp) << " | " << fixed(nocomp.report.mean) << " |\n"
-     << "| mean in the text (P4's) | 0.0017 | | 0.0145 | |\n"
-     << "| ratio not comp. / comp. (table means) | " << fixed(table_nocomp / table_comp, 1) << " | "
-     << fixed(nocomp.report.mean / comp.report.mean, 1) << " | | |\n\n"
+  md << "| mean of the table | " << fixed(table_comp) << " | " << fixed(comp.outward.mean) << " | "
+     << fixed(comp.report.mean) << " | " << fixed(table_nocomp) << " | "
+     << fixed(nocomp.outward.mean) << " | " << fixed(nocomp.report.mean) << " |\n"
+     << "| mean in the text (P4's) | 0.0017 | | | 0.0145 | | |\n"
+     << "| ratio not comp. / comp. | " << fixed(table_nocomp / table_comp, 1) << " | "
+     << fixed(nocomp.outward.mean / comp.outward.mean, 1) << " | "
+     << fixed(nocomp.report.mean / comp.report.mean, 1) << " | | | |\n\n"
      << "![clock compensated](fig/zollo_fig9a_clock_comp.png)\n\n"
      << "![clock not compensated](fig/zollo_fig9b_clock_nocomp.png)\n\n";
 

@@ -1,4 +1,5 @@
 // `rehab reproduce` section: TTI-Exo (Ugurlu et al. 2015), every result beside the paper's.
+#include <algorithm>
 #include <cmath>
 
 #include "rehab/experiments/exo.hpp"
@@ -56,8 +57,10 @@ void reproduce_ugurlu(ReproduceContext& ctx) {
     }
   md << "\nIdentified gravity error κ (plant/model − 1): " << fixed(fr.fits[0].gravity_error, 4)
      << ", " << fixed(fr.fits[1].gravity_error, 4) << " (nominal design "
-     << fixed(1.0 / 1.03 - 1.0, 4)
-     << ", the model's +3 % masses; a drawn unit's own bodies move it).\n\n![Fig. "
+     << fixed(
+            dev.params.positive("plant.mass_scale") / dev.params.positive("model.mass_scale") - 1.0,
+            4)
+     << " = plant.mass_scale / model.mass_scale - 1; a drawn unit's own bodies move it).\n\n![Fig. "
         "5](fig/ugurlu_fig5_friction.png)\n\n![Fig. "
         "6](fig/ugurlu_fig6_residual.png)\n\n";
 
@@ -122,10 +125,12 @@ void reproduce_ugurlu(ReproduceContext& ctx) {
      << fixed(100 * (runs[2].effort_rms / runs[0].effort_rms - 1), 1) << " % |\n"
      << "| full vs gravity only (φ) | −17 to −25 % | "
      << fixed(100 * (runs[2].effort_rms / runs[1].effort_rms - 1), 1) << " % |\n\n"
-     << "Our reductions are larger than the paper's: effort here is the whole muscle torque of a "
-        "simulated wearer whose arm weight the exoskeleton also carries, not the biceps EMG of a "
-        "person, and the simulated friction and inertia are exactly what the model "
-        "compensates.\n\n";
+     << "Case 2 (gravity) compensates the robot and the tip weight, as the paper's; our full "
+        "assistance also carries the strapped arm's weight, which the paper's Case 3 leaves to "
+        "the wearer, hence reductions larger than the paper's (the five-participant table below "
+        "gives the paper's Case 3 too). Effort here is the whole muscle torque of a simulated "
+        "wearer, not the biceps EMG of a person, and the simulated friction and inertia are of "
+        "the form the model compensates.\n\n";
   md << "Unknown load (`--estimate-load`, the limitation named in sec. VI): tare and loaded "
         "holds under position control, mass from the change of the residual.\n\n"
      << "| true load [kg] | estimate [kg] | effort, known | effort, estimated "
@@ -139,6 +144,75 @@ void reproduce_ugurlu(ReproduceContext& ctx) {
     loads.push_back({{"load_kg", load}, {"estimate_kg", est.load_estimate_kg}});
   }
   md << "\n![Fig. 13](fig/ugurlu_fig13_effort.png)\n\n";
+
+  // Five participants, as the paper reports them: each seed a different person and unit.
+  constexpr int kParticipants = 5;
+  std::vector<double> pid_p2p, prop_p2p, reduction, case2, case3, case3p, zeta, phi, zeta_p, phi_p,
+      soft_err;
+  const auto paper_case3 =
+      model::load_device("tti-exo", {"exercise.assist.full_carries_arm_weight=false"});
+  for (int k = 0; k < kParticipants; ++k) {
+    const uint64_t s = seed + static_cast<uint64_t>(k);
+    const auto cal = identify_exo_friction(dev, s).calibration();
+    const auto a = run_passive(dev, s, false, cal), b = run_passive(dev, s, true, cal);
+    for (int j = 0; j < 2; ++j) {
+      pid_p2p.push_back(a.peak_to_peak_error_deg[j]);
+      prop_p2p.push_back(b.peak_to_peak_error_deg[j]);
+      reduction.push_back(100 * (1 - b.peak_to_peak_error_deg[j] / a.peak_to_peak_error_deg[j]));
+    }
+    const auto act = run_active(dev, s, false, cal);
+    soft_err.push_back(std::max(act.error_pct[0], act.error_pct[1]));
+    const auto c1 = run_assist(dev, s, M::kNoExo, 5.0, false, cal);
+    const auto c2 = run_assist(dev, s, M::kGravity, 5.0, false, cal);
+    const auto c3 = run_assist(dev, s, M::kFull, 5.0, false, cal);
+    const auto c3p = run_assist(paper_case3, s, M::kFull, 5.0, false, cal);
+    case2.push_back(c2.effort_rms);
+    case3.push_back(c3.effort_rms);
+    case3p.push_back(c3p.effort_rms);
+    zeta.push_back(100 * (1 - c3.effort_rms / c1.effort_rms));
+    phi.push_back(100 * (1 - c3.effort_rms / c2.effort_rms));
+    zeta_p.push_back(100 * (1 - c3p.effort_rms / c1.effort_rms));
+    phi_p.push_back(100 * (1 - c3p.effort_rms / c2.effort_rms));
+  }
+  auto mean_sd = [](const std::vector<double>& v, int prec) {
+    double m = 0, q = 0;
+    for (double x : v) m += x / v.size();
+    for (double x : v) q += (x - m) * (x - m) / (v.size() - 1);
+    return fixed(m, prec) + " ± " + fixed(std::sqrt(q), prec);
+  };
+  auto range = [](const std::vector<double>& v, int prec) {
+    const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+    return fixed(*lo, prec) + " to " + fixed(*hi, prec);
+  };
+  md << "### Five participants (sec. IV-C)\n\n"
+     << "Seeds " << seed << " to " << seed + kParticipants - 1
+     << ", each a different simulated person on a different drawn unit, each unit calibrated "
+        "first; mean ± SD (sample) over participants and both joints, and the range, as the "
+        "paper reports its five.\n\n"
+     << "| quantity | paper | ours, mean ± SD | ours, range |\n|---|---|---|---|\n"
+     << "| 'pid' peak-to-peak error [deg] | 0.80 ± 0.08 | " << mean_sd(pid_p2p, 3) << " | "
+     << range(pid_p2p, 3) << " |\n"
+     << "| 'proposed' peak-to-peak error [deg] | 0.23 ± 0.01 | " << mean_sd(prop_p2p, 4) << " | "
+     << range(prop_p2p, 4) << " |\n"
+     << "| peak-to-peak reduction [%] | 85-93 | " << mean_sd(reduction, 1) << " | "
+     << range(reduction, 1) << " |\n"
+     << "| DOB torque error, soft spring, worse joint [%] | ≤ 5 (participant #3) | "
+     << mean_sd(soft_err, 2) << " | " << range(soft_err, 2) << " |\n"
+     << "| effort, Case 2 (gravity) | 0.17 ± 0.01 (EMG RMS) | " << mean_sd(case2, 4) << " | "
+     << range(case2, 4) << " |\n"
+     << "| effort, Case 3 as the paper's (the arm left to the wearer) | 0.13 ± 0.01 (EMG RMS) | "
+     << mean_sd(case3p, 4) << " | " << range(case3p, 4) << " |\n"
+     << "| ζ, Case 3 vs Case 1 [%] | 72-85 | " << mean_sd(zeta_p, 1) << " | " << range(zeta_p, 1)
+     << " |\n"
+     << "| φ, Case 3 vs Case 2 [%] | 17-25 | " << mean_sd(phi_p, 1) << " | " << range(phi_p, 1)
+     << " |\n"
+     << "| effort, our full assistance (also the arm's weight) | — | " << mean_sd(case3, 4) << " | "
+     << range(case3, 4) << " |\n"
+     << "| ζ with it [%] | — | " << mean_sd(zeta, 1) << " | " << range(zeta, 1) << " |\n"
+     << "| φ with it [%] | — | " << mean_sd(phi, 1) << " | " << range(phi, 1) << " |\n\n"
+     << "The paper's effort is normalized biceps EMG, ours the RMS muscle torque over both "
+        "joints / maximum voluntary torque: the levels are not comparable, the reductions "
+        "are.\n\n";
   ctx.summary["ugurlu"] = {
       {"friction", exo_friction_json(fr, dev)},
       {"passive", {{"pid", passive_json(pid)}, {"proposed", passive_json(prop)}}},
@@ -147,7 +221,12 @@ void reproduce_ugurlu(ReproduceContext& ctx) {
        {{"no-exo", assist_json(runs[0])},
         {"gravity", assist_json(runs[1])},
         {"full", assist_json(runs[2])}}},
-      {"load_estimates", loads}};
+      {"load_estimates", loads},
+      {"participants",
+       {{"zeta_pct", zeta_p},
+        {"phi_pct", phi_p},
+        {"zeta_pct_arm_carried", zeta},
+        {"phi_pct_arm_carried", phi}}}};
 }
 
 }  // namespace rehab::experiments

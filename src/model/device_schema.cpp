@@ -374,6 +374,9 @@ std::vector<KeySpec> build_keys() {
       number(as + "hold_time_s", "assist", Range::non_negative(60.0), "s", "hold at each end"),
       whole(as + "cycles", "assist", Range::closed(1, 100), "lift cycles"),
       number(as + "load_kg", "assist", Range::non_negative(50.0), "kg", "dumbbell mass"),
+      flag(as + "full_carries_arm_weight", "assist",
+           "full assistance also carries the strapped arm's weight (ours; Ugurlu's Cases 2 and "
+           "3 compensate the robot and the tip only)"),
   };
   k.insert(k.end(), ex.begin(), ex.end());
   hold_keys(we, "assist");

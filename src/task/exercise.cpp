@@ -25,6 +25,7 @@ ClockExercise::ClockExercise(const ClockParams& p) : p_(p) {
   for (int k = 0; k < 8; ++k) {
     targets_.push_back(target(k));
     segments_.push_back({"P" + std::to_string(k + 2), k * per_target, (k + 1) * per_target});
+    outward_.push_back({"P" + std::to_string(k + 2), k * per_target, k * per_target + p.move_time});
   }
   duration_ = 8 * per_target;
 }

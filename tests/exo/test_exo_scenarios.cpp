@@ -85,20 +85,32 @@ TEST(ExoActive, DobEstimatesWearerTorqueWithin5PercentAndSoftNeedsLess) {
 }
 
 TEST(ExoAssist, FullCompensationLowersEffortBelowGravityAndNoExo) {
-  for (const auto& sets :
-       {std::vector<std::string>{}, std::vector<std::string>{"subject.body_mass_kg=95"}}) {
-    const auto dev = model::load_device("tti-exo", sets);
-    for (double load : {5.0, 3.0}) {
-      using M = experiments::AssistMode;
-      const auto none =
-          experiments::run_assist(dev, 5, M::kNoExo, load, false, identified(5).calibration());
-      const auto grav =
-          experiments::run_assist(dev, 5, M::kGravity, load, false, identified(5).calibration());
-      const auto full =
-          experiments::run_assist(dev, 5, M::kFull, load, false, identified(5).calibration());
-      EXPECT_LE(full.effort_rms, 0.3 * none.effort_rms) << load;
-      EXPECT_LE(full.effort_rms, 0.85 * grav.effort_rms) << load;
-    }
+  // The paper's cases (Case 2 and 3 compensate the robot and the tip weight, the wearer lifts
+  // their own arm) with its 5 kg dumbbell: zeta >= 70 % and phi >= 15 % (paper 72-85 % and
+  // 17-25 %), for the stated and a heavier person; with 3 kg the wearer's own arm is a larger
+  // share of the load and the ordering still holds. Our full mode (default) also carries the
+  // arm's weight: most of the effort goes, at either load.
+  using M = experiments::AssistMode;
+  const std::string paper = "exercise.assist.full_carries_arm_weight=false";
+  struct Case {
+    std::vector<std::string> sets;
+    double load, zeta_at_least, phi_at_least;
+  };
+  const std::vector<Case> cases = {
+      {{paper}, 5.0, 0.70, 0.15}, {{paper, "subject.body_mass_kg=95"}, 5.0, 0.70, 0.15},
+      {{paper}, 3.0, 0.0, 0.0},   {{}, 5.0, 0.85, 0.60},
+      {{}, 3.0, 0.85, 0.60},      {{"subject.body_mass_kg=95"}, 3.0, 0.85, 0.60}};
+  for (const auto& c : cases) {
+    const auto dev = model::load_device("tti-exo", c.sets);
+    const auto cal = identified(5).calibration();
+    const auto none = experiments::run_assist(dev, 5, M::kNoExo, c.load, false, cal);
+    const auto grav = experiments::run_assist(dev, 5, M::kGravity, c.load, false, cal);
+    const auto full = experiments::run_assist(dev, 5, M::kFull, c.load, false, cal);
+    const std::string what = ::testing::PrintToString(c.sets) + " " + std::to_string(c.load);
+    EXPECT_LT(full.effort_rms, grav.effort_rms) << what;
+    EXPECT_LT(grav.effort_rms, none.effort_rms) << what;
+    EXPECT_LE(full.effort_rms, (1.0 - c.zeta_at_least) * none.effort_rms) << what;
+    EXPECT_LE(full.effort_rms, (1.0 - c.phi_at_least) * grav.effort_rms) << what;
   }
 }
 

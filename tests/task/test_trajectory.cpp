@@ -53,3 +53,24 @@ TEST(ClockExercise, TargetsAreOnTheCircleClockwiseFromTwelve) {
   clock.reference(clock.segments()[1].t_end - 1e-9, r);
   EXPECT_TRUE(test::all_near(r.x, VecT::Zero(2), 1e-9));
 }
+
+TEST(ClockExercise, OutwardSegmentsAreTheMovesFromTheCentreToEachTarget) {
+  // Zollo Table 1's span: P1 -> Pi, without the hold and the way back.
+  task::ClockParams p;
+  p.centre = VecT::Zero(2);
+  p.radius = 0.14;
+  task::ClockExercise clock(p);
+  ASSERT_EQ(clock.outward_segments().size(), 8u);
+  control::Reference r;
+  for (int k = 0; k < 8; ++k) {
+    const auto& out = clock.outward_segments()[k];
+    EXPECT_EQ(out.name, clock.segments()[k].name);
+    EXPECT_DOUBLE_EQ(out.t_begin, clock.segments()[k].t_begin);
+    EXPECT_DOUBLE_EQ(out.t_end - out.t_begin, p.move_time);
+    clock.reference(out.t_begin, r);
+    EXPECT_TRUE(test::all_near(r.x, VecT::Zero(2), 1e-12));  // starts at P1
+    clock.reference(out.t_end, r);
+    EXPECT_TRUE(test::all_near(r.x, clock.target(k), 1e-12));  // arrives at Pi, at rest
+    EXPECT_TRUE(test::all_near(r.xd, VecT::Zero(2), 1e-12));
+  }
+}

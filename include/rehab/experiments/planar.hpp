@@ -31,7 +31,8 @@ void plot_ellipses(const std::vector<EllipsePoint>& pts, const std::string& png,
 
 struct ClockRun {
   task::EpisodeResult episode;
-  metrics::TrackingReport report;
+  metrics::TrackingReport report;   ///< per target: out, hold, back, hold
+  metrics::TrackingReport outward;  ///< per target: the outward move P1 -> Pi (Table 1's span)
   std::vector<task::Segment> segments;
   bool friction_adapted = false;        ///< controller.friction_adaptation was on
   model::FrictionModel friction_start;  ///< the levels the compensation started from

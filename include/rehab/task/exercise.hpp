@@ -44,7 +44,10 @@ class ClockExercise final : public Exercise {
   explicit ClockExercise(const ClockParams& p);
   double duration() const override { return duration_; }
   void reference(double t, control::Reference& r) const override;
+  /// One segment per target: the move out to it, the hold, the move back and the hold at P1.
   const std::vector<Segment>& segments() const override { return segments_; }
+  /// The outward moves P1 -> Pi alone (the span of Zollo Table 1), one per target.
+  const std::vector<Segment>& outward_segments() const { return outward_; }
   const VecT& start() const override { return p_.centre; }
   /// Target k (0..7 for P2..P9): clockwise from 12 o'clock (+y), 45 degrees apart.
   VecT target(int k) const;
@@ -54,7 +57,7 @@ class ClockExercise final : public Exercise {
  private:
   ClockParams p_;
   double duration_ = 0.0;
-  std::vector<Segment> segments_;
+  std::vector<Segment> segments_, outward_;
   std::vector<VecT> targets_;
 };
 
