@@ -57,9 +57,7 @@ void reproduce_ugurlu(ReproduceContext& ctx) {
     }
   md << "\nIdentified gravity error κ (plant/model − 1): " << fixed(fr.fits[0].gravity_error, 4)
      << ", " << fixed(fr.fits[1].gravity_error, 4) << " (nominal design "
-     << fixed(
-            dev.params.positive("plant.mass_scale") / dev.params.positive("model.mass_scale") - 1.0,
-            4)
+     << fixed(dev.plant.positive("mass_scale") / dev.params.positive("model.mass_scale") - 1.0, 4)
      << " = plant.mass_scale / model.mass_scale - 1; a drawn unit's own bodies move it).\n\n![Fig. "
         "5](fig/ugurlu_fig5_friction.png)\n\n![Fig. "
         "6](fig/ugurlu_fig6_residual.png)\n\n";
