@@ -59,6 +59,8 @@ void register_active(CLI::App& app) {
       io::write_file_atomic(out->path("active.csv"), csv.str());
       experiments::plot_active(stiff ? run : other, stiff ? other : run, dev,
                                out->path("ugurlu_fig11_human_torque.png"), out->dir());
+      experiments::plot_active_effort(stiff ? run : other, stiff ? other : run, dev,
+                                      out->path("ugurlu_fig10_muscle_activity.png"), out->dir());
       write_metadata(out.get(), *o, dev, "active --spring " + *spring, j);
       out->commit();
     }

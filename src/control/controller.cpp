@@ -78,7 +78,7 @@ const VecJ& FrictionCompensation::compute(const VecJ& qd_ref, const VecJ& qd_est
   for (int j = 0; j < n; ++j) {
     double v, s;
     if (vel_ == FrictionVelocity::kMeasured) {
-      // Eq. (18): the measured velocity, zero inside the dead band, full sign after a second.
+      // Eq. (18): the measured velocity; no sign inside the dead band, full one dead band above.
       v = qd_est[j];
       s = std::clamp((std::abs(v) - dead_) / dead_, 0.0, 1.0) * (v > 0.0 ? 1.0 : -1.0);
     } else if (std::abs(qd_ref[j]) > band_) {

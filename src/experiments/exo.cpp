@@ -690,6 +690,7 @@ ActiveRun run_active(const model::Device& dev, uint64_t seed, bool stiff,
   ActiveRun out;
   out.est.resize(n);
   out.truth.resize(n);
+  out.effort.resize(n);
   const auto& cr = ctl.records();
   const auto& wr = wearer.records();
   const size_t N = std::min(cr.size(), wearer.complete());
@@ -701,8 +702,11 @@ ActiveRun run_active(const model::Device& dev, uint64_t seed, bool stiff,
     for (int j = 0; j < n; ++j) {
       out.est[j].push_back(cr[k].dob[j]);
       out.truth[j].push_back(wr[k].interaction[j]);
+      out.effort[j].push_back(std::abs(wr[k].muscle[j]) / wearer.max_voluntary_torque()[j]);
     }
   }
+  const VecJ effort = wearer.effort_rms(0.5, ex.duration() + 1.0);
+  out.effort_rms.assign(effort.data(), effort.data() + effort.size());
   // Scored after 0.5 s (DOB and filters start from rest).
   for (int j = 0; j < n; ++j) {
     std::vector<double> e, est, tr;
@@ -722,11 +726,38 @@ ActiveRun run_active(const model::Device& dev, uint64_t seed, bool stiff,
 }
 
 nlohmann::ordered_json active_json(const ActiveRun& r) {
-  return {{"torque_estimate_error_pct", r.error_pct},
-          {"human_torque_rms_nm", r.rms_est},
-          {"human_torque_p2p_nm", r.p2p_est},
-          {"human_torque_true_rms_nm", r.rms_true},
-          {"human_torque_true_p2p_nm", r.p2p_true}};
+  return {{"torque_estimate_error_pct", r.error_pct}, {"human_torque_rms_nm", r.rms_est},
+          {"human_torque_p2p_nm", r.p2p_est},         {"human_torque_true_rms_nm", r.rms_true},
+          {"human_torque_true_p2p_nm", r.p2p_true},   {"effort_rms_per_joint", r.effort_rms}};
+}
+
+void plot_active_effort(const ActiveRun& stiff, const ActiveRun& soft, const model::Device& dev,
+                        const std::string& png, const std::string& work) {
+  const auto& cfg = dev.config;
+  const int n = cfg.dofs;
+  const std::string data = work + "/active_effort.dat";
+  std::ostringstream d;
+  d << "# t[s] stiff_effort[-] x n, soft_effort[-] x n\n";
+  for (size_t k = 0; k < stiff.t.size() && k < soft.t.size(); k += 5) {
+    d << stiff.t[k];
+    for (const auto& e : stiff.effort) d << " " << e[k];
+    for (const auto& e : soft.effort) d << " " << e[k];
+    d << "\n";
+  }
+  io::write_file_atomic(data, d.str());
+  std::ostringstream s;
+  s << "set terminal pngcairo size 1100,700 font 'Sans,10'\nset output " << io::gp(png) << "\n"
+    << "set multiplot layout " << n
+    << ",1 title 'Patient-active task: muscle activity of the wearer, |muscle torque| / MVT "
+       "(Ugurlu Fig. 10)'\nset grid\nset xlabel 't [s]'\nset ylabel 'normalized activity [-]'\n";
+  for (int j = n - 1; j >= 0; --j)
+    s << "set title sprintf('" << cfg.joint_names[j] << ": RMS stiff %.3f, soft %.3f', "
+      << stiff.effort_rms[j] << ", " << soft.effort_rms[j] << ")\nplot " << io::gp(data)
+      << " using 1:" << 2 + j
+      << " with lines lw 1.5 lc rgb '#2ca02c' title 'stiff', '' using 1:" << 2 + n + j
+      << " with lines lw 1.5 dt 2 lc rgb '#6a3d9a' title 'soft'\n";
+  s << "unset multiplot\n";
+  io::run_gnuplot(s.str(), work + "/fig10.gp");
 }
 
 void plot_active(const ActiveRun& stiff, const ActiveRun& soft, const model::Device& dev,

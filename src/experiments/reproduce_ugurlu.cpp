@@ -90,6 +90,7 @@ void reproduce_ugurlu(ReproduceContext& ctx) {
   const auto stiff = run_active(dev, seed, true, fr.calibration());
   const auto soft = run_active(dev, seed, false, fr.calibration());
   plot_active(stiff, soft, dev, ctx.fig + "/ugurlu_fig11_human_torque.png", ctx.work);
+  plot_active_effort(stiff, soft, dev, ctx.fig + "/ugurlu_fig10_muscle_activity.png", ctx.work);
   md << "### Patient-active task (sec. IV-B1, eq. 13-14, Fig. 11)\n\n"
      << "Virtual spring-damper, wearer moving up and down about the rest (3 s period); DOB "
         "estimate against the true strap torque (muscle torque minus the arm's own dynamics).\n\n"
@@ -104,8 +105,12 @@ void reproduce_ugurlu(ReproduceContext& ctx) {
      << fixed(100 * (soft.p2p_est[1] / stiff.p2p_est[1] - 1), 1) << " % |\n"
      << "| torque RMS soft vs stiff | −35 % | "
      << fixed(100 * (soft.rms_est[0] / stiff.rms_est[0] - 1), 1) << " % | "
-     << fixed(100 * (soft.rms_est[1] / stiff.rms_est[1] - 1), 1) << " % |\n\n"
-     << "![Fig. 11](fig/ugurlu_fig11_human_torque.png)\n\n";
+     << fixed(100 * (soft.rms_est[1] / stiff.rms_est[1] - 1), 1) << " % |\n"
+     << "| muscle activity RMS soft vs stiff (Fig. 10) | lower for soft (every participant) | "
+     << fixed(100 * (soft.effort_rms[0] / stiff.effort_rms[0] - 1), 1) << " % | "
+     << fixed(100 * (soft.effort_rms[1] / stiff.effort_rms[1] - 1), 1) << " % |\n\n"
+     << "![Fig. 11](fig/ugurlu_fig11_human_torque.png)\n\n"
+     << "![Fig. 10](fig/ugurlu_fig10_muscle_activity.png)\n\n";
 
   // Power assistance, Fig. 13, and the weighed load.
   using M = AssistMode;

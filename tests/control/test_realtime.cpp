@@ -32,8 +32,17 @@ struct TickSetup {
 
 TEST(RealTime, ImpedanceUpdateAllocatesNothing) {
   TickSetup s;
-  for (double md : {0.0, 2.5}) {  // Lambda(q) and a given desired mass
-    s.gains.desired_mass = md;
+  // Lambda(q) and a given desired mass; the measured-velocity compensation with the online
+  // friction adaptation on.
+  const auto adapted = control::TaskGains::from_params(
+      model::load_device("cbm-motus", {"controller.friction_adaptation=true",
+                                       "controller.friction_velocity=measured"})
+          .params,
+      2);
+  ASSERT_TRUE(adapted.friction_adaptation.enabled);
+  for (int variant = 0; variant < 3; ++variant) {
+    s.gains = variant == 2 ? adapted : control::TaskGains::from_params(s.dev.params, 2);
+    s.gains.desired_mass = variant == 1 ? 2.5 : 0.0;
     control::ImpedanceController c(s.model, s.gains, s.dev.config.model_friction, s.none);
     c.update(s.state, s.ref);  // warm-up
     const long n = test::count_allocations([&] {

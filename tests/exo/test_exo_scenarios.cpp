@@ -81,6 +81,7 @@ TEST(ExoActive, DobEstimatesWearerTorqueWithin5PercentAndSoftNeedsLess) {
     EXPECT_LE(soft.error_pct[j], 5.0) << j;
     EXPECT_LT(soft.p2p_est[j], stiff.p2p_est[j]);
     EXPECT_LT(soft.rms_est[j], stiff.rms_est[j]);
+    EXPECT_LT(soft.effort_rms[j], stiff.effort_rms[j]) << j;  // Fig. 10: less muscle activity
   }
 }
 

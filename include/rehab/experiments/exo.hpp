@@ -159,8 +159,10 @@ void plot_passive(const PassiveRun& pid, const PassiveRun& proposed, const model
 
 struct ActiveRun {
   std::vector<double> error_pct, rms_est, p2p_est, rms_true, p2p_true;  ///< per joint
+  std::vector<double> effort_rms;  ///< per joint, after 0.5 s (Fig. 10's RMS) [-]
   std::vector<double> t;
   std::vector<std::vector<double>> est, truth;  ///< per joint [N m]
+  std::vector<std::vector<double>> effort;      ///< per joint: |muscle torque| / MVT [-]
 };
 /// Virtual spring-damper (stiff or soft), DOB estimate of the wearer's torque (eq. 14).
 ActiveRun run_active(const model::Device& dev, uint64_t seed, bool stiff,
@@ -168,6 +170,9 @@ ActiveRun run_active(const model::Device& dev, uint64_t seed, bool stiff,
 nlohmann::ordered_json active_json(const ActiveRun& r);
 void plot_active(const ActiveRun& stiff, const ActiveRun& soft, const model::Device& dev,
                  const std::string& png, const std::string& work_dir);
+/// Fig. 10: the wearer's normalized muscle activity, stiff against soft spring.
+void plot_active_effort(const ActiveRun& stiff, const ActiveRun& soft, const model::Device& dev,
+                        const std::string& png, const std::string& work_dir);
 
 // ---------------------------------------------------------------- power assistance
 
