@@ -19,6 +19,7 @@ ActuatorMap::ActuatorMap(const model::DeviceConfig& cfg) {
   }
   effort_per_command_ = datasheet_effort_per_command_;
   effort_limit_ = effort_limit(cfg);
+  command_limit_ = effort_limit_.cwiseQuotient(datasheet_effort_per_command_);
 }
 
 void ActuatorMap::set_torque_gain(const VecJ& gain) {
@@ -40,16 +41,14 @@ void ActuatorMap::to_command(const VecJ& effort, Command& cmd) const {
   for (int j = 0; j < effort.size(); ++j) {
     // NaN passes through unclamped (std::clamp would keep it too): the supervisor trips on it.
     const double c = effort[j] / effort_per_command_[j];
-    const double limit = effort_limit_[j] / datasheet_effort_per_command_[j];
-    cmd.value[j] = std::isnan(c) ? c : std::clamp(c, -limit, limit);
+    cmd.value[j] = std::isnan(c) ? c : std::clamp(c, -command_limit_[j], command_limit_[j]);
   }
 }
 
 void ActuatorMap::applied_effort(const VecJ& effort, VecJ& applied) const {
   applied.resize(effort.size());
   for (int j = 0; j < effort.size(); ++j) {
-    const double limit =
-        effort_limit_[j] / datasheet_effort_per_command_[j] * effort_per_command_[j];
+    const double limit = command_limit_[j] * effort_per_command_[j];
     applied[j] = std::isnan(effort[j]) ? effort[j] : std::clamp(effort[j], -limit, limit);
   }
 }

@@ -92,10 +92,12 @@ const Command& ImpedanceController::update(const RobotState& s, const Reference&
   if (g_.friction_compensation) {
     task_to_joint(J, r.xd, qd_ref_);
     tau_ += friction_.compute(qd_ref_, s.qd);
-    // The effort the tracking loop spends correcting the error drives the adaptation (if on).
-    pd_ = g_.kd.cwiseProduct(ed_) + g_.kp.cwiseProduct(e_);
-    pd_joint_.noalias() = J.transpose() * pd_;
-    friction_.adapt(pd_joint_, model_.config().control_period_s);
+    if (g_.friction_adaptation.enabled) {
+      // The effort the tracking loop spends correcting the error drives the adaptation.
+      pd_ = g_.kd.cwiseProduct(ed_) + g_.kp.cwiseProduct(e_);
+      pd_joint_.noalias() = J.transpose() * pd_;
+      friction_.adapt(pd_joint_, model_.config().control_period_s);
+    }
   }
   map_.to_command(tau_, cmd_);
   return cmd_;

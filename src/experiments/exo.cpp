@@ -98,6 +98,24 @@ double p2p(const std::vector<double>& v) {
   return *hi - *lo;
 }
 
+/// Writes t and two runs' per-joint series (a's joints, then b's) as gnuplot columns, every 5th
+/// tick: the data of the plots that compare two runs joint by joint.
+void write_two_runs(const std::string& path, const std::string& header,
+                    const std::vector<double>& t, const std::vector<std::vector<double>>& a,
+                    const std::vector<std::vector<double>>& b) {
+  std::ostringstream d;
+  d << header << "\n";
+  const size_t rows =
+      std::min({t.size(), a.empty() ? 0 : a[0].size(), b.empty() ? 0 : b[0].size()});
+  for (size_t k = 0; k < rows; k += 5) {
+    d << t[k];
+    for (const auto& e : a) d << " " << e[k];
+    for (const auto& e : b) d << " " << e[k];
+    d << "\n";
+  }
+  io::write_file_atomic(path, d.str());
+}
+
 int col(const core::TrialLog& log, const std::string& name) {
   const int c = log.find(name);
   if (c < 0) throw RunFailure("log has no column " + name);
@@ -630,15 +648,8 @@ void plot_passive(const PassiveRun& pid, const PassiveRun& prop, const model::De
                   const std::string& png, const std::string& work) {
   const auto& cfg = dev.config;
   const std::string data = work + "/passive_error.dat";
-  std::ostringstream d;
-  d << "# t[s] pid_err[deg] x n, proposed_err[deg] x n\n";
-  for (size_t k = 0; k < pid.t.size() && k < prop.t.size(); k += 5) {
-    d << pid.t[k];
-    for (const auto& e : pid.error_deg) d << " " << e[k];
-    for (const auto& e : prop.error_deg) d << " " << e[k];
-    d << "\n";
-  }
-  io::write_file_atomic(data, d.str());
+  write_two_runs(data, "# t[s] pid_err[deg] x n, proposed_err[deg] x n", pid.t, pid.error_deg,
+                 prop.error_deg);
   const int n = cfg.dofs;
   std::ostringstream s;
   s << "set terminal pngcairo size 1100,700 font 'Sans,10'\nset output " << io::gp(png) << "\n"
@@ -736,15 +747,8 @@ void plot_active_effort(const ActiveRun& stiff, const ActiveRun& soft, const mod
   const auto& cfg = dev.config;
   const int n = cfg.dofs;
   const std::string data = work + "/active_effort.dat";
-  std::ostringstream d;
-  d << "# t[s] stiff_effort[-] x n, soft_effort[-] x n\n";
-  for (size_t k = 0; k < stiff.t.size() && k < soft.t.size(); k += 5) {
-    d << stiff.t[k];
-    for (const auto& e : stiff.effort) d << " " << e[k];
-    for (const auto& e : soft.effort) d << " " << e[k];
-    d << "\n";
-  }
-  io::write_file_atomic(data, d.str());
+  write_two_runs(data, "# t[s] stiff_effort[-] x n, soft_effort[-] x n", stiff.t, stiff.effort,
+                 soft.effort);
   std::ostringstream s;
   s << "set terminal pngcairo size 1100,700 font 'Sans,10'\nset output " << io::gp(png) << "\n"
     << "set multiplot layout " << n

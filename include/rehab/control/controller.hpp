@@ -90,6 +90,7 @@ class ActuatorMap {
   VecJ datasheet_effort_per_command_;
   VecJ effort_per_command_;  ///< datasheet x calibrated gain
   VecJ effort_limit_;
+  VecJ command_limit_;  ///< the command the datasheet turns into effort_limit_
 };
 
 }  // namespace rehab::control
