@@ -28,6 +28,7 @@ int run(int argc, char** argv) {
   rehab::cli::register_identify(app);
   rehab::cli::register_backdrive(app);
   rehab::cli::register_constrained(app);
+  rehab::cli::register_apparent_mass(app);
   rehab::cli::register_sweep(app);
   if (argc > 1 && argv[1][0] != '-') {
     const auto names = rehab::cli::subcommand_names(app);

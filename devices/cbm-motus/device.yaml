@@ -106,7 +106,11 @@ controller:
   kd: [10.0, 10.0]          # N s/m [Z] Fig. 9, Table 3
   desired_mass_kg: 0.0      # M_d of eq. (20); 0 = the model's own apparent mass (no inertia shaping)
   friction_compensation: true
-  velocity_filter_hz: 20.0  # low-pass on the encoder velocity
+  # Low-pass on the encoder velocity [A]: 40 Hz, 1 ms of lag at 10 ms ticks. One encoder count
+  # per tick is 0.96 mm/s, 0.02 N through the damping (Lambda / M_d) K_D = 21 N s/m of M_d = 1
+  # kg; the lag costs more: the damping acts on an old velocity and takes (Lambda / M_d) K_D x
+  # lag off the mass the hand feels (`rehab apparent-mass`; 20 Hz: 4 ms, 1.5 % more).
+  velocity_filter_hz: 40.0
   # The velocity of the compensation [A]: `reference` (the reference velocity while it moves,
   # else the estimate) or `measured` (the estimate always, as eq. (18) writes f_s(q, q'));
   # RESULTS.md shows both. The estimate is a 10 ms encoder difference through 20 Hz: it comes
@@ -182,7 +186,11 @@ calibration:
     move_time_s: 0.8                # [A]
     pause_s: 0.1                    # [A] rest between moves
     settle_s: 0.4                   # [A] the PD takes up the hanging load before the first move
-    current_filter_hz: 10.0         # [A] low-pass of the estimator's current (10 ms ticks)
+    # [A] Low-pass of the estimator's corrected current (10 ms ticks). Its lag (11 ms) is felt
+    # when h(I) is fed back (M_d < Lambda, `rehab apparent-mass`); 20 Hz would halve it but lets
+    # the encoder-difference acceleration's noise out of the free-motion band (phantom forces of
+    # ~3 N in free motion on the clock).
+    current_filter_hz: 10.0
     motion_band_mps: 0.005          # [A] |velocity| that counts as motion (5 counts per tick)
   tracking:                         # joint PD + model inverse dynamics of the calibration moves
     bandwidth_hz: 3.0               # [A] stiff enough to carry 2 kg (2.4 cm lag), stable at 10 ms

@@ -7,8 +7,8 @@
 namespace rehab::estimation {
 
 CurrentForceEstimator::CurrentForceEstimator(model::RobotModel& model, const CurrentForceModel& m,
-                                             double period_s)
-    : model_(model), p_(m), period_(period_s) {
+                                             double period_s, double velocity_filter_hz)
+    : model_(model), p_(m), period_(period_s), velocity_filter_hz_(velocity_filter_hz) {
   const auto& cfg = model.config();
   effort_per_amp_ = cfg.torque_constant.cwiseProduct(cfg.transmission_ratio);
   reset();
@@ -17,7 +17,8 @@ CurrentForceEstimator::CurrentForceEstimator(model::RobotModel& model, const Cur
 void CurrentForceEstimator::reset() {
   const int n = model_.dofs();
   ic_.reset(n, p_.current_filter_hz, period_);
-  acc_.reset(n, p_.current_filter_hz, period_);
+  current_match_.reset(n, velocity_filter_hz_, period_);
+  current_prev_.setZero(n);
   qd_prev_.setZero(n);
   raw_acc_.setZero(n);
   raw_ic_.setZero(n);
@@ -35,16 +36,25 @@ void CurrentForceEstimator::reset() {
 
 const VecT& CurrentForceEstimator::update(const VecJ& q, const VecJ& qd, const VecJ& current) {
   const int n = model_.dofs();
-  // Acceleration from the velocity estimate (backward difference, same low-pass as the current).
+  // Acceleration from the velocity estimate (backward difference); it is low-passed with the
+  // current below, as part of I_c (filtering it here as well would put it a filter lag behind).
   if (primed_) raw_acc_ = (qd - qd_prev_) / period_;
   qd_prev_ = qd;
-  acc_.update(raw_acc_);
   model_.update(q, qd);
   // The current the model attributes to the joints' own motion: M qdd + c + g + F_v qd.
-  tau_dyn_.noalias() = model_.mass_matrix() * acc_.value();
+  tau_dyn_.noalias() = model_.mass_matrix() * raw_acc_;
   tau_dyn_ += model_.bias();
   tau_dyn_ += p_.viscous.cwiseProduct(qd);
-  raw_ic_ = current - tau_dyn_.cwiseQuotient(effort_per_amp_);
+  // Delay matching: qdd_est is (v_k - v_{k-1}) / T of v = LP((q_k - q_{k-1}) / T), one tick plus
+  // the velocity filter behind; so is the current used with it.
+  if (!primed_) {
+    current_prev_ = current;
+    current_match_.set_state(current);
+  }
+  const VecJ& current_matched = current_match_.update(current_prev_);
+  current_prev_ = current;
+  raw_ic_ = current_matched;
+  if (p_.dynamics_correction) raw_ic_ -= tau_dyn_.cwiseQuotient(effort_per_amp_);
   if (!primed_) ic_.set_state(raw_ic_);  // start without a filter transient
   primed_ = true;
   const VecJ& ic = ic_.update(raw_ic_);

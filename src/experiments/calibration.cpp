@@ -188,6 +188,10 @@ nlohmann::ordered_json calibration_json(const CalibrationRecord& rec) {
                           {"motion_band_mps", m.motion_band},
                           {"mean_abs_error_n", fc.mean_abs_error_n},
                           {"mean_abs_error_truth_n", fc.mean_abs_error_truth_n},
+                          {"held_out_mean_abs_error_n", fc.held_out_error_n},
+                          {"held_out_mean_abs_error_truth_n", fc.held_out_error_truth_n},
+                          {"held_out_moves", fc.held_out_moves},
+                          {"measured_current", measured_current_json(rec)},
                           {"moves", fc.moves},
                           {"points", pts},
                           {"errors", errs}};
@@ -300,25 +304,50 @@ nlohmann::ordered_json identify_friction_json(const CalibrationRecord& rec,
           {"truth", truth}};
 }
 
-nlohmann::ordered_json identify_force_current_json(const CalibrationRecord& rec) {
-  const auto& fc = rec.force_current;
-  const auto& m = fc.model;
-  // Lines are named by joint and motion direction: x+, x-, y+, y- on the CBM-Motus (Fig. 7).
+namespace {
+
+/// Lines are named by joint and motion direction: x+, x-, y+, y- on the CBM-Motus (Fig. 7).
+nlohmann::ordered_json fits_json(const CalibrationRecord& rec,
+                                 const estimation::CurrentForceModel& m, const VecJ& r_pos,
+                                 const VecJ& r_neg) {
   nlohmann::ordered_json fits;
   const int n = static_cast<int>(m.slope_pos.size());
   for (int j = 0; j < n; ++j) {
     const std::string jn = j < static_cast<int>(rec.joint_names.size()) ? rec.joint_names[j] : "";
-    const std::string pos = jn + "+", neg = jn + "-";
-    fits[pos] = {
-        {"slope_n_per_a", m.slope_pos[j]}, {"intercept_n", m.intercept_pos[j]}, {"r", fc.r_pos[j]}};
-    fits[neg] = {
-        {"slope_n_per_a", m.slope_neg[j]}, {"intercept_n", m.intercept_neg[j]}, {"r", fc.r_neg[j]}};
+    fits[jn + "+"] = {
+        {"slope_n_per_a", m.slope_pos[j]}, {"intercept_n", m.intercept_pos[j]}, {"r", r_pos[j]}};
+    fits[jn + "-"] = {
+        {"slope_n_per_a", m.slope_neg[j]}, {"intercept_n", m.intercept_neg[j]}, {"r", r_neg[j]}};
   }
-  return {{"fits", fits},
+  return fits;
+}
+
+}  // namespace
+
+nlohmann::ordered_json measured_current_json(const CalibrationRecord& rec) {
+  const auto& fc = rec.force_current;
+  const auto& mc = fc.measured;
+  if (mc.model.slope_pos.size() == 0) return nullptr;  // read from a file: not kept
+  return {{"fits", fits_json(rec, mc.model, mc.r_pos, mc.r_neg)},
+          {"thresholds_a", core::to_json_list(mc.model.threshold_a)},
+          {"single_axis_slope_n_per_a", core::to_json_list(mc.single_axis_slope)},
+          {"held_out_mean_abs_error_n", fc.measured_held_out_error_n},
+          {"held_out_mean_abs_error_truth_n", fc.measured_held_out_error_truth_n}};
+}
+
+nlohmann::ordered_json identify_force_current_json(const CalibrationRecord& rec) {
+  const auto& fc = rec.force_current;
+  const auto& m = fc.model;
+  return {{"fits", fits_json(rec, m, fc.r_pos, fc.r_neg)},
           {"thresholds_a", core::to_json_list(m.threshold_a)},
           {"mean_abs_error_n", fc.mean_abs_error_n},
           {"single_axis_slope_n_per_a", core::to_json_list(fc.single_axis_slope)},
-          {"mean_abs_error_truth_n", fc.mean_abs_error_truth_n}};
+          {"mean_abs_error_truth_n", fc.mean_abs_error_truth_n},
+          {"held_out_mean_abs_error_n", fc.held_out_error_n},
+          {"held_out_mean_abs_error_truth_n", fc.held_out_error_truth_n},
+          {"held_out_moves", fc.held_out_moves},
+          {"moves", fc.moves},
+          {"measured_current", measured_current_json(rec)}};
 }
 
 }  // namespace rehab::experiments

@@ -195,7 +195,8 @@ ConstrainedResult run_constrained(const model::Device& dev, uint64_t seed,
   gains.kp.setConstant(m, kp);
   gains.kd.setConstant(m, kd);
   const auto ticks = static_cast<size_t>(std::llround(clock.duration() / T)) + 1;
-  estimation::CurrentForceEstimator est(est_model, rec.force_current.model, T);
+  estimation::CurrentForceEstimator est(est_model, rec.force_current.model, T,
+                                        dev.params.positive("controller.velocity_filter_hz"));
   estimation::CurrentForceSource source(est);
   detail::RecordingForceSource recorder(source, ticks);
   control::ImpedanceController ctl(model, gains, rec.friction_model(), recorder);

@@ -26,6 +26,7 @@ struct Condition {
 struct Move {
   double t0 = 0.0;
   VecT from, to;
+  bool held_out = false;  ///< not fitted; scores the estimator
 };
 
 struct ConditionRun {
@@ -82,6 +83,7 @@ ForceCurrentResult identify_force_current(const model::Device& dev, uint64_t see
   const int n = cfg.dofs;
   const double T = cfg.control_period_s;
   model::RobotModel model(cfg), log_model(cfg), est_model(cfg);
+  const double velocity_filter_hz = dev.params.positive("controller.velocity_filter_hz");
   const VecJ q_mid = 0.5 * (cfg.safety.joint_position_min + cfg.safety.joint_position_max);
   require_cartesian(cfg, log_model, q_mid);
   log_model.update(q_mid, VecJ::Zero(n));
@@ -114,7 +116,8 @@ ForceCurrentResult identify_force_current(const model::Device& dev, uint64_t see
     run.c = conds[ci];
     for (int i = 0; i < per && total_moves < s.moves; ++i, ++total_moves) {
       const VecT out = p0 + s.move_distance * dirs[(run.c.first_dir + i / 2) % s.directions];
-      run.moves.push_back({s.fc_settle + i * slot, i % 2 == 0 ? p0 : out, i % 2 == 0 ? out : p0});
+      run.moves.push_back(
+          {s.fc_settle + i * slot, i % 2 == 0 ? p0 : out, i % 2 == 0 ? out : p0, (i / 2) % 4 == 3});
     }
     const auto moves = run.moves;
     const double tm = s.move_time, settle = s.fc_settle;
@@ -153,7 +156,7 @@ ForceCurrentResult identify_force_current(const model::Device& dev, uint64_t see
     detail::TrackingController ctl(model, s.tracking_bandwidth_hz, s.tracking_damping);
     runtime::SafetySupervisor safety(cfg);
     task::EpisodeOptions opt;
-    opt.velocity_filter_hz = dev.params.positive("controller.velocity_filter_hz");
+    opt.velocity_filter_hz = velocity_filter_hz;
     run.episode = task::run_episode(plant, log_model, ctl, ex, safety, &rig, opt);
     if (!run.episode.completed)
       throw RunFailure("force-current calibration move: " + run.episode.trip.describe(cfg));
@@ -162,7 +165,10 @@ ForceCurrentResult identify_force_current(const model::Device& dev, uint64_t see
     runs.push_back(std::move(run));
   }
 
-  // Pass 1: the corrected current I_c of every tick (the lines are not known yet).
+  // The lines are fitted on three of every four out-and-back pairs of each condition; the fourth
+  // pair is held out and scores the estimator on moves it has not seen. Two versions: on the
+  // corrected current I_c (the estimator's; slope -K_t/R by construction) and on the measured
+  // current as the paper regressed it (eq. 22, filtered alike, nothing taken out).
   estimation::CurrentForceModel pm;
   pm.slope_pos = pm.slope_neg = VecJ::Constant(n, -1.0);
   pm.intercept_pos = pm.intercept_neg = VecJ::Zero(n);
@@ -173,146 +179,189 @@ ForceCurrentResult identify_force_current(const model::Device& dev, uint64_t see
   pm.viscous = friction.viscous.cwiseMax(0.0);
   pm.current_filter_hz = s.current_filter_hz;
   pm.motion_band = s.motion_band;
-
-  // Group sums: key (joint, direction, signed load) -> (sum I, sum F, moves).
-  std::map<std::tuple<int, int, double>, std::tuple<double, double, int>> groups;
-  std::vector<std::vector<double>> single_i(n), single_f(n);
-  VecJ threshold = VecJ::Zero(n);
-  VecJ lo_pos = VecJ::Constant(n, inf), hi_pos = VecJ::Constant(n, -inf);
-  VecJ lo_neg = VecJ::Constant(n, inf), hi_neg = VecJ::Constant(n, -inf);
   const auto settle_tick = static_cast<size_t>(std::llround(s.fc_settle / T));
   const auto move_ticks = static_cast<size_t>(std::llround(s.move_time / T));
-  for (const auto& run : runs) {
-    estimation::CurrentForceEstimator est(est_model, pm, T);
-    std::vector<VecJ> ic;
-    replay(run.episode, cfg, est, &ic, nullptr);
-    const auto& log = run.episode.log;
-    std::vector<int> cv(n);
-    for (int j = 0; j < n; ++j) cv[j] = detail::column(log, "qd_est_" + cfg.joint_names[j]);
-    if (run.c.mass == 0.0) {
-      // Sec. 6.2: the thresholds are the largest free-motion currents; while moving, the band
-      // of currents per direction.
-      for (size_t k = settle_tick; k < ic.size(); ++k) {
-        threshold = threshold.cwiseMax(ic[k].cwiseAbs());
+  const auto slot_ticks = static_cast<size_t>(std::llround(slot / T));
+
+  auto fit = [&](bool corrected, ForceCurrentLines& out) {
+    estimation::CurrentForceModel probe = pm;
+    probe.dynamics_correction = corrected;
+    // Group sums: key (joint, direction, signed load) -> (sum I, sum F, moves).
+    std::map<std::tuple<int, int, double>, std::tuple<double, double, int>> groups;
+    std::vector<std::vector<double>> single_i(n), single_f(n);
+    VecJ threshold = VecJ::Zero(n);
+    VecJ lo_pos = VecJ::Constant(n, inf), hi_pos = VecJ::Constant(n, -inf);
+    VecJ lo_neg = VecJ::Constant(n, inf), hi_neg = VecJ::Constant(n, -inf);
+    for (const auto& run : runs) {
+      estimation::CurrentForceEstimator est(est_model, probe, T, velocity_filter_hz);
+      std::vector<VecJ> ic;
+      replay(run.episode, cfg, est, &ic, nullptr);
+      const auto& log = run.episode.log;
+      std::vector<int> cv(n);
+      for (int j = 0; j < n; ++j) cv[j] = detail::column(log, "qd_est_" + cfg.joint_names[j]);
+      if (run.c.mass == 0.0) {
+        // Sec. 6.2: the thresholds are the largest free-motion currents; while moving, the band
+        // of currents per direction. Fitted moves only.
+        for (const auto& mv : run.moves) {
+          if (mv.held_out) continue;
+          const auto k0 = static_cast<size_t>(std::llround(mv.t0 / T));
+          for (size_t k = std::max(k0, settle_tick); k < std::min(k0 + slot_ticks, ic.size());
+               ++k) {
+            threshold = threshold.cwiseMax(ic[k].cwiseAbs());
+            for (int j = 0; j < n; ++j) {
+              const double v = log.at(k, cv[j]);
+              if (v > s.motion_band) {
+                lo_pos[j] = std::min(lo_pos[j], ic[k][j]);
+                hi_pos[j] = std::max(hi_pos[j], ic[k][j]);
+              } else if (v < -s.motion_band) {
+                lo_neg[j] = std::min(lo_neg[j], ic[k][j]);
+                hi_neg[j] = std::max(hi_neg[j], ic[k][j]);
+              }
+            }
+          }
+        }
+      }
+      for (const auto& mv : run.moves) {
+        if (mv.held_out) continue;
+        const auto k0 = static_cast<size_t>(std::llround(mv.t0 / T));
+        const size_t k1 = std::min(k0 + move_ticks, std::min(ic.size(), run.sensed.size()));
+        if (k1 <= k0) continue;
         for (int j = 0; j < n; ++j) {
-          const double v = log.at(k, cv[j]);
-          if (v > s.motion_band) {
-            lo_pos[j] = std::min(lo_pos[j], ic[k][j]);
-            hi_pos[j] = std::max(hi_pos[j], ic[k][j]);
-          } else if (v < -s.motion_band) {
-            lo_neg[j] = std::min(lo_neg[j], ic[k][j]);
-            hi_neg[j] = std::max(hi_neg[j], ic[k][j]);
+          const double disp = mv.to[j] - mv.from[j];
+          // Means over the sliding part of the move (the joint moving the commanded way): at
+          // rest the current says nothing about friction's sign. A joint not moved: the whole
+          // window.
+          const bool moved = std::abs(disp) > 0.1 * s.move_distance;
+          double si = 0.0, sf = 0.0;
+          int cnt = 0;
+          for (size_t k = k0; k < k1; ++k) {
+            if (moved &&
+                !(log.at(k, cv[j]) * disp > 0.0 && std::abs(log.at(k, cv[j])) > s.motion_band))
+              continue;
+            si += ic[k][j];
+            sf += run.sensed[k][j];
+            ++cnt;
+          }
+          if (cnt == 0) continue;
+          si /= cnt;
+          sf /= cnt;
+          const double load = run.c.axis == j ? run.c.sign * run.c.mass : 0.0;
+          if (moved) {
+            auto& g = groups[{j, disp > 0 ? 1 : -1, load}];
+            std::get<0>(g) += si;
+            std::get<1>(g) += sf;
+            std::get<2>(g) += 1;
+          } else if (run.c.axis == j && run.c.mass > 0.0) {
+            single_i[j].push_back(si);  // eq. (23): the loaded joint is not commanded to move
+            single_f[j].push_back(sf);
           }
         }
       }
     }
-    for (const auto& mv : run.moves) {
-      const auto k0 = static_cast<size_t>(std::llround(mv.t0 / T));
-      const size_t k1 = std::min(k0 + move_ticks, std::min(ic.size(), run.sensed.size()));
-      if (k1 <= k0) continue;
-      for (int j = 0; j < n; ++j) {
-        const double disp = mv.to[j] - mv.from[j];
-        // Means over the sliding part of the move (the joint moving the commanded way): at rest
-        // the current says nothing about friction's sign. A joint not moved: the whole window.
-        const bool moved = std::abs(disp) > 0.1 * s.move_distance;
-        double si = 0.0, sf = 0.0;
-        int cnt = 0;
-        for (size_t k = k0; k < k1; ++k) {
-          if (moved &&
-              !(log.at(k, cv[j]) * disp > 0.0 && std::abs(log.at(k, cv[j])) > s.motion_band))
-            continue;
-          si += ic[k][j];
-          sf += run.sensed[k][j];
-          ++cnt;
+    auto& m = out.model;
+    m = probe;
+    m.threshold_a = threshold;
+    m.free_lo_pos = lo_pos;
+    m.free_hi_pos = hi_pos;
+    m.free_lo_neg = lo_neg;
+    m.free_hi_neg = hi_neg;
+    if (!lo_pos.allFinite() || !lo_neg.allFinite() || !hi_pos.allFinite() || !hi_neg.allFinite())
+      throw RunFailure("force-current calibration: a joint never moved in free motion");
+    for (VecJ* v : {&out.r_pos, &out.r_neg, &out.single_axis_slope}) v->setZero(n);
+    out.points.clear();
+    for (int j = 0; j < n; ++j) {
+      for (int dir : {1, -1}) {
+        std::vector<double> x, y;
+        for (const auto& [key, g] : groups) {
+          if (std::get<0>(key) != j || std::get<1>(key) != dir) continue;
+          const int cnt = std::get<2>(g);
+          ForceCurrentPoint p{j,  dir, std::get<2>(key), std::get<0>(g) / cnt, std::get<1>(g) / cnt,
+                              cnt};
+          out.points.push_back(p);
+          x.push_back(p.current_a);
+          y.push_back(p.force_n);
         }
-        if (cnt == 0) continue;
-        si /= cnt;
-        sf /= cnt;
-        const double load = run.c.axis == j ? run.c.sign * run.c.mass : 0.0;
-        if (moved) {
-          auto& g = groups[{j, disp > 0 ? 1 : -1, load}];
-          std::get<0>(g) += si;
-          std::get<1>(g) += sf;
-          std::get<2>(g) += 1;
-        } else if (run.c.axis == j && run.c.mass > 0.0) {
-          single_i[j].push_back(si);  // eq. (23): the loaded joint is not commanded to move
-          single_f[j].push_back(sf);
+        if (x.size() < 2)
+          throw RunFailure("force-current calibration: too few moves per direction");
+        const auto line = identification::fit_line(x, y);  // eq. (22)
+        (dir > 0 ? m.slope_pos : m.slope_neg)[j] = line.slope;
+        (dir > 0 ? m.intercept_pos : m.intercept_neg)[j] = line.intercept;
+        (dir > 0 ? out.r_pos : out.r_neg)[j] = line.r;
+        if (!(line.slope < 0.0))
+          throw RunFailure("force-current calibration: the force does not fall with the current");
+      }
+      if (single_i[j].size() >= 2)
+        out.single_axis_slope[j] = identification::fit_through_origin(single_i[j], single_f[j]);
+    }
+  };
+
+  // The estimator with a fitted model over the fitted or the held-out moves (Fig. 8).
+  struct Score {
+    double vs_sensor = 0.0, vs_truth = 0.0;
+    std::vector<ForceErrorCell> cells;
+  };
+  auto score = [&](const estimation::CurrentForceModel& model, bool held_out) {
+    std::map<std::tuple<int, int, double>, std::tuple<double, double, int>> cells;
+    double sum_s = 0.0, sum_t = 0.0;
+    long count = 0;
+    for (const auto& run : runs) {
+      estimation::CurrentForceEstimator est(est_model, model, T, velocity_filter_hz);
+      std::vector<VecT> h;
+      replay(run.episode, cfg, est, nullptr, &h);
+      for (const auto& mv : run.moves) {
+        if (mv.held_out != held_out) continue;
+        const auto k0 = static_cast<size_t>(std::llround(mv.t0 / T));
+        const size_t k1 = std::min(k0 + move_ticks, std::min(h.size(), run.sensed.size()));
+        for (int j = 0; j < n; ++j) {
+          const double disp = mv.to[j] - mv.from[j];
+          if (std::abs(disp) <= 0.1 * s.move_distance) continue;
+          const double mass = run.c.axis == j ? run.c.mass : 0.0;
+          auto& cell = cells[{j, disp > 0 ? 1 : -1, mass}];
+          for (size_t k = k0; k < k1; ++k) {
+            const double es = std::abs(run.sensed[k][j] - h[k][j]);
+            const double et = std::abs(run.tension[k][j] - h[k][j]);
+            std::get<0>(cell) += es;
+            std::get<1>(cell) += et;
+            std::get<2>(cell) += 1;
+            sum_s += es;
+            sum_t += et;
+            ++count;
+          }
         }
       }
     }
-  }
+    Score out;
+    for (const auto& [key, c] : cells)
+      out.cells.push_back({std::get<0>(key), std::get<1>(key), std::get<2>(key),
+                           std::get<0>(c) / std::get<2>(c), std::get<1>(c) / std::get<2>(c),
+                           std::get<2>(c)});
+    out.vs_sensor = count ? sum_s / count : 0.0;
+    out.vs_truth = count ? sum_t / count : 0.0;
+    return out;
+  };
 
   ForceCurrentResult res;
   res.moves = total_moves;
-  auto& m = res.model;
-  m = pm;
-  m.threshold_a = threshold;
-  m.free_lo_pos = lo_pos;
-  m.free_hi_pos = hi_pos;
-  m.free_lo_neg = lo_neg;
-  m.free_hi_neg = hi_neg;
-  if (!lo_pos.allFinite() || !lo_neg.allFinite() || !hi_pos.allFinite() || !hi_neg.allFinite())
-    throw RunFailure("force-current calibration: a joint never moved in free motion");
-  for (VecJ* v : {&res.r_pos, &res.r_neg, &res.single_axis_slope}) v->setZero(n);
-  for (int j = 0; j < n; ++j) {
-    for (int dir : {1, -1}) {
-      std::vector<double> x, y;
-      for (const auto& [key, g] : groups) {
-        if (std::get<0>(key) != j || std::get<1>(key) != dir) continue;
-        const int cnt = std::get<2>(g);
-        ForceCurrentPoint p{j,  dir, std::get<2>(key), std::get<0>(g) / cnt, std::get<1>(g) / cnt,
-                            cnt};
-        res.points.push_back(p);
-        x.push_back(p.current_a);
-        y.push_back(p.force_n);
-      }
-      if (x.size() < 2) throw RunFailure("force-current calibration: too few moves per direction");
-      const auto fit = identification::fit_line(x, y);  // eq. (22)
-      (dir > 0 ? m.slope_pos : m.slope_neg)[j] = fit.slope;
-      (dir > 0 ? m.intercept_pos : m.intercept_neg)[j] = fit.intercept;
-      (dir > 0 ? res.r_pos : res.r_neg)[j] = fit.r;
-      if (!(fit.slope < 0.0))
-        throw RunFailure("force-current calibration: the force does not fall with the current");
-    }
-    if (single_i[j].size() >= 2)
-      res.single_axis_slope[j] = identification::fit_through_origin(single_i[j], single_f[j]);
-  }
-
-  // Pass 2: the estimator with the identified model over every move (Fig. 8).
-  std::map<std::tuple<int, int, double>, std::tuple<double, double, int>> cells;
-  double sum_s = 0.0, sum_t = 0.0;
-  long count = 0;
-  for (const auto& run : runs) {
-    estimation::CurrentForceEstimator est(est_model, m, T);
-    std::vector<VecT> h;
-    replay(run.episode, cfg, est, nullptr, &h);
-    for (const auto& mv : run.moves) {
-      const auto k0 = static_cast<size_t>(std::llround(mv.t0 / T));
-      const size_t k1 = std::min(k0 + move_ticks, std::min(h.size(), run.sensed.size()));
-      for (int j = 0; j < n; ++j) {
-        const double disp = mv.to[j] - mv.from[j];
-        if (std::abs(disp) <= 0.1 * s.move_distance) continue;
-        const double mass = run.c.axis == j ? run.c.mass : 0.0;
-        auto& cell = cells[{j, disp > 0 ? 1 : -1, mass}];
-        for (size_t k = k0; k < k1; ++k) {
-          const double es = std::abs(run.sensed[k][j] - h[k][j]);
-          const double et = std::abs(run.tension[k][j] - h[k][j]);
-          std::get<0>(cell) += es;
-          std::get<1>(cell) += et;
-          std::get<2>(cell) += 1;
-          sum_s += es;
-          sum_t += et;
-          ++count;
-        }
-      }
-    }
-  }
-  for (const auto& [key, c] : cells)
-    res.errors.push_back({std::get<0>(key), std::get<1>(key), std::get<2>(key),
-                          std::get<0>(c) / std::get<2>(c), std::get<1>(c) / std::get<2>(c),
-                          std::get<2>(c)});
-  res.mean_abs_error_n = count ? sum_s / count : 0.0;
-  res.mean_abs_error_truth_n = count ? sum_t / count : 0.0;
+  for (const auto& run : runs)
+    for (const auto& mv : run.moves) res.held_out_moves += mv.held_out ? 1 : 0;
+  ForceCurrentLines corrected;
+  fit(true, corrected);
+  res.model = corrected.model;
+  res.r_pos = corrected.r_pos;
+  res.r_neg = corrected.r_neg;
+  res.single_axis_slope = corrected.single_axis_slope;
+  res.points = corrected.points;
+  const auto fitted = score(res.model, false);
+  res.errors = fitted.cells;
+  res.mean_abs_error_n = fitted.vs_sensor;
+  res.mean_abs_error_truth_n = fitted.vs_truth;
+  const auto held = score(res.model, true);
+  res.held_out_error_n = held.vs_sensor;
+  res.held_out_error_truth_n = held.vs_truth;
+  fit(false, res.measured);
+  const auto measured_held = score(res.measured.model, true);
+  res.measured_held_out_error_n = measured_held.vs_sensor;
+  res.measured_held_out_error_truth_n = measured_held.vs_truth;
   return res;
 }
 

@@ -78,6 +78,13 @@ void reproduce_robustness(ReproduceContext& ctx) {
       {"clock_stale_adapted", plus(stale, "controller.friction_adaptation=true")},
       {"cbm_friction", {"identify", "friction", "--device", "cbm-motus"}},
       {"backdrive", {"backdrive", "--device", "cbm-motus"}},
+      {"cbm_force_current", {"identify", "force-current", "--device", "cbm-motus"}},
+      {"apparent_current",
+       {"apparent-mass", "--device", "cbm-motus", "--desired-mass", "1.0", "--force-source",
+        "current"}},
+      {"apparent_none",
+       {"apparent-mass", "--device", "cbm-motus", "--desired-mass", "1.0", "--force-source",
+        "none"}},
       {"exo_friction", {"identify", "friction", "--device", "tti-exo"}},
       {"passive_proposed", {"passive", "--device", "tti-exo", "--controller", "proposed"}},
       {"passive_pid", {"passive", "--device", "tti-exo", "--controller", "pid"}},
@@ -162,6 +169,24 @@ void reproduce_robustness(ReproduceContext& ctx) {
   auto effort_reduction = [](const std::vector<const Json*>& j) {
     return 100.0 *
            (1.0 - (*j[0])["effort_rms"].get<double>() / (*j[1])["effort_rms"].get<double>());
+  };
+  auto nested = [](const char* a, const char* b) {
+    return [a, b](const std::vector<const Json*>& j) { return (*j[0])[a][b].get<double>(); };
+  };
+  // |felt - expected| / expected [%]; an unstable run counts as infinitely far.
+  auto felt_error = [](bool against_lambda) {
+    return [against_lambda](const std::vector<const Json*>& j) {
+      const Json& r = *j[0];
+      if (!r["stable"].get<bool>() || r["apparent_mass_kg"].is_null())
+        return std::numeric_limits<double>::infinity();
+      double expected = r["desired_mass_kg"].get<double>();
+      if (against_lambda) {
+        expected = 0.0;
+        for (const auto& v : r["lambda_true_kg"]) expected += v.get<double>();
+        expected /= static_cast<double>(r["lambda_true_kg"].size());
+      }
+      return 100.0 * std::abs(r["apparent_mass_kg"].get<double>() - expected) / expected;
+    };
   };
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const std::vector<Row> rows = {
@@ -255,6 +280,42 @@ void reproduce_robustness(ReproduceContext& ctx) {
        0.5,
        true,
        3},
+      {"CBM-Motus",
+       "force from current, mean error on held-out moves [N]",
+       "0.30-1.37 (Fig. 8)",
+       "p95 ≤ 0.3",
+       {"cbm_force_current"},
+       field("held_out_mean_abs_error_n"),
+       0.3,
+       true,
+       3},
+      {"CBM-Motus",
+       "the same, lines on the measured current as the paper regressed it [N]",
+       "0.30-1.37 (Fig. 8)",
+       "",
+       {"cbm_force_current"},
+       nested("measured_current", "held_out_mean_abs_error_n"),
+       nan,
+       true,
+       3},
+      {"CBM-Motus",
+       "felt mass with h(I) fed back, M_d = 1 kg: error vs M_d [%] (unstable = inf)",
+       "—",
+       "p95 ≤ 25",
+       {"apparent_current"},
+       felt_error(false),
+       25.0,
+       true,
+       1},
+      {"CBM-Motus",
+       "felt mass with no force fed back, M_d = 1 kg: error vs the unit's Λ [%]",
+       "—",
+       "p95 ≤ 10",
+       {"apparent_none"},
+       felt_error(true),
+       10.0,
+       true,
+       1},
       {"TTI-Exo",
        "drive torque gain vs the unit's truth, worse joint [%]",
        "— (ours)",

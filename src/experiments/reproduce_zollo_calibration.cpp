@@ -1,7 +1,9 @@
 // `rehab reproduce`, Zollo 2011 sec. 4 and 6: the power-on calibration (eq. 11, 16, 22, 23,
 // Fig. 7, 8), backdrivability (Table 2) and the constrained task (Table 3, Fig. 10).
 #include <cmath>
+#include <iterator>
 
+#include "rehab/experiments/apparent_mass.hpp"
 #include "rehab/experiments/calibration.hpp"
 #include "rehab/experiments/reproduce.hpp"
 #include "rehab/io/output.hpp"
@@ -86,10 +88,46 @@ void reproduce_zollo_calibration(ReproduceContext& ctx) {
      << fixed(fc.model.threshold_a[1], 3) << " | | |\n\n"
      << "Our slopes are −K_t/R = −7.6 N/A, as the datasheet says they must be for a current "
      << "corrected by the model's inertia and the identified viscous friction; the intercepts "
-     << "are the Coulomb friction of each direction. The paper's steeper slopes (−10 N/A) and "
-     << "larger intercepts come from regressing the raw current. Mean |F/T − h(I)| over all "
-     << "moves: " << fixed(fc.mean_abs_error_n, 3) << " N (paper: 0.30 to 1.37 N); against the "
-     << "true string force " << fixed(fc.mean_abs_error_truth_n, 3) << " N.\n\n"
+     << "are the Coulomb friction of each direction.\n\n"
+     << "**Eq. (22) on the measured current, as the paper regressed it** (the same moves and "
+     << "filter, nothing taken out; reported, not used by the loop):\n\n"
+     << "| line, eq. (22) | paper slope [N/A] | paper intercept [N] | measured-current slope | "
+        "intercept | R | corrected-current slope | intercept "
+        "|\n|---|---|---|---|---|---|---|---|\n";
+  for (int k = 0; k < 4; ++k) {
+    const int j = k / 2;
+    const bool pos = k % 2 == 0;
+    const auto& mm = fc.measured.model;
+    md << "| " << lines[k] << " | " << fixed(kPaperSlope[k], 2) << " | "
+       << fixed(kPaperIntercept[k], 2) << " | " << fixed(pos ? mm.slope_pos[j] : mm.slope_neg[j], 3)
+       << " | " << fixed(pos ? mm.intercept_pos[j] : mm.intercept_neg[j], 3) << " | "
+       << fixed(pos ? fc.measured.r_pos[j] : fc.measured.r_neg[j], 6) << " | "
+       << fixed(pos ? fc.model.slope_pos[j] : fc.model.slope_neg[j], 3) << " | "
+       << fixed(pos ? fc.model.intercept_pos[j] : fc.model.intercept_neg[j], 3) << " |\n";
+  }
+  md << "| free-motion threshold [A], x / y (sec. 6.2) | " << fixed(kPaperThreshold[0], 2) << " / "
+     << fixed(kPaperThreshold[1], 2) << " | | " << fixed(fc.measured.model.threshold_a[0], 3)
+     << " / " << fixed(fc.measured.model.threshold_a[1], 3) << " | | | "
+     << fixed(fc.model.threshold_a[0], 3) << " / " << fixed(fc.model.threshold_a[1], 3)
+     << " | |\n\n"
+     << "The move means average the inertia out (each move starts and ends at rest), so the "
+     << "measured current's slope is K_t/R too; its intercepts also hold the viscous force at "
+     << "the moves' mean speed, and its thresholds the acceleration peaks, which is why they "
+     << "sit above the corrected ones and why the paper's lie where they do. The paper's "
+     << "steeper slopes (−10 N/A against the datasheet's −7.6) are not explained by either "
+     << "current. Force error |F/T − h(I)|, mean over the samples of the moves (" << fc.moves
+     << " moves, " << fc.held_out_moves << " of them held out of the fit: every fourth "
+     << "out-and-back pair of each load):\n\n"
+     << "| | paper | fitted moves | held-out moves | held-out, vs the true string force |\n"
+     << "|---|---|---|---|---|\n"
+     << "| corrected current (ours, the loop's) | 0.30-1.37 N | " << fixed(fc.mean_abs_error_n, 3)
+     << " N | " << fixed(fc.held_out_error_n, 3) << " N | " << fixed(fc.held_out_error_truth_n, 3)
+     << " N |\n"
+     << "| measured current (the paper's regression) | 0.30-1.37 N | | "
+     << fixed(fc.measured_held_out_error_n, 3) << " N | "
+     << fixed(fc.measured_held_out_error_truth_n, 3) << " N |\n\n"
+     << "Held-out error over 50 units: the robustness table below (`rehab sweep --seeds 50 -- "
+        "identify force-current`).\n\n"
      << "![Fig. 7](fig/zollo_fig7_regressions.png)\n\n![Fig. "
         "8](fig/zollo_fig8_force_error.png)\n\n";
 
@@ -141,6 +179,80 @@ void reproduce_zollo_calibration(ReproduceContext& ctx) {
         "scored against the true string force.\n\n"
      << "![Fig. 10a](fig/zollo_fig10a_constrained_kp40.png)\n\n"
      << "![Fig. 10b](fig/zollo_fig10b_constrained_kp100.png)\n\n";
+  // Table 3 again with h(I) fed back: M_d = 1 kg < Lambda, so the h terms of (18), (20) act.
+  const auto dev_md = model::load_device("cbm-motus", {"controller.desired_mass_kg=1.0"});
+  md << "**Table 3 with h(I) fed back** (M_d = 1 kg < Λ ≈ 2.1 kg, so the h terms of (18) and "
+        "(20) no longer cancel), beside M_d = Λ:\n\n"
+     << "| condition | paper max error [m] | M_d = Λ | M_d = 1 kg | paper max force [N] | M_d "
+        "= Λ h(I) | M_d = 1 kg h(I) | true |\n|---|---|---|---|---|---|---|---|\n";
+  nlohmann::ordered_json t3md = nlohmann::ordered_json::array();
+  for (size_t i = 2; i < std::size(kPaperTable3); ++i) {
+    const auto& row = kPaperTable3[i];
+    const auto r = run_constrained(dev_md, ctx.seed, rec, row.mass, row.kp, row.kd);
+    const auto& lam = t3[i];
+    md << "| " << fixed(row.mass, 1) << " kg, K_P = " << row.kp << ", K_D = " << row.kd << " | "
+       << fixed(row.error, 3) << " | " << fixed(lam["max_error_m"].get<double>(), 3) << " | "
+       << fixed(r.max_error_m, 3) << (r.completed ? "" : " (stopped)") << " | "
+       << fixed(row.force, 2) << " | " << fixed(lam["max_force_n"].get<double>(), 2) << " | "
+       << fixed(r.max_force_n, 2) << " | " << fixed(r.true_max_force_n, 2) << " |\n";
+    t3md.push_back(constrained_json(r));
+  }
+  md << "\nThe two differ little: the loaded clock is slow, and at rest eq. (21) reduces to "
+        "K_P x~ = h whatever M_d. Neither reproduces the paper's forces (above the weight) and "
+        "errors; the paper's 0.5 kg / K_P = 40 error is matched by both, its others by "
+        "neither.\n\n";
+
+  // Apparent mass with h(I) in the loop.
+  md << "### Current-based impedance with h(I) in the loop: the mass the hand feels\n\n"
+     << "`rehab apparent-mass`: the handle is held at the centre by eq. (18)-(20) (K_P = 100 "
+        "N/m, K_D = 10 N s/m) while a simulated hand, a pure force source, pushes for 12 s "
+        "with a multisine (four 2.5 N sines per axis, 0.5-4.3 Hz); F = m x'' + b x' + k x + c "
+        "is fitted per axis to the hand's true force and the handle's true motion. Stable: no "
+        "safety stop, velocity above the push band < 10 % (RMS) during the push, at rest after "
+        "it. Force sources: h(I) (the calibration above), an ideal F/T sensor, none.\n\n"
+     << "| M_d [kg] | h(I): felt [kg] | stable | F/T sensor: felt [kg] | stable | none: felt "
+        "[kg] | stable |\n|---|---|---|---|---|---|---|\n";
+  nlohmann::ordered_json am = nlohmann::ordered_json::array();
+  double lambda_true = 0.0;
+  for (double mdk : {0.0, 1.5, 1.0, 0.6}) {
+    md << "| " << (mdk == 0.0 ? std::string("Λ (model)") : fixed(mdk, 1));
+    for (auto src : {ForceSourceKind::kCurrent, ForceSourceKind::kSensor, ForceSourceKind::kNone}) {
+      const auto r = run_apparent_mass(dev, ctx.seed, rec, mdk, src);
+      lambda_true = r.lambda_true_kg.mean();
+      md << " | " << fixed(r.apparent_mass_kg, 3) << " | " << (r.stable ? "yes" : "**no**");
+      am.push_back(apparent_mass_json(r));
+      if (mdk == 1.0 && src == ForceSourceKind::kCurrent)
+        plot_apparent_mass(r, dev, ctx.fig + "/zollo_apparent_mass_current.png", ctx.work);
+    }
+    md << " |\n";
+  }
+  md << "\nThis unit's Λ (truth) is " << fixed(lambda_true, 3) << " kg. Without force feedback "
+     << "the hand pushes the robot's own mass (less the sampled loop's lag: the damping term "
+     << "(Λ/M_d) K_D acts on a velocity ~14 ms old, zero-order hold, encoder difference and "
+     << "filter, and takes ~(Λ/M_d) K_D x 14 ms off the felt mass); h(I) brings it to M_d, "
+     << "the F/T sensor likewise. The smallest stable M_d (grid from 2 kg down, then "
+     << "bisection):\n\n"
+     << "| force fed back | latency 0 (zero-order hold only) | one control period (10 ms) "
+        "|\n|---|---|---|\n";
+  const auto dev_lat = model::load_device("cbm-motus", {"sensing.latency_s=0.01"});
+  nlohmann::ordered_json scans = nlohmann::ordered_json::array();
+  for (auto src : {ForceSourceKind::kCurrent, ForceSourceKind::kSensor}) {
+    const auto s0 = scan_desired_mass(dev, ctx.seed, rec, src);
+    const auto s1 = scan_desired_mass(dev_lat, ctx.seed, rec, src);
+    md << "| " << (src == ForceSourceKind::kCurrent ? "h(I), eq. (22)" : "ideal F/T sensor")
+       << " | " << fixed(s0.smallest_stable_kg, 3) << " kg (unstable at "
+       << fixed(s0.first_unstable_kg, 3) << ") | " << fixed(s1.smallest_stable_kg, 3)
+       << " kg (unstable at " << fixed(s1.first_unstable_kg, 3) << ") |\n";
+    scans.push_back(mass_scan_json(s0));
+    scans.push_back(mass_scan_json(s1));
+  }
+  md << "\nh(I) is an acceleration-based estimate (the current only says what was commanded; "
+        "the force is the acceleration it did not explain), filtered and one tick late: below "
+        "about a quarter of Λ its delayed feedback, amplified by Λ/M_d - 1, sets the loop "
+        "chattering through the free-motion band. The paper does not state its M_d.\n\n"
+     << "![apparent mass](fig/zollo_apparent_mass_current.png)\n\n";
+  ctx.summary["apparent_mass"] = {{"runs", am}, {"scans", scans}};
+  ctx.summary["constrained_md_1kg"] = t3md;
   ctx.summary["calibration"] = {{"friction", identify_friction_json(rec, dev)},
                                 {"force_current", identify_force_current_json(rec)}};
   ctx.summary["backdrive"] = {{"compensated", backdrive_json(bd)},

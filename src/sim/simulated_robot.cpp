@@ -1,6 +1,7 @@
 #include "rehab/sim/simulated_robot.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <cmath>
 
 #include "rehab/core/error.hpp"
@@ -272,6 +273,20 @@ void SimulatedRobot::add_ee_mass(double mass_kg) {
 Eigen::Vector3d SimulatedRobot::ee_site_local() const {
   return Eigen::Vector3d(m_->site_pos[3 * site_], m_->site_pos[3 * site_ + 1],
                          m_->site_pos[3 * site_ + 2]);
+}
+
+MatT SimulatedRobot::task_inertia() {
+  mj_kinematics(m_.get(), d_.get());
+  mj_comPos(m_.get(), d_.get());
+  mj_crb(m_.get(), d_.get());
+  std::vector<mjtNum> full(static_cast<size_t>(m_->nv) * m_->nv);
+  mj_fullM(m_.get(), full.data(), d_->qM);
+  MatJ M(n_, n_);
+  for (int r = 0; r < n_; ++r)
+    for (int c = 0; c < n_; ++c) M(r, c) = full[r * m_->nv + c];
+  ee_jacobian();
+  const MatT inv = J_ * M.partialPivLu().solve(J_.transpose());
+  return inv.partialPivLu().inverse();
 }
 
 void SimulatedRobot::add_body_mass(int joint, double mass_kg, const Eigen::Vector3d& com_local,

@@ -387,7 +387,7 @@ std::vector<Case> cases() {
                false});
   const auto velocity_nan = [](const std::string& v) {
     return [v](const Dirs& d) {
-      replace(copy_device(d) / "device.yaml", "velocity_filter_hz: 20.0",
+      replace(copy_device(d) / "device.yaml", "velocity_filter_hz: 40.0",
               "velocity_filter_hz: " + v);
     };
   };

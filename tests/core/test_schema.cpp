@@ -102,7 +102,7 @@ TEST(DeviceSchema, BuiltInDevicesAndTheTestArmPass) {
 }
 
 TEST(DeviceSchema, EveryProblemIsListedWithFileLineAndKey) {
-  const std::string dir = edited_device("cbm-motus", "  velocity_filter_hz: 20.0",
+  const std::string dir = edited_device("cbm-motus", "  velocity_filter_hz: 40.0",
                                         "  velocity_filter_hz: nan\n  kpp: 3");
   const std::string e = error_of(dir, {"plant.friction.viscous=[-1, 2]"});
   EXPECT_NE(e.find("3 problems"), std::string::npos) << e;

@@ -120,6 +120,23 @@ TEST(ZolloCalibration, ForceCurrentModel) {
   EXPECT_GT(double(j["thresholds_a"][0]), 0.0);
   EXPECT_LE(double(j["mean_abs_error_n"]), 1.37);
   EXPECT_EQ(double(rec["force_current"]["mean_abs_error_n"]), double(j["mean_abs_error_n"]));
+  // Held-out moves (a quarter, never fitted): the estimate is as good there (issue 9: <= 0.3 N).
+  EXPECT_GT(int(j["held_out_moves"]), 0.2 * int(j["moves"]));
+  EXPECT_LE(double(j["held_out_mean_abs_error_n"]), 0.3);
+  EXPECT_LE(double(j["held_out_mean_abs_error_truth_n"]), 0.3);
+  // Eq. (22) on the measured current, as the paper regressed it: the same slope (the move means
+  // average the inertia out), intercepts that also hold the viscous force at the moves' mean
+  // speed, thresholds that hold the acceleration peaks, and a worse estimate on held-out moves.
+  const auto& mc = j["measured_current"];
+  for (const char* line : {"x+", "x-", "y+", "y-"}) {
+    EXPECT_NEAR(double(mc["fits"][line]["slope_n_per_a"]), -7.6, 0.05 * 7.6) << line;
+    EXPECT_GT(std::abs(double(mc["fits"][line]["intercept_n"])),
+              std::abs(double(j["fits"][line]["intercept_n"])))
+        << line;
+  }
+  for (int a = 0; a < 2; ++a)
+    EXPECT_GT(double(mc["thresholds_a"][a]), double(j["thresholds_a"][a]));
+  EXPECT_GT(double(mc["held_out_mean_abs_error_n"]), 2.0 * double(j["held_out_mean_abs_error_n"]));
   EXPECT_EQ(rec["device"], "cbm-motus");
   EXPECT_EQ(rec["seed"], 3);
   EXPECT_TRUE(rec.contains("date"));

@@ -7,7 +7,11 @@
 //   I_c = I - (M(q) qdd_est + c(q, qd) + g(q) + F_v qd) / (K_t n)
 // (M, c, g: the controller's RobotModel; F_v: the identified viscous friction; K_t n: datasheet
 // torque constant and transmission), low-passed at `current_filter_hz`. The intercepts then hold
-// the direction's Coulomb friction. Threshold logic (sec. 6.2), per joint:
+// the direction's Coulomb friction. qdd_est is the difference of the loop's velocity estimate
+// (itself a filtered encoder difference), so it comes one control tick plus the velocity filter's
+// lag after the current it must be subtracted from; the current is passed through the same delay
+// and filter first (delay matching), or every acceleration would leave a phantom force of
+// M (qdd(t) - qdd(t - lag)) behind. Threshold logic (sec. 6.2), per joint:
 //  - moving (|qd| > motion_band) in direction d for at least three filter time constants (so the
 //    filtered current no longer shows the rest before motion onset): I_c inside the band of
 //    currents seen in free motion in that direction ([free_lo_d, free_hi_d]; its upper end is the
@@ -41,13 +45,19 @@ struct CurrentForceModel {
   VecJ free_lo_neg, free_hi_neg;  ///< I_c band of free motion towards - [A]
   VecJ viscous;                   ///< identified F_v [N s/m] removed from the current
   double current_filter_hz = 10.0;
-  double motion_band = 0.005;  ///< |qd| above which a joint counts as moving [m/s] or [rad/s]
+  double motion_band = 0.005;
+  /// false: I_c is the (filtered) measured current itself, nothing taken out: eq. (22) as Zollo
+  /// regressed it (reported beside ours; the loop uses the corrected current).
+  bool dynamics_correction = true;  ///< |qd| above which a joint counts as moving [m/s] or [rad/s]
 };
 
 class CurrentForceEstimator {
  public:
   /// `model` (the controller's model; it is update()d here) must outlive the estimator.
-  CurrentForceEstimator(model::RobotModel& model, const CurrentForceModel& m, double period_s);
+  /// `velocity_filter_hz`: the cutoff of the loop's velocity estimate (controller.velocity_
+  /// filter_hz), whose lag the current is matched to.
+  CurrentForceEstimator(model::RobotModel& model, const CurrentForceModel& m, double period_s,
+                        double velocity_filter_hz);
   void reset();
   /// One control tick. q: encoders, qd: velocity estimate, current: measured motor currents.
   /// Returns the task-plane force on the end-effector [N].
@@ -62,10 +72,10 @@ class CurrentForceEstimator {
  private:
   model::RobotModel& model_;
   CurrentForceModel p_;
-  double period_;
+  double period_, velocity_filter_hz_;
   VecJ effort_per_amp_;
-  LowPass ic_, acc_;
-  VecJ qd_prev_, raw_acc_, raw_ic_, tau_dyn_, tau_h_, hold_;
+  LowPass ic_, current_match_;
+  VecJ current_prev_, qd_prev_, raw_acc_, raw_ic_, tau_dyn_, tau_h_, hold_;
   bool held_[kMaxJoints] = {};
   int moving_ticks_[kMaxJoints] = {};  ///< consecutive ticks moving the same way (signed)
   int settle_ticks_ = 1;

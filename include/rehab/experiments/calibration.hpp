@@ -87,15 +87,32 @@ struct ForceErrorCell {
   int samples = 0;
 };
 
-struct ForceCurrentResult {
+/// Eq. (22) lines fitted on one kind of current, with their thresholds (sec. 6.2).
+struct ForceCurrentLines {
   estimation::CurrentForceModel model;
-  VecJ r_pos, r_neg;            ///< Pearson R of each line
-  VecJ single_axis_slope;       ///< eq. (23): h = slope I on a joint that is not moved [N/A]
-  double mean_abs_error_n = 0;  ///< over every sample of every moved joint (vs the F/T sensor)
-  double mean_abs_error_truth_n = 0;  ///< the same against the true string tension
+  VecJ r_pos, r_neg;       ///< Pearson R of each line
+  VecJ single_axis_slope;  ///< eq. (23): h = slope I on a joint that is not moved [N/A]
   std::vector<ForceCurrentPoint> points;
-  std::vector<ForceErrorCell> errors;
+};
+
+/// Every fourth out-and-back pair of moves of each condition is held out of the fit and scores
+/// the estimator on moves it has not seen.
+struct ForceCurrentResult {
+  estimation::CurrentForceModel model;  ///< the estimator's lines, on the corrected current I_c
+  VecJ r_pos, r_neg;                    ///< Pearson R of each line
+  VecJ single_axis_slope;             ///< eq. (23): h = slope I on a joint that is not moved [N/A]
+  double mean_abs_error_n = 0;        ///< over every sample of the fitted moves (vs the F/T sensor)
+  double mean_abs_error_truth_n = 0;  ///< the same against the true string tension
+  double held_out_error_n = 0;        ///< mean |F/T - h(I)| over the held-out moves [N]
+  double held_out_error_truth_n = 0;  ///< the same against the true string tension
+  /// Eq. (22) as the paper regressed it: lines and thresholds on the measured current (filtered
+  /// alike, dynamics not taken out), and that estimator's held-out error. Reported, not used.
+  ForceCurrentLines measured;
+  double measured_held_out_error_n = 0, measured_held_out_error_truth_n = 0;
+  std::vector<ForceCurrentPoint> points;
+  std::vector<ForceErrorCell> errors;  ///< per direction and mass, fitted moves (Fig. 8)
   int moves = 0;
+  int held_out_moves = 0;
 };
 
 struct CalibrationRecord {
@@ -141,6 +158,9 @@ nlohmann::ordered_json friction_truth_json(const model::Device& dev, uint64_t se
 nlohmann::ordered_json identify_friction_json(const CalibrationRecord& rec,
                                               const model::Device& dev);
 nlohmann::ordered_json identify_force_current_json(const CalibrationRecord& rec);
+/// Eq. (22) on the measured current (lines, thresholds, held-out error); empty when the record
+/// was read from a file (the file keeps it as a report only).
+nlohmann::ordered_json measured_current_json(const CalibrationRecord& rec);
 
 /// Fig. 7 (regressions with R) and Fig. 8 (error per direction and mass).
 void plot_force_current(const CalibrationRecord& rec, const std::string& fig7_png,

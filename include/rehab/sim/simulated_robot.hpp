@@ -77,6 +77,10 @@ class SimulatedRobot final : public RobotIO {
                      const Eigen::Vector3d& inertia_diag);
   /// Position of the end-effector site in the frame of its link [m] (for add_body_mass).
   Eigen::Vector3d ee_site_local() const;
+  /// The unit's true task-space inertia at its present configuration, Lambda = (J M^-1 J^T)^-1
+  /// (M with rotor armature and any attached masses) [kg]. Evaluation only (scoring an
+  /// apparent mass); not real-time.
+  MatT task_inertia();
 
   const Truth& truth() const { return truth_; }
   const model::DeviceConfig& config() const { return cfg_; }
