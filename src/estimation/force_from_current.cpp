@@ -27,6 +27,7 @@ void CurrentForceEstimator::reset() {
   hold_.setZero(n);
   for (bool& h : held_) h = false;
   for (int& c : moving_ticks_) c = 0;
+  for (int& c : over_ticks_) c = 0;
   // Three time constants of the current filter: its output has forgotten the rest by then.
   settle_ticks_ =
       std::max(1, static_cast<int>(std::ceil(3.0 / (2.0 * kPi * p_.current_filter_hz * period_))));
@@ -86,7 +87,10 @@ const VecT& CurrentForceEstimator::update(const VecJ& q, const VecJ& qd, const V
       // Sec. 6.2: maintained while the load holds the handle in place, and through motion onset
       // (the filtered current still shows the rest).
       tau_h_[j] = hold_[j];
-    } else if (std::abs(i) > p_.threshold_a[j]) {
+    } else if (std::abs(i) > p_.threshold_a[j] && ++over_ticks_[j] >= settle_ticks_) {
+      // Only a sustained excess: when the handle stops, static friction takes up its
+      // deceleration within a tick, and the acceleration estimate shows that impulse as a
+      // one- or two-tick excursion of I_c, not a load.
       tau_h_[j] = 0.5 * (p_.slope_pos[j] + p_.slope_neg[j]) * i +
                   0.5 * (p_.intercept_pos[j] + p_.intercept_neg[j]);
       hold_[j] = tau_h_[j];  // followed, not latched: only a sliding estimate is maintained
@@ -94,6 +98,7 @@ const VecT& CurrentForceEstimator::update(const VecJ& q, const VecJ& qd, const V
       tau_h_[j] = 0.0;
       hold_[j] = 0.0;
     }
+    if (c != 0 || held_[j] || std::abs(i) <= p_.threshold_a[j]) over_ticks_[j] = 0;
     if (!std::isfinite(tau_h_[j])) {  // a NaN current must not reach h
       tau_h_[j] = 0.0;
       hold_[j] = 0.0;

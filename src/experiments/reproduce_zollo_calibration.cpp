@@ -228,9 +228,10 @@ void reproduce_zollo_calibration(ReproduceContext& ctx) {
   }
   md << "\nThis unit's Λ (truth) is " << fixed(lambda_true, 3) << " kg. Without force feedback "
      << "the hand pushes the robot's own mass (less the sampled loop's lag: the damping term "
-     << "(Λ/M_d) K_D acts on a velocity ~14 ms old, zero-order hold, encoder difference and "
-     << "filter, and takes ~(Λ/M_d) K_D x 14 ms off the felt mass); h(I) brings it to M_d, "
-     << "the F/T sensor likewise. The smallest stable M_d (grid from 2 kg down, then "
+     << "(Λ/M_d) K_D acts on a velocity ~11 ms old, zero-order hold, encoder difference and "
+     << "filter, and takes ~(Λ/M_d) K_D x 11 ms off the felt mass); h(I) and the F/T sensor "
+     << "bring it to M_d (h(I)'s own lag adds a little back). The smallest stable M_d (grid from 2 "
+        "kg down, then "
      << "bisection):\n\n"
      << "| force fed back | latency 0 (zero-order hold only) | one control period (10 ms) "
         "|\n|---|---|---|\n";
@@ -247,9 +248,11 @@ void reproduce_zollo_calibration(ReproduceContext& ctx) {
     scans.push_back(mass_scan_json(s1));
   }
   md << "\nh(I) is an acceleration-based estimate (the current only says what was commanded; "
-        "the force is the acceleration it did not explain), filtered and one tick late: below "
+        "the force is the acceleration it did not explain), filtered and a tick late: below "
         "about a quarter of Λ its delayed feedback, amplified by Λ/M_d - 1, sets the loop "
-        "chattering through the free-motion band. The paper does not state its M_d.\n\n"
+        "chattering through the free-motion band, with or without the extra period of "
+        "latency; the ideal sensor goes four to ten times lower. The paper does not state its "
+        "M_d.\n\n"
      << "![apparent mass](fig/zollo_apparent_mass_current.png)\n\n";
   ctx.summary["apparent_mass"] = {{"runs", am}, {"scans", scans}};
   ctx.summary["constrained_md_1kg"] = t3md;

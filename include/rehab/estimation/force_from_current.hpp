@@ -20,8 +20,9 @@
 //    needs.
 //  - at rest: the last force is maintained (the handle held where the load put it: at rest the
 //    current cannot tell the load from static friction); if none was found yet and |I_c| exceeds
-//    the free-motion maximum `threshold_a`, the mean of both lines (friction unknown, ~0), which
-//    follows the current until a sliding estimate replaces it.
+//    the free-motion maximum `threshold_a` for three filter time constants (a stop's deceleration
+//    impulse is not a load), the mean of both lines (friction unknown, ~0), which follows the
+//    current until a sliding estimate replaces it.
 // The joint-space result tau_h is mapped to the task plane by J^T h = tau_h.
 // Sign: h is the force the environment applies ON the end-effector (ForceSource's convention);
 // eq. (22) reads the same way: pushing harder towards +x (I > free-motion current) means the load
@@ -78,6 +79,7 @@ class CurrentForceEstimator {
   VecJ current_prev_, qd_prev_, raw_acc_, raw_ic_, tau_dyn_, tau_h_, hold_;
   bool held_[kMaxJoints] = {};
   int moving_ticks_[kMaxJoints] = {};  ///< consecutive ticks moving the same way (signed)
+  int over_ticks_[kMaxJoints] = {};    ///< consecutive ticks at rest above threshold_a
   int settle_ticks_ = 1;
   bool primed_ = false;
   VecT h_;
