@@ -18,8 +18,9 @@ void register_apparent_mass(CLI::App& app) {
       "while a simulated hand (a pure force source) pushes with a 12 s multisine (4 x 2.5 N per "
       "axis, 0.5-4.3 Hz); F = m x'' + b x' + k x + c is fitted per axis to the hand's true force "
       "and the handle's true motion. --force-source current feeds back h(I) of eq. (22), sensor "
-      "an ideal F/T sensor, none h = 0 (then the hand feels Lambda). stable: no safety stop and "
-      "the handle at rest (RMS speed < 2 mm/s) 2-3 s after the push. --scan lowers M_d from 2 "
+      "an ideal F/T sensor, none h = 0 (then the hand feels Lambda). stable: no safety stop, the "
+      "handle velocity above the push band under 10 % (RMS) during the push, and the handle at "
+      "rest (RMS speed < 2 mm/s) in the last second. --scan lowers M_d from 2 "
       "kg until unstable and reports the smallest stable M_d. Without --calibration the "
       "power-on calibration runs first");
   auto o = std::make_shared<CommonOptions>();
@@ -78,27 +79,31 @@ void register_apparent_mass(CLI::App& app) {
       return;
     }
     const auto r = experiments::run_apparent_mass(dev, o->seed, rec, md, kind);
-    const auto j = experiments::apparent_mass_json(r);
+    // A safety stop is this experiment's finding (the loop went unstable), not a failed run:
+    // it is reported as stable = false with its cause.
+    auto j = experiments::apparent_mass_json(r);
+    if (!r.completed) j["safety_stop"] = r.episode.trip.describe(dev.config);
     if (out) {
       io::write_csv(r.episode.log, out->path("apparent_mass.csv"));
-      experiments::plot_apparent_mass(r, dev, out->path("apparent_mass.png"), out->dir());
+      if (r.completed)
+        experiments::plot_apparent_mass(r, dev, out->path("apparent_mass.png"), out->dir());
       if (o->calibration.empty())
         experiments::write_calibration(rec, out->path("calibration.json"));
       write_metadata(out.get(), *o, dev, "apparent-mass", j, r.completed);
       out->commit();
     }
-    if (!r.completed)
-      throw RunFailure(r.episode.trip.describe(dev.config) +
-                       " (apparent-mass: the loop went unstable; M_d = " +
-                       std::to_string(r.desired_mass_kg) + " kg)");
     if (o->json) {
       print_json(j);
       return;
     }
     std::cout << "Apparent mass on " << dev.config.name << ", " << *source
               << " force feedback, M_d = " << r.desired_mass_kg << " kg"
-              << (r.desired_is_lambda ? " (Lambda of the model)" : "") << "\n"
-              << std::setprecision(4) << "identified mass     " << r.apparent_mass_kg
+              << (r.desired_is_lambda ? " (Lambda of the model)" : "") << "\n";
+    if (!r.completed) {
+      std::cout << "stable              no: " << j["safety_stop"].get<std::string>() << "\n";
+      return;
+    }
+    std::cout << std::setprecision(4) << "identified mass     " << r.apparent_mass_kg
               << " kg (per axis";
     for (int a = 0; a < r.mass_kg.size(); ++a) std::cout << " " << r.mass_kg[a];
     std::cout << "; unit's Lambda";

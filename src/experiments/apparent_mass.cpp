@@ -215,8 +215,13 @@ ApparentMassResult run_apparent_mass(const model::Device& dev, uint64_t seed,
       r.fit_r2[a] = ss_tot > 0.0 ? 1.0 - ls.residuals.squaredNorm() / ss_tot : 0.0;
     }
     r.apparent_mass_kg = r.mass_kg.mean();
-  } else {
-    r.apparent_mass_kg = std::numeric_limits<double>::quiet_NaN();
+  } else {  // stopped by the supervisor: nothing to identify (NaN, null in the JSON)
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    r.mass_kg.setConstant(nan);
+    r.damping_ns_per_m.setConstant(nan);
+    r.stiffness_n_per_m.setConstant(nan);
+    r.fit_r2.setConstant(nan);
+    r.apparent_mass_kg = nan;
   }
   double sum_v2 = 0.0;
   long nv = 0;

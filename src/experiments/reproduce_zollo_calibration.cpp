@@ -113,7 +113,7 @@ void reproduce_zollo_calibration(ReproduceContext& ctx) {
      << "The move means average the inertia out (each move starts and ends at rest), so the "
      << "measured current's slope is K_t/R too; its intercepts also hold the viscous force at "
      << "the moves' mean speed, and its thresholds the acceleration peaks, which is why they "
-     << "sit above the corrected ones and why the paper's lie where they do. The paper's "
+     << "sit above the corrected ones; the paper's 0.57 / 0.62 A lie between the two. The paper's "
      << "steeper slopes (−10 N/A against the datasheet's −7.6) are not explained by either "
      << "current. Force error |F/T − h(I)|, mean over the samples of the moves (" << fc.moves
      << " moves, " << fc.held_out_moves << " of them held out of the fit: every fourth "

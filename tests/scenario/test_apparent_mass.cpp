@@ -82,6 +82,18 @@ TEST(ApparentMass, ScanFindsTheStabilityLimit) {
   }
 }
 
+TEST(ApparentMass, BelowTheLimitTheLoopIsReportedUnstable) {
+  // A fifth of the stability limit of h(I) (RESULTS.md: ~0.55 kg): chatter or a safety stop,
+  // either way a result (exit 0, stable false), not a failed run.
+  const auto j = cli_json("apparent-mass --desired-mass 0.1 --force-source current");
+  ASSERT_TRUE(j.contains("stable"));
+  EXPECT_FALSE(bool(j["stable"]));
+  if (!bool(j["completed"])) {
+    EXPECT_TRUE(j.contains("safety_stop"));
+    EXPECT_TRUE(j["apparent_mass_kg"].is_null());
+  }
+}
+
 TEST(ApparentMass, BadInputIsAConfigError) {
   std::string out, err;
   EXPECT_EQ(run_cli("apparent-mass --desired-mass -1 --json", &out, &err), 2);

@@ -46,10 +46,10 @@ struct CurrentForceModel {
   VecJ free_lo_neg, free_hi_neg;  ///< I_c band of free motion towards - [A]
   VecJ viscous;                   ///< identified F_v [N s/m] removed from the current
   double current_filter_hz = 10.0;
-  double motion_band = 0.005;
+  double motion_band = 0.005;  ///< |qd| above which a joint counts as moving [m/s] or [rad/s]
   /// false: I_c is the (filtered) measured current itself, nothing taken out: eq. (22) as Zollo
   /// regressed it (reported beside ours; the loop uses the corrected current).
-  bool dynamics_correction = true;  ///< |qd| above which a joint counts as moving [m/s] or [rad/s]
+  bool dynamics_correction = true;
 };
 
 class CurrentForceEstimator {
