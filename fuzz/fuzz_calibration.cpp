@@ -15,8 +15,8 @@
 
 #include "fuzz_support.hpp"
 #include "rehab/core/error.hpp"
-#include "rehab/experiments/calibration.hpp"
-#include "rehab/experiments/exo.hpp"
+#include "rehab/experiments/ugurlu/exo.hpp"
+#include "rehab/experiments/zollo/calibration.hpp"
 #include "rehab/model/device.hpp"
 
 namespace {

@@ -6,7 +6,7 @@
 
 #include "common.hpp"
 #include "rehab/core/error.hpp"
-#include "rehab/experiments/apparent_mass.hpp"
+#include "rehab/experiments/zollo/apparent_mass.hpp"
 #include "rehab/io/output.hpp"
 
 namespace rehab::cli {

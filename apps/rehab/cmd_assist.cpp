@@ -6,7 +6,7 @@
 
 #include "common.hpp"
 #include "rehab/core/error.hpp"
-#include "rehab/experiments/exo.hpp"
+#include "rehab/experiments/ugurlu/exo.hpp"
 #include "rehab/io/output.hpp"
 
 namespace rehab::cli {

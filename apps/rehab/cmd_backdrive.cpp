@@ -4,7 +4,7 @@
 
 #include "common.hpp"
 #include "rehab/core/error.hpp"
-#include "rehab/experiments/calibration.hpp"
+#include "rehab/experiments/zollo/calibration.hpp"
 #include "rehab/io/output.hpp"
 
 namespace rehab::cli {

@@ -5,8 +5,8 @@
 
 #include "common.hpp"
 #include "rehab/core/error.hpp"
-#include "rehab/experiments/calibration.hpp"
-#include "rehab/experiments/planar.hpp"
+#include "rehab/experiments/zollo/calibration.hpp"
+#include "rehab/experiments/zollo/planar.hpp"
 #include "rehab/io/output.hpp"
 
 namespace rehab::cli {

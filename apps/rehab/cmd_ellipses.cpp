@@ -3,7 +3,7 @@
 #include <iostream>
 
 #include "common.hpp"
-#include "rehab/experiments/planar.hpp"
+#include "rehab/experiments/zollo/planar.hpp"
 #include "rehab/io/output.hpp"
 
 namespace rehab::cli {

@@ -6,8 +6,8 @@
 
 #include "common.hpp"
 #include "rehab/core/error.hpp"
-#include "rehab/experiments/calibration.hpp"
-#include "rehab/experiments/exo.hpp"
+#include "rehab/experiments/ugurlu/exo.hpp"
+#include "rehab/experiments/zollo/calibration.hpp"
 #include "rehab/io/output.hpp"
 
 namespace rehab::cli {

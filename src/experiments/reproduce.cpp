@@ -4,8 +4,8 @@
 #include <iomanip>
 #include <sstream>
 
-#include "rehab/experiments/calibration.hpp"
-#include "rehab/experiments/planar.hpp"
+#include "rehab/experiments/zollo/calibration.hpp"
+#include "rehab/experiments/zollo/planar.hpp"
 #include "rehab/io/output.hpp"
 
 namespace rehab::experiments {

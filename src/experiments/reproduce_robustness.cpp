@@ -10,8 +10,8 @@
 #include <map>
 
 #include "rehab/core/error.hpp"
-#include "rehab/experiments/planar.hpp"
 #include "rehab/experiments/reproduce.hpp"
+#include "rehab/experiments/zollo/planar.hpp"
 #include "rehab/io/sweep.hpp"
 
 namespace rehab::experiments {

@@ -9,6 +9,7 @@
 #include "../test_util.hpp"
 #include "rehab/control/impedance.hpp"
 #include "rehab/human/subject.hpp"
+#include "rehab/sim/ideal_force_sensor.hpp"
 #include "rehab/task/runner.hpp"
 
 using namespace rehab;
@@ -33,20 +34,6 @@ class HoldExercise final : public task::Exercise {
   std::vector<task::Segment> segments_;
 };
 
-// An ideal end-effector force sensor (test only): reads the plant's applied handle force.
-class IdealForceSensor final : public control::ForceSource {
- public:
-  explicit IdealForceSensor(const sim::SimulatedRobot& plant) : plant_(plant) {}
-  const VecT& force(const control::RobotState&) override {
-    f_ = plant_.truth().ee_external_force;
-    return f_;
-  }
-
- private:
-  const sim::SimulatedRobot& plant_;
-  VecT f_;
-};
-
 struct StepResponse {
   double steady = 0, peak_time = 0;
 };
@@ -62,7 +49,7 @@ StepResponse push_response(double desired_mass, double push_n) {
        "controller.desired_mass_kg=" + std::to_string(desired_mass)});
   model::RobotModel model(dev.config), log_model(dev.config);
   sim::SimulatedRobot plant(dev.config, sim::draw_unit(dev, 1), 1);
-  IdealForceSensor sensor(plant);
+  rehab::sim::IdealForceSensor sensor(plant);
   control::ImpedanceController ctrl(model, control::TaskGains::from_params(dev.params, 2),
                                     dev.config.model_friction, sensor);
   human::SubjectParams sp{VecT::Zero(2), VecT::Zero(2), 0.0};

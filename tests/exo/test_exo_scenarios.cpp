@@ -9,7 +9,7 @@
 
 #include "../test_util.hpp"
 #include "rehab/core/error.hpp"
-#include "rehab/experiments/exo.hpp"
+#include "rehab/experiments/ugurlu/exo.hpp"
 #include "rehab/model/device.hpp"
 #include "rehab/sim/friction.hpp"
 #include "rehab/sim/plant_truth.hpp"

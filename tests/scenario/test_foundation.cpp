@@ -9,8 +9,8 @@
 #include <nlohmann/json.hpp>
 
 #include "../test_util.hpp"
-#include "rehab/experiments/calibration.hpp"
-#include "rehab/experiments/planar.hpp"
+#include "rehab/experiments/zollo/calibration.hpp"
+#include "rehab/experiments/zollo/planar.hpp"
 
 using namespace rehab;
 

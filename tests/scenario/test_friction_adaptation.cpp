@@ -3,8 +3,8 @@
 // nothing on a fresh calibration.
 #include <gtest/gtest.h>
 
-#include "rehab/experiments/calibration.hpp"
-#include "rehab/experiments/planar.hpp"
+#include "rehab/experiments/zollo/calibration.hpp"
+#include "rehab/experiments/zollo/planar.hpp"
 #include "rehab/model/device.hpp"
 
 using namespace rehab;

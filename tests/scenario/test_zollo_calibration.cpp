@@ -10,7 +10,7 @@
 
 #include "../test_util.hpp"
 #include "rehab/core/error.hpp"
-#include "rehab/experiments/calibration.hpp"
+#include "rehab/experiments/zollo/calibration.hpp"
 
 using nlohmann::json;
 using rehab::test::run_cli;

@@ -47,7 +47,7 @@ enum StreamId : uint64_t {
   kStreamCurrentNoise = 1,
   kStreamSubject = 2,
   kStreamTrials = 3,
-  kStreamForceSensor = 10,        ///< calibration rig's F/T sensor noise (experiments/calibration)
+  kStreamForceSensor = 10,  ///< calibration rig's F/T sensor noise (experiments/zollo/calibration)
   kStreamCalibrationTrials = 11,  ///< where the calibration's friction trials are placed
   kStreamWearer = 20,       ///< exoskeleton wearer's person-to-person variation (human/wearer)
   kStreamWearerTrial = 21,  ///< one wearer's trial-to-trial changes (human/wearer)

@@ -1,7 +1,8 @@
 // Linear least squares tau = Y pi for parameter identification (Zollo 2011 eq. 12-15). Solved with
 // a column-pivoting Householder QR of Y (never the normal equations Y^T Y, whose condition number
 // is the square of Y's), with the rank, the residuals and the standard errors of the parameters.
-// Analysis code, not real-time. Used by the friction identification in experiments/calibration.
+// Analysis code, not real-time. Used by the friction identification in
+// experiments/zollo/calibration.
 #pragma once
 
 #include <Eigen/Dense>

@@ -7,7 +7,7 @@
 // scale because the model's mass distribution is right up to a common factor), solved with
 // Ceres. The reported stiction of eq. (9)-(10) is the line's intercept F_c and the viscous
 // coefficient F_v. IdentifiedFriction is what the TTI-Exo controllers are given, with the sign
-// logic of eq. (11)-(12). Used by control/joint_control and experiments/exo.
+// logic of eq. (11)-(12). Used by control/joint_control and experiments/ugurlu/exo.
 #pragma once
 
 #include <vector>

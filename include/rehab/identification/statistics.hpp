@@ -1,7 +1,8 @@
 // Small statistics for calibration procedures (Zollo 2011 sec. 4 and 6.1): Student's t
 // distribution (CDF through the regularized incomplete beta function, quantile by bisection on
 // it), the t confidence interval of a mean (eq. 10), the Pearson correlation coefficient and
-// straight-line fits (eq. 22, 23). Analysis code, not real-time. Used by experiments/calibration.
+// straight-line fits (eq. 22, 23). Analysis code, not real-time. Used by
+// experiments/zollo/calibration.
 #pragma once
 
 #include <vector>

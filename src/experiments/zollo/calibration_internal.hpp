@@ -1,7 +1,7 @@
 // Building blocks of the calibration procedures and the Table 2-3 experiments (private to
-// src/experiments/calibration_*.cpp): exercises defined by a function, the calibration
-// controllers (a current-ramp probe and a stiff joint-space tracker), the calibration rig's F/T
-// sensor and a recording force source. All run inside task::run_episode.
+// src/experiments/zollo/calibration_*.cpp, apparent_mass.cpp): exercises defined by a function, the
+// calibration controllers (a current-ramp probe and a stiff joint-space tracker), the calibration
+// rig's F/T sensor and a recording force source. All run inside task::run_episode.
 #pragma once
 
 #include <functional>

@@ -1,5 +1,5 @@
 // TTI-Exo experiments (Ugurlu 2015): exercises, friction identification and the three tasks.
-#include "rehab/experiments/exo.hpp"
+#include "rehab/experiments/ugurlu/exo.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -7,7 +7,7 @@
 
 #include "calibration_internal.hpp"
 #include "rehab/core/error.hpp"
-#include "rehab/experiments/calibration.hpp"
+#include "rehab/experiments/zollo/calibration.hpp"
 #include "rehab/identification/statistics.hpp"
 #include "rehab/runtime/safety.hpp"
 #include "rehab/sim/simulated_robot.hpp"

@@ -2,8 +2,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "rehab/experiments/exo.hpp"
 #include "rehab/experiments/reproduce.hpp"
+#include "rehab/experiments/ugurlu/exo.hpp"
 #include "rehab/sim/friction.hpp"
 
 namespace rehab::experiments {

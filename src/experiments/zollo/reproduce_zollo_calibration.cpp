@@ -3,9 +3,9 @@
 #include <cmath>
 #include <iterator>
 
-#include "rehab/experiments/apparent_mass.hpp"
-#include "rehab/experiments/calibration.hpp"
 #include "rehab/experiments/reproduce.hpp"
+#include "rehab/experiments/zollo/apparent_mass.hpp"
+#include "rehab/experiments/zollo/calibration.hpp"
 #include "rehab/io/output.hpp"
 
 namespace rehab::experiments {

@@ -1,5 +1,5 @@
 // The calibration record: settings, running the procedure, JSON out and back in.
-#include "rehab/experiments/calibration.hpp"
+#include "rehab/experiments/zollo/calibration.hpp"
 
 #include <chrono>
 #include <cmath>

@@ -30,7 +30,7 @@
 #include <string>
 #include <vector>
 
-#include "rehab/experiments/calibration.hpp"
+#include "rehab/experiments/zollo/calibration.hpp"
 #include "rehab/model/device.hpp"
 #include "rehab/task/runner.hpp"
 

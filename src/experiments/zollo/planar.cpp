@@ -1,4 +1,4 @@
-#include "rehab/experiments/planar.hpp"
+#include "rehab/experiments/zollo/planar.hpp"
 
 #include <cmath>
 #include <filesystem>

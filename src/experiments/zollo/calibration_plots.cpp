@@ -3,7 +3,7 @@
 #include <sstream>
 
 #include "rehab/core/error.hpp"
-#include "rehab/experiments/calibration.hpp"
+#include "rehab/experiments/zollo/calibration.hpp"
 #include "rehab/io/output.hpp"
 
 namespace fs = std::filesystem;

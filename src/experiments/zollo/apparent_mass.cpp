@@ -1,6 +1,6 @@
 // The apparent mass of impedance control with force feedback (Zollo 2011 eq. 18-22), identified
-// from a simulated hand's push (protocol in rehab/experiments/apparent_mass.hpp).
-#include "rehab/experiments/apparent_mass.hpp"
+// from a simulated hand's push (protocol in rehab/experiments/zollo/apparent_mass.hpp).
+#include "rehab/experiments/zollo/apparent_mass.hpp"
 
 #include <Eigen/LU>
 #include <algorithm>
@@ -15,6 +15,7 @@
 #include "rehab/identification/least_squares.hpp"
 #include "rehab/io/output.hpp"
 #include "rehab/runtime/safety.hpp"
+#include "rehab/sim/ideal_force_sensor.hpp"
 #include "rehab/sim/simulated_robot.hpp"
 
 namespace rehab::experiments {
@@ -88,20 +89,6 @@ class PushingHand final : public human::Subject {
   std::vector<VecT> x_, v_, f_true_;
 };
 
-/// An ideal F/T sensor between hand and handle: the true force, read at the control tick.
-class IdealForceSensor final : public control::ForceSource {
- public:
-  explicit IdealForceSensor(const sim::SimulatedRobot& plant) : plant_(plant) {}
-  const VecT& force(const control::RobotState&) override {
-    f_ = plant_.truth().ee_external_force;
-    return f_;
-  }
-
- private:
-  const sim::SimulatedRobot& plant_;
-  VecT f_ = VecT::Zero(kMaxTask);
-};
-
 }  // namespace
 
 ForceSourceKind parse_force_source(const std::string& text, const std::string& key) {
@@ -155,7 +142,7 @@ ApparentMassResult run_apparent_mass(const model::Device& dev, uint64_t seed,
       est_model, rec.has_force_current ? rec.force_current.model : estimation::CurrentForceModel{},
       T, dev.params.positive("controller.velocity_filter_hz"));
   estimation::CurrentForceSource from_current(est);
-  IdealForceSensor sensor(plant);
+  sim::IdealForceSensor sensor(plant);
   control::NoForce no_force(m);
   control::ForceSource& inner = source == ForceSourceKind::kCurrent ? from_current
                                 : source == ForceSourceKind::kSensor
