@@ -1,0 +1,23 @@
+#include "rehab/control/null_space.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+
+namespace rehab::control {
+
+void null_space_projector(const MatTJ& A, const MatJ& W, MatJ& N) {
+  const int n = static_cast<int>(A.cols());
+  // W^-1 A^T by a Cholesky solve (W is SPD), then A^{W+} = W^-1 A^T (A W^-1 A^T)^-1.
+  const MatJT WinvAt = W.llt().solve(A.transpose());
+  const MatT AWAt = A * WinvAt;
+  const MatJT pinv = WinvAt * AWAt.partialPivLu().inverse();
+  N.setIdentity(n, n);
+  N.noalias() -= pinv * A;
+}
+
+void null_space_projector(const MatTJ& A, MatJ& N) {
+  const int n = static_cast<int>(A.cols());
+  null_space_projector(A, MatJ::Identity(n, n), N);
+}
+
+}  // namespace rehab::control
