@@ -15,6 +15,13 @@ int run_cli(const std::string& args, std::string* out, std::string* err) {
   return run_cli(argv, out, err);
 }
 
+nlohmann::json cli_json(const std::string& args) {
+  std::string out, err;
+  const int rc = run_cli(args + " --json", &out, &err);
+  EXPECT_EQ(rc, 0) << args << "\n" << err;
+  return rc == 0 ? nlohmann::json::parse(out) : nlohmann::json::object();
+}
+
 int run_cli(const std::vector<std::string>& argv, std::string* out, std::string* err) {
   std::vector<std::string> full = argv;
   if (full.empty() || full[0] != REHAB_CLI_PATH) full.insert(full.begin(), REHAB_CLI_PATH);

@@ -1,9 +1,10 @@
-// Shared helpers of the tests: the one tolerance helper and paths to test data.
+// Shared helpers of the tests: the one tolerance helper, paths to test data, running the CLI.
 #pragma once
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -37,5 +38,8 @@ int run_cli(const std::string& args, std::string* out = nullptr, std::string* er
 /// The same with an explicit argument vector (arguments may hold spaces); the CLI path is added.
 int run_cli(const std::vector<std::string>& argv, std::string* out = nullptr,
             std::string* err = nullptr);
+/// Runs `args --json`, expects exit 0 (a test failure naming the command and its stderr
+/// otherwise) and returns the parsed object; an empty object if it failed.
+nlohmann::json cli_json(const std::string& args);
 
 }  // namespace rehab::test

@@ -8,16 +8,10 @@
 #include "../test_util.hpp"
 
 using nlohmann::json;
+using rehab::test::cli_json;
 using rehab::test::run_cli;
 
 namespace {
-
-json cli_json(const std::string& args) {
-  std::string out, err;
-  const int rc = run_cli(args + " --json", &out, &err);
-  EXPECT_EQ(rc, 0) << args << "\n" << err;
-  return rc == 0 ? json::parse(out) : json::object();
-}
 
 double mean(const json& a) {
   double s = 0.0;

@@ -13,16 +13,10 @@
 #include "rehab/experiments/zollo/calibration.hpp"
 
 using nlohmann::json;
+using rehab::test::cli_json;
 using rehab::test::run_cli;
 
 namespace {
-
-json cli_json(const std::string& args) {
-  std::string out, err;
-  const int rc = run_cli(args + " --json", &out, &err);
-  EXPECT_EQ(rc, 0) << args << "\n" << err;
-  return rc == 0 ? json::parse(out) : json::object();
-}
 
 /// Within `tol` (relative) of the unit's truth: 5 % is the contract at the defaults; other plants
 /// get 10 %, since cogging and the travel ripple leave errors of ~0.1 N s/m whatever the level

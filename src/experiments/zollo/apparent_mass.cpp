@@ -11,6 +11,7 @@
 #include "calibration_internal.hpp"
 #include "rehab/control/impedance.hpp"
 #include "rehab/core/error.hpp"
+#include "rehab/core/json.hpp"
 #include "rehab/estimation/force_from_current.hpp"
 #include "rehab/identification/least_squares.hpp"
 #include "rehab/io/output.hpp"
@@ -131,6 +132,8 @@ ApparentMassResult run_apparent_mass(const model::Device& dev, uint64_t seed,
 
   auto gains = control::TaskGains::from_params(dev.params, m);
   gains.desired_mass = desired_mass_kg;
+  // The loop's velocity estimate; the current-based estimator matches its lag.
+  const double velocity_filter_hz = dev.params.positive("controller.velocity_filter_hz");
   const double duration = kRest + kPush + kQuiet;
   const auto ticks = static_cast<size_t>(std::llround(duration / T)) + 1;
 
@@ -140,7 +143,7 @@ ApparentMassResult run_apparent_mass(const model::Device& dev, uint64_t seed,
 
   estimation::CurrentForceEstimator est(
       est_model, rec.has_force_current ? rec.force_current.model : estimation::CurrentForceModel{},
-      T, dev.params.positive("controller.velocity_filter_hz"));
+      T, velocity_filter_hz);
   estimation::CurrentForceSource from_current(est);
   sim::IdealForceSensor sensor(plant);
   control::NoForce no_force(m);
@@ -159,7 +162,7 @@ ApparentMassResult run_apparent_mass(const model::Device& dev, uint64_t seed,
   PushingHand hand(m, static_cast<size_t>(std::llround(duration / dt)) + 4 * plant.substeps());
   runtime::SafetySupervisor safety(cfg);
   task::EpisodeOptions opt;
-  opt.velocity_filter_hz = dev.params.positive("controller.velocity_filter_hz");
+  opt.velocity_filter_hz = velocity_filter_hz;
 
   ApparentMassResult r;
   r.source = source;
@@ -273,25 +276,23 @@ ApparentMassResult run_apparent_mass(const model::Device& dev, uint64_t seed,
 }
 
 nlohmann::ordered_json apparent_mass_json(const ApparentMassResult& r) {
-  auto vec = [](const VecT& v) { return std::vector<double>(v.data(), v.data() + v.size()); };
-  auto num = [](double v) -> nlohmann::ordered_json {
-    return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
-  };
+  using core::finite_or_null;
+  using core::to_json_list;
   return {{"desired_mass_kg", r.desired_mass_kg},
-          {"apparent_mass_kg", num(r.apparent_mass_kg)},
+          {"apparent_mass_kg", finite_or_null(r.apparent_mass_kg)},
           {"stable", r.stable},
           {"force_source", force_source_name(r.source)},
           {"desired_mass_is_lambda", r.desired_is_lambda},
-          {"apparent_mass_per_axis_kg", vec(r.mass_kg)},
-          {"apparent_damping_ns_per_m", vec(r.damping_ns_per_m)},
-          {"apparent_stiffness_n_per_m", vec(r.stiffness_n_per_m)},
-          {"fit_r2", vec(r.fit_r2)},
-          {"lambda_model_kg", vec(r.lambda_model_kg)},
-          {"lambda_true_kg", vec(r.lambda_true_kg)},
+          {"apparent_mass_per_axis_kg", to_json_list(r.mass_kg)},
+          {"apparent_damping_ns_per_m", to_json_list(r.damping_ns_per_m)},
+          {"apparent_stiffness_n_per_m", to_json_list(r.stiffness_n_per_m)},
+          {"fit_r2", to_json_list(r.fit_r2)},
+          {"lambda_model_kg", to_json_list(r.lambda_model_kg)},
+          {"lambda_true_kg", to_json_list(r.lambda_true_kg)},
           {"force_rms_error_n", r.force_rms_error_n},
           {"peak_speed_mps", r.peak_speed_mps},
-          {"quiet_rms_velocity_mps", num(r.quiet_rms_velocity_mps)},
-          {"oscillation_ratio", num(r.oscillation_ratio)},
+          {"quiet_rms_velocity_mps", finite_or_null(r.quiet_rms_velocity_mps)},
+          {"oscillation_ratio", finite_or_null(r.oscillation_ratio)},
           {"latency_s", r.latency_s},
           {"completed", r.completed}};
 }
@@ -324,18 +325,16 @@ MassScan scan_desired_mass(const model::Device& dev, uint64_t seed, const Calibr
 }
 
 nlohmann::ordered_json mass_scan_json(const MassScan& s) {
-  auto num = [](double v) -> nlohmann::ordered_json {
-    return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
-  };
+  using core::finite_or_null;
   nlohmann::ordered_json runs = nlohmann::ordered_json::array();
   for (const auto& r : s.runs)
     runs.push_back({{"desired_mass_kg", r.desired_mass_kg},
-                    {"apparent_mass_kg", num(r.apparent_mass_kg)},
+                    {"apparent_mass_kg", finite_or_null(r.apparent_mass_kg)},
                     {"stable", r.stable},
-                    {"quiet_rms_velocity_mps", num(r.quiet_rms_velocity_mps)}});
+                    {"quiet_rms_velocity_mps", finite_or_null(r.quiet_rms_velocity_mps)}});
   return {{"force_source", force_source_name(s.source)},
-          {"smallest_stable_mass_kg", num(s.smallest_stable_kg)},
-          {"first_unstable_mass_kg", num(s.first_unstable_kg)},
+          {"smallest_stable_mass_kg", finite_or_null(s.smallest_stable_kg)},
+          {"first_unstable_mass_kg", finite_or_null(s.first_unstable_kg)},
           {"latency_s", s.runs.empty() ? 0.0 : s.runs.front().latency_s},
           {"runs", runs}};
 }
