@@ -10,7 +10,8 @@
 namespace rehab::control {
 
 ActuatorMap::ActuatorMap(const model::DeviceConfig& cfg) {
-  if (cfg.command == model::CommandInterface::kCurrent) {
+  // A velocity drive takes efforts as currents (its velocity loop bypassed).
+  if (cfg.command != model::CommandInterface::kJointTorque) {
     mode_ = Command::Mode::kCurrent;
     datasheet_effort_per_command_ = cfg.torque_constant.cwiseProduct(cfg.transmission_ratio);
   } else {

@@ -150,6 +150,16 @@ std::vector<double> ParamTree::numbers(const std::string& key, int size) const {
   return out;
 }
 
+std::vector<double> ParamTree::numbers_or_one(const std::string& key, int size) const {
+  const auto& v = at(key);
+  if (v.is_number()) {
+    const double d = v.get<double>();
+    if (!std::isfinite(d)) fail(key, "must be finite");
+    return std::vector<double>(static_cast<size_t>(std::max(size, 0)), d);
+  }
+  return numbers(key, size);
+}
+
 ParamTree ParamTree::subtree(const std::string& key) const {
   ParamTree t(at(key), source_, key_lines_);
   t.prefix_ = prefix_.empty() ? key : prefix_ + "." + key;

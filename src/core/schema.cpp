@@ -127,6 +127,8 @@ std::string Schema::check_value(const KeySpec& s, const nlohmann::ordered_json& 
     }
     case ValueKind::kNumberList:
     case ValueKind::kIntegerList: {
+      if (s.length == LengthRule::kOneOrPerTaskAxis && v.is_number())
+        return check_number(v, s.range, is_integer(s.kind));
       if (!v.is_array()) return "expected a list of numbers like [1.0, 2.0], got " + show(v);
       const int n = static_cast<int>(v.size());
       int want = -1;
@@ -134,7 +136,9 @@ std::string Schema::check_value(const KeySpec& s, const nlohmann::ordered_json& 
       if (s.length == LengthRule::kPerJoint && dims.joints > 0) {
         want = dims.joints;
         what = " (one per joint)";
-      } else if (s.length == LengthRule::kPerTaskAxis && dims.task_axes > 0) {
+      } else if ((s.length == LengthRule::kPerTaskAxis ||
+                  s.length == LengthRule::kOneOrPerTaskAxis) &&
+                 dims.task_axes > 0) {
         want = dims.task_axes;
         what = " (one per task axis)";
       } else if (s.length == LengthRule::kFixed) {
@@ -237,6 +241,9 @@ std::string Schema::markdown(const std::string& title, const std::string& intro)
             break;
           case LengthRule::kPerTaskAxis:
             len = "per task axis";
+            break;
+          case LengthRule::kOneOrPerTaskAxis:
+            len = "one, or per task axis";
             break;
           case LengthRule::kFixed:
             len = std::to_string(k.min_len);

@@ -3,13 +3,14 @@
 namespace rehab::human {
 SubjectParams SubjectParams::from_params(const core::ParamTree& p, int m) {
   SubjectParams s;
-  s.stiffness = to_eigen<VecT>(p.numbers("subject.stiffness_n_per_m", m));
-  s.damping = to_eigen<VecT>(p.numbers("subject.damping_ns_per_m", m));
+  s.stiffness = to_eigen<VecT>(p.numbers_or_one("subject.stiffness_n_per_m", m));
+  s.damping = to_eigen<VecT>(p.numbers_or_one("subject.damping_ns_per_m", m));
   for (int i = 0; i < m; ++i) {
     if (!(s.stiffness[i] >= 0)) p.fail("subject.stiffness_n_per_m", "must be >= 0");
     if (!(s.damping[i] >= 0)) p.fail("subject.damping_ns_per_m", "must be >= 0");
   }
-  s.hand_mass = p.non_negative("subject.hand_mass_kg");
+  // Optional: no mass added at the handle when the file does not state one.
+  s.hand_mass = p.has("subject.hand_mass_kg") ? p.non_negative("subject.hand_mass_kg") : 0.0;
   return s;
 }
 

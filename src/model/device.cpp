@@ -73,6 +73,18 @@ VecJ DeviceConfig::effort_from_current(const VecJ& current) const {
   return current.cwiseProduct(torque_constant).cwiseProduct(transmission_ratio);
 }
 
+Command::Mode DeviceConfig::native_command_mode() const {
+  switch (command) {
+    case CommandInterface::kJointTorque:
+      return Command::Mode::kJointTorque;
+    case CommandInterface::kJointVelocity:
+      return Command::Mode::kJointVelocity;
+    case CommandInterface::kCurrent:
+      break;
+  }
+  return Command::Mode::kCurrent;
+}
+
 VecJ DeviceConfig::current_from_effort(const VecJ& effort) const {
   return effort.cwiseQuotient(torque_constant.cwiseProduct(transmission_ratio));
 }
@@ -163,8 +175,10 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
     c.command = CommandInterface::kCurrent;
   else if (command == "torque")
     c.command = CommandInterface::kJointTorque;
+  else if (command == "velocity")
+    c.command = CommandInterface::kJointVelocity;
   else
-    p.fail("actuation.command", "expected 'current' or 'torque'");
+    p.fail("actuation.command", "expected 'current', 'torque' or 'velocity'");
   c.torque_constant = positive_list(p, "actuation.torque_constant_nm_per_a", n);
   const std::string transmission = p.text("actuation.transmission");
   if (transmission == "pulley") {
@@ -183,6 +197,12 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
   c.rated_torque = positive_list(p, "actuation.rated_torque_nm", n);
   c.peak_torque = positive_list(p, "actuation.peak_torque_nm", n);
   c.current_loop_bandwidth_hz = positive_list(p, "actuation.current_loop_bandwidth_hz", n);
+  if (p.has("actuation.velocity_loop.kp_a_s_per_rad")) {
+    c.velocity_loop.present = true;
+    c.velocity_loop.kp = positive_list(p, "actuation.velocity_loop.kp_a_s_per_rad", n);
+    c.velocity_loop.ki = non_negative_list(p, "actuation.velocity_loop.ki_a_per_rad", n);
+    c.velocity_loop.velocity_filter_hz = p.positive("actuation.velocity_loop.velocity_filter_hz");
+  }
 
   const VecJ counts = positive_list(p, "sensing.encoder_counts_per_rev", n);
   const std::string location = p.text("sensing.encoder_location");
@@ -204,6 +224,21 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
   c.physics_timestep_s = p.positive("sensing.physics_timestep_s");
   c.latency_s = p.non_negative("sensing.latency_s");
   c.latency_steps = static_cast<int>(std::lround(c.latency_s / c.physics_timestep_s));
+  if (p.has("sensing.force_torque.noise_std_n")) {
+    auto& f = c.force_torque;
+    f.present = true;
+    f.noise_std_n = p.non_negative("sensing.force_torque.noise_std_n");
+    f.noise_std_nm = p.non_negative("sensing.force_torque.noise_std_nm");
+    f.resolution_n = p.non_negative("sensing.force_torque.resolution_n");
+    f.resolution_nm = p.non_negative("sensing.force_torque.resolution_nm");
+    f.full_scale_n = p.positive("sensing.force_torque.full_scale_n");
+    f.handle_mass_kg = p.non_negative("sensing.force_torque.handle_mass_kg");
+  }
+  if (p.has("sensing.mocap.rate_hz")) {
+    c.mocap.present = true;
+    c.mocap.rate_hz = p.positive("sensing.mocap.rate_hz");
+    c.mocap.noise_std_m = p.non_negative("sensing.mocap.noise_std_m");
+  }
   // Whole multiple, steps per tick: cross-key rules (model/device_schema.cpp).
 
   c.model_mass_scale = p.positive("model.mass_scale");
@@ -213,6 +248,8 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
   c.safety.max_force_n = p.positive("safety.max_force_n");
   c.safety.max_torque_nm = p.positive("safety.max_torque_nm");
   c.safety.max_joint_velocity = positive_list(p, "safety.max_joint_velocity", n);
+  c.safety.max_interaction_force_n =
+      p.has("safety.max_interaction_force_n") ? p.positive("safety.max_interaction_force_n") : 0.0;
   c.safety.joint_position_min = to_vec(p.numbers("safety.joint_position_min", n));
   c.safety.joint_position_max = to_vec(p.numbers("safety.joint_position_max", n));
   for (int j = 0; j < n; ++j)

@@ -45,6 +45,11 @@ KeySpec axes(std::string key, std::string feature, Range r, std::string unit, st
   return list(std::move(key), std::move(feature), LengthRule::kPerTaskAxis, r, std::move(unit),
               std::move(doc));
 }
+KeySpec one_or_axes(std::string key, std::string feature, Range r, std::string unit,
+                    std::string doc) {
+  return list(std::move(key), std::move(feature), LengthRule::kOneOrPerTaskAxis, r, std::move(unit),
+              std::move(doc));
+}
 KeySpec bounded(std::string key, std::string feature, int lo, int hi, Range r, std::string unit,
                 std::string doc) {
   KeySpec k = list(std::move(key), std::move(feature), LengthRule::kBounded, r, std::move(unit),
@@ -94,9 +99,10 @@ std::vector<KeySpec> build_keys() {
       text("kinematics.model", D, "MJCF file, relative to the device folder"),
       text("kinematics.ee_site", D, "MJCF site at the handle (end effector)"),
       text("kinematics.task_axes", D, "world axes of the task plane: two or three of x, y, z"),
-      choice("actuation.command", D, {"current", "torque"},
-             "what the controller commands: motor current [A] or joint torque (drive with an "
-             "inner torque loop)"),
+      choice("actuation.command", D, {"current", "torque", "velocity"},
+             "what the controller commands: motor current [A], joint torque (drive with an "
+             "inner torque loop) or joint velocity (drive with inner velocity and current "
+             "loops, which also takes current commands)"),
       joints("actuation.torque_constant_nm_per_a", D, Range::positive(100.0), "N m/A",
              "motor torque constant Kt (datasheet)"),
       choice("actuation.transmission", D, {"pulley", "gear"},
@@ -235,12 +241,13 @@ std::vector<KeySpec> build_keys() {
       number("exercise.clock.hold_time_s", "clock", Range::non_negative(60.0), "s",
              "pause at each target"),
 
-      axes("subject.stiffness_n_per_m", "endpoint_subject", Range::non_negative(1e5), "N/m",
-           "hand endpoint stiffness of the simulated person"),
-      axes("subject.damping_ns_per_m", "endpoint_subject", Range::non_negative(1e4), "N s/m",
-           "hand endpoint damping"),
-      number("subject.hand_mass_kg", "endpoint_subject", Range::non_negative(50.0), "kg",
-             "mass added at the handle"),
+      one_or_axes("subject.stiffness_n_per_m", "endpoint_subject", Range::non_negative(1e5), "N/m",
+                  "hand endpoint stiffness of the simulated person (one number: the same on "
+                  "every axis)"),
+      one_or_axes("subject.damping_ns_per_m", "endpoint_subject", Range::non_negative(1e4), "N s/m",
+                  "hand endpoint damping (one number: every axis)"),
+      optional(number("subject.hand_mass_kg", "endpoint_subject", Range::non_negative(50.0), "kg",
+                      "mass added at the handle (absent: none)")),
   };
   KeySpec counts = list("sensing.encoder_counts_per_rev", D, LengthRule::kPerJoint,
                         Range::closed(4.0, 1e9), "counts/rev", "encoder counts per revolution");
@@ -424,6 +431,92 @@ std::vector<KeySpec> build_keys() {
   };
   we_keys.insert(we_keys.end(), we_rest.begin(), we_rest.end());
   k.insert(k.end(), we_keys.begin(), we_keys.end());
+
+  // Fortineau 2020: the youBot's velocity drives, its F/T sensor and motion capture, the
+  // admittance controller, the ball-bouncing session and the rhythmic person.
+  const std::string V = "velocity_drive", vl = "actuation.velocity_loop.";
+  const std::string F = "force_torque_sensor", ft = "sensing.force_torque.",
+                    pft = "plant.force_torque.";
+  const std::string M = "motion_capture", mc = "sensing.mocap.";
+  const std::string A = "admittance", ad = "controller.admittance.";
+  const std::string B = "bounce", bo = "exercise.bounce.";
+  const std::string R = "rhythmic_subject", rs = "subject.rhythmic.";
+  std::vector<KeySpec> fo = {
+      joints(vl + "kp_a_s_per_rad", V, Range::positive(1e4), "A s/rad",
+             "the drive's velocity PI: current per joint velocity error"),
+      joints(vl + "ki_a_per_rad", V, Range::non_negative(1e6), "A/rad",
+             "the drive's velocity PI: current per integrated velocity error"),
+      number(vl + "velocity_filter_hz", V, kFreq, "Hz",
+             "low-pass of the drive's own velocity estimate (motor-encoder difference)"),
+      number(ft + "noise_std_n", F, Range::non_negative(100.0), "N", "force noise, 1 sigma"),
+      number(ft + "noise_std_nm", F, Range::non_negative(10.0), "N m", "torque noise, 1 sigma"),
+      number(ft + "resolution_n", F, Range::non_negative(10.0), "N", "force quantization step"),
+      number(ft + "resolution_nm", F, Range::non_negative(1.0), "N m", "torque quantization step"),
+      number(ft + "full_scale_n", F, Range::positive(1e4), "N", "force range (saturates beyond)"),
+      number(ft + "handle_mass_kg", F, Range::non_negative(10.0), "kg",
+             "the handle beyond the sensor as stated (the controller removes its weight)"),
+      number(pft + "handle_mass_kg", F, Range::non_negative(10.0), "kg",
+             "the handle beyond the sensor as built (truth)"),
+      number(pft + "bias_n", F, Range::non_negative(100.0), "N",
+             "per-axis force bias of a unit, half-width of a uniform draw (truth)"),
+      number(pft + "bias_nm", F, Range::non_negative(10.0), "N m",
+             "per-axis torque bias of a unit, half-width (truth)"),
+      number(mc + "rate_hz", M, Range::closed(1.0, 1e4), "Hz", "motion-capture frame rate"),
+      number(mc + "noise_std_m", M, Range::non_negative(0.1), "m",
+             "marker position noise, 1 sigma per axis"),
+      optional(number("safety.max_interaction_force_n", "device", Range::positive(1e4), "N",
+                      "supervisor trip level of the F/T sensor's force magnitude (devices with "
+                      "one)")),
+      number(ad + "kp_m_per_ns", A, Range::non_negative(1.0), "(m/s)/N",
+             "Kp of the PI admittance C_z (Fortineau 2020 Fig. 3)"),
+      number(ad + "ki_m_per_ns2", A, Range::non_negative(100.0), "(m/s)/(N s)",
+             "Ki of the PI admittance C_z"),
+      number(ad + "kx_per_s", A, Range::non_negative(1e3), "1/s", "Kx: holds x at x0"),
+      number(ad + "posture_gain_per_s", A, Range::non_negative(1e3), "1/s",
+             "K2: joint posture task projected into the z-task's null space (eq. 5-6)"),
+      joints(ad + "posture_deg", A, kAngleDeg, "deg", "q0, the posture held (and the start)"),
+      number(ad + "force_filter_hz", A, kFreq, "Hz", "Butterworth low-pass of the F/T force"),
+      whole(ad + "force_filter_order", A, Range::closed(2, 8), "Butterworth order (even)"),
+      number(ad + "debias_s", A, Range::closed(0.01, 10.0), "s",
+             "F/T averaging at rest before anyone holds the handle"),
+      number(ad + "max_speed_mps", A, Range::positive(5.0), "m/s",
+             "the admittance's Cartesian velocity reference is kept within this"),
+      number(bo + "target_height_m", B, Range::positive(10.0), "m", "h: the ball's target apex"),
+      number(bo + "restitution", B, Range::closed(0.0, 1.0), "-", "alpha of eq. (2)"),
+      number(bo + "ball_mass_kg", B, Range::positive(100.0), "kg", "m_b of eq. (2)"),
+      number(bo + "paddle_mass_kg", B, Range::positive(1e4), "kg", "m_p of eq. (2)"),
+      number(bo + "paddle_scale", B, Range::positive(100.0), "-",
+             "game metres per metre of handle height"),
+      number(bo + "grasp_s", B, Range::closed(0.0, 10.0), "s",
+             "the person takes the handle this long after the debias"),
+      number(bo + "perturbation.force_n", B, Range::non_negative(50.0), "N",
+             "magnitude of the vertical force perturbations (random sign)"),
+      number(bo + "perturbation.duration_s", B, Range::closed(0.001, 0.05), "s",
+             "length of each perturbation (< 50 ms)"),
+      number(bo + "perturbation.min_interval_s", B, Range::positive(60.0), "s",
+             "shortest time between perturbations"),
+      number(bo + "perturbation.max_interval_s", B, Range::positive(60.0), "s",
+             "longest time between perturbations"),
+      number(bo + "estimation.window_s", B, Range::closed(0.02, 2.0), "s",
+             "t_estim, the least-squares window (eq. 7)"),
+      number(bo + "estimation.delay_s", B, Range::closed(0.0, 0.2), "s",
+             "delta t: the reconstructed interval starts this long before the onset"),
+      number(bo + "estimation.filter_hz", B, kFreq, "Hz",
+             "zero-phase Butterworth low-pass of force and motion capture"),
+      number("subject.mass_kg", R, Range::non_negative(50.0), "kg",
+             "the arm's endpoint mass I of the KBI model"),
+      number(rs + "co_contraction_stiffness", R, Range::closed(1.0, 20.0), "-",
+             "high co-contraction: stiffness x this"),
+      number(rs + "co_contraction_damping", R, Range::closed(1.0, 20.0), "-",
+             "high co-contraction: damping x this"),
+      number(rs + "impedance_spread", R, Range::closed(0.0, 0.5), "-",
+             "person-to-person spread of K, B, I by seed (half-width, relative)"),
+      number(rs + "frequency_hz", R, Range::closed(0.2, 5.0), "Hz",
+             "the intended rhythm before the first bounce"),
+      number(rs + "amplitude_m", R, Range::closed(0.001, 0.2), "m",
+             "the intended hand amplitude before the first bounce"),
+  };
+  k.insert(k.end(), fo.begin(), fo.end());
   return k;
 }
 
@@ -444,6 +537,15 @@ std::vector<std::string> feature_docs() {
       "active: Patient-active task against a virtual spring (Ugurlu 2015 sec. IV-B1).",
       "assist: Power assistance with a dumbbell, and the load weighing (Ugurlu 2015 sec. IV-B3).",
       "wearer: A simulated person wearing an exoskeleton arm (Winter's segments).",
+      "velocity_drive: Drives with an inner joint velocity loop (actuation.command: velocity).",
+      "force_torque_sensor: A wrist force/torque sensor with a handle beyond it.",
+      "motion_capture: A motion-capture stream of the handle (offline analysis only).",
+      "admittance: Cartesian admittance control of the ball-bouncing arm (Fortineau 2020 "
+      "sec. III-B): `bounce`, `stability-map`.",
+      "bounce: The ball-bouncing session with perturbations and the impedance estimation "
+      "(Fortineau 2020 sec. II-A, III-C, V-B): `bounce`.",
+      "rhythmic_subject: A person bouncing the ball through the handle (endpoint K, B, I around "
+      "a rhythmic intent).",
   };
 }
 
@@ -527,6 +629,30 @@ void check_cross_key_rules(const Device& dev, std::vector<core::Problem>& proble
     }
   }
 
+  if (c.command == CommandInterface::kJointVelocity &&
+      !p.has("actuation.velocity_loop.kp_a_s_per_rad"))
+    add(problems, p, "actuation.command",
+        "'velocity' needs the drive's velocity loop (actuation.velocity_loop.*)");
+  if (p.has("actuation.velocity_loop.velocity_filter_hz") &&
+      !(p.number("actuation.velocity_loop.velocity_filter_hz") < 0.5 / c.physics_timestep_s))
+    add(problems, p, "actuation.velocity_loop.velocity_filter_hz",
+        "must be below the physics rate's Nyquist frequency");
+  if (p.has("controller.admittance.force_filter_order") &&
+      static_cast<int>(p.number("controller.admittance.force_filter_order")) % 2 != 0)
+    add(problems, p, "controller.admittance.force_filter_order", "must be even (2, 4, 6 or 8)");
+  if (p.has("controller.admittance.force_filter_hz") &&
+      !(p.number("controller.admittance.force_filter_hz") < nyquist))
+    add(problems, p, "controller.admittance.force_filter_hz",
+        "must be below the control rate's Nyquist frequency " + std::to_string(nyquist) + " Hz");
+  if (has_all(p, {"exercise.bounce.perturbation.min_interval_s",
+                  "exercise.bounce.perturbation.max_interval_s"}) &&
+      !(p.number("exercise.bounce.perturbation.max_interval_s") >=
+        p.number("exercise.bounce.perturbation.min_interval_s")))
+    add(problems, p, "exercise.bounce.perturbation.max_interval_s",
+        "must be at least exercise.bounce.perturbation.min_interval_s");
+  if (p.has("controller.admittance.kp_m_per_ns") && c.task_axes.size() != 2)
+    add(problems, p, "kinematics.task_axes",
+        "the admittance controller needs a vertical plane: two task axes, x and z");
   if (p.has("controller.velocity_filter_hz") &&
       !(p.number("controller.velocity_filter_hz") < nyquist))
     add(problems, p, "controller.velocity_filter_hz",

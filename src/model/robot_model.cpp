@@ -14,6 +14,7 @@ RobotModel::RobotModel(const DeviceConfig& cfg, double mass_scale)
   if (site_ < 0) throw ConfigError(cfg.model_path, "kinematics.ee_site", "site not found");
   x_.setZero(m_task_);
   J_.setZero(m_task_, n_);
+  Jr_.setZero(3, n_);
   Jp_.setZero(m_task_, n_);
   Jm_.setZero(m_task_, n_);
   jdot_qd_.setZero(m_task_);
@@ -30,9 +31,24 @@ void RobotModel::kinematics(const VecJ& q) {
 }
 
 void RobotModel::site_jacobian(MatTJ& J) {
-  mj_jacSite(m_.get(), d_.get(), jacp_, nullptr, site_);
+  mj_jacSite(m_.get(), d_.get(), jacp_, jacr_, site_);
   for (int r = 0; r < m_task_; ++r)
     for (int c = 0; c < n_; ++c) J(r, c) = jacp_[cfg_.task_axes[r] * n_ + c];
+}
+
+void RobotModel::orientation() {
+  const mjtNum* xm = d_->site_xmat + 9 * site_;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) R_(r, c) = xm[3 * r + c];
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < n_; ++c) Jr_(r, c) = jacr_[r * n_ + c];
+}
+
+void RobotModel::update_kinematics(const VecJ& q) {
+  kinematics(q);
+  for (int r = 0; r < m_task_; ++r) x_[r] = d_->site_xpos[3 * site_ + cfg_.task_axes[r]];
+  site_jacobian(J_);
+  orientation();
 }
 
 void RobotModel::update(const VecJ& q, const VecJ& qd) {
@@ -54,6 +70,7 @@ void RobotModel::update(const VecJ& q, const VecJ& qd) {
   kinematics(q);
   for (int r = 0; r < m_task_; ++r) x_[r] = d_->site_xpos[3 * site_ + cfg_.task_axes[r]];
   site_jacobian(J_);
+  orientation();
   mj_crb(m_.get(), d_.get());
   mj_fullM(m_.get(), fullM_, d_->qM);
   for (int r = 0; r < n_; ++r)

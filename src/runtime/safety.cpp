@@ -15,11 +15,12 @@ bool within(double v, double lo, double hi) {
 
 SafetySupervisor::SafetySupervisor(const model::DeviceConfig& cfg) : lim_(cfg.safety) {
   const int n = cfg.dofs;
-  mode_ = cfg.command == model::CommandInterface::kCurrent ? Command::Mode::kCurrent
-                                                           : Command::Mode::kJointTorque;
-  effort_per_command_ = mode_ == Command::Mode::kCurrent
+  mode_ = cfg.native_command_mode();
+  // Effort per unit of command: a current (current and velocity drives) or a joint effort.
+  effort_per_command_ = mode_ != Command::Mode::kJointTorque
                             ? VecJ(cfg.torque_constant.cwiseProduct(cfg.transmission_ratio))
                             : VecJ(VecJ::Ones(n));
+  max_interaction_force_ = cfg.safety.max_interaction_force_n;
   effort_limit_ = cfg.effort_trip_level();
   out_.mode = mode_;
   out_.value.setZero(n);
@@ -40,8 +41,17 @@ const Command& SafetySupervisor::filter(const Measurements& meas, const VecJ& qd
   if (!tripped()) {
     const int n = static_cast<int>(effort_limit_.size());
     const double t = meas.t;
-    if (meas.q.size() != n || qd_est.size() != n || cmd.value.size() != n || cmd.mode != mode_)
+    const bool mode_ok = cmd.mode == mode_ || (mode_ == Command::Mode::kJointVelocity &&
+                                               cmd.mode == Command::Mode::kCurrent);
+    if (meas.q.size() != n || qd_est.size() != n || cmd.value.size() != n || !mode_ok)
       trip(TripCause::kBadCommand, -1, 0.0, 0.0, t);
+    if (meas.has_wrench && !tripped()) {
+      const double f = meas.wrench.force.norm();
+      if (!std::isfinite(f) || !std::isfinite(meas.wrench.torque.norm()))
+        trip(TripCause::kNonFiniteMeasurement, -1, f, 0.0, t);
+      else if (max_interaction_force_ > 0.0 && !within(f, 0.0, max_interaction_force_))
+        trip(TripCause::kInteractionForce, -1, f, max_interaction_force_, t);
+    }
     for (int j = 0; j < n && !tripped(); ++j) {
       const double q = meas.q[j];
       if (!std::isfinite(q))
@@ -59,7 +69,10 @@ const Command& SafetySupervisor::filter(const Measurements& meas, const VecJ& qd
              t);
       else if (!within(std::abs(qd_est[j]), 0.0, lim_.max_joint_velocity[j]))
         trip(TripCause::kJointVelocity, j, qd_est[j], lim_.max_joint_velocity[j], t);
-      else {
+      else if (cmd.mode == Command::Mode::kJointVelocity) {
+        if (!within(std::abs(cmd.value[j]), 0.0, lim_.max_joint_velocity[j]))
+          trip(TripCause::kVelocityCommand, j, cmd.value[j], lim_.max_joint_velocity[j], t);
+      } else {
         const double effort = cmd.value[j] * effort_per_command_[j];
         if (!within(std::abs(effort), 0.0, effort_limit_[j]))
           trip(TripCause::kEffort, j, effort, effort_limit_[j], t);
@@ -67,7 +80,7 @@ const Command& SafetySupervisor::filter(const Measurements& meas, const VecJ& qd
     }
   }
   if (tripped()) {
-    out_.value.setZero();  // latched torque off
+    out_.value.setZero();  // latched: torque off (a velocity drive: zero velocity, held)
     return out_;
   }
   return cmd;
@@ -83,7 +96,17 @@ std::string TripRecord::describe(const model::DeviceConfig& cfg) const {
     case TripCause::kNone:
       return "no safety stop";
     case TripCause::kNonFiniteMeasurement:
-      s << "non-finite measurement on joint " << jn;
+      if (joint < 0)
+        s << "non-finite force/torque sensor reading";
+      else
+        s << "non-finite measurement on joint " << jn;
+      break;
+    case TripCause::kVelocityCommand:
+      s << "commanded velocity " << value << (prismatic ? " m/s" : " rad/s") << " on joint " << jn
+        << " exceeds safety.max_joint_velocity = " << limit;
+      break;
+    case TripCause::kInteractionForce:
+      s << "interaction force " << value << " N exceeds safety.max_interaction_force_n = " << limit;
       break;
     case TripCause::kNonFiniteEstimate:
       s << "non-finite velocity estimate on joint " << jn;

@@ -58,6 +58,10 @@ PlantTruth nominal_unit(const model::Device& dev) {
   u.cogging.amplitude_nm = list(p, "cogging.amplitude_nm", n);
   u.cogging.periods_per_rev = list(p, "cogging.periods_per_rev", n);
   u.cogging.phase = VecJ::Zero(n);
+  if (p.has("force_torque.handle_mass_kg")) {
+    u.force_torque.present = true;
+    u.force_torque.handle_mass_kg = p.number("force_torque.handle_mass_kg");
+  }
   return u;
 }
 
@@ -89,6 +93,14 @@ PlantTruth draw_unit(const model::Device& dev, uint64_t seed) {
     draw_directional(f.viscous[j], f.viscous_direction_asymmetry[j], sfv, rng);
     u.friction_variation.ripple_phase[j] = 2.0 * kPi * rng.uniform();
     u.cogging.phase[j] = 2.0 * kPi * rng.uniform();
+  }
+  // The F/T sensor's bias from its own stream, so that adding a sensor changes no other draw.
+  if (u.force_torque.present) {
+    core::RandomStream ft(seed, core::kStreamForceTorqueUnit);
+    const double bf = scale * p.number("force_torque.bias_n");
+    const double bt = scale * p.number("force_torque.bias_nm");
+    for (int k = 0; k < 3; ++k) u.force_torque.bias_force[k] = bf * symmetric(ft);
+    for (int k = 0; k < 3; ++k) u.force_torque.bias_torque[k] = bt * symmetric(ft);
   }
   return u;
 }

@@ -50,22 +50,31 @@ SimulatedRobot::SimulatedRobot(const model::DeviceConfig& cfg, const PlantTruth&
       m_(build_unit_model(cfg, truth)),
       d_(mj_makeData(m_.get())),
       friction_(truth.friction),
-      noise_(noise_seed, core::kStreamCurrentNoise) {
+      noise_(noise_seed, core::kStreamCurrentNoise),
+      ft_noise_(noise_seed, core::kStreamForceTorqueNoise) {
   n_ = cfg.dofs;
   site_ = mj_name2id(m_.get(), mjOBJ_SITE, cfg.ee_site.c_str());
   substeps_ = static_cast<int>(std::lround(cfg.control_period_s / cfg.physics_timestep_s));
   const int m = static_cast<int>(cfg.task_axes.size());
-  cmd_.mode = cfg.command == model::CommandInterface::kCurrent ? Command::Mode::kCurrent
-                                                               : Command::Mode::kJointTorque;
+  interface_mode_ = cfg.native_command_mode();
+  cmd_.mode = interface_mode_;
   cmd_.value.setZero(n_);
   delay_.assign(static_cast<size_t>(cfg.latency_steps) + 1, VecJ::Zero(n_));
+  delay_mode_.assign(delay_.size(), interface_mode_);
+  drive_count_prev_.setZero(n_);
+  drive_velocity_.setZero(n_);
+  drive_integral_.setZero(n_);
+  current_ref_.setZero(n_);
+  if (cfg.velocity_loop.present)
+    drive_velocity_alpha_ =
+        1.0 - std::exp(-2.0 * kPi * cfg.velocity_loop.velocity_filter_hz * cfg.physics_timestep_s);
   loop_state_.setZero(n_);
   loop_alpha_.resize(n_);
   for (int j = 0; j < n_; ++j)
     loop_alpha_[j] =
         1.0 - std::exp(-2.0 * kPi * cfg.current_loop_bandwidth_hz[j] * cfg.physics_timestep_s);
   // Saturation: the drive's peak current, or the peak joint effort of a torque-loop drive.
-  loop_limit_ = cmd_.mode == Command::Mode::kCurrent
+  loop_limit_ = interface_mode_ != Command::Mode::kJointTorque
                     ? VecJ(cfg.peak_torque.cwiseQuotient(cfg.torque_constant))
                     : cfg.peak_joint_effort();
   ee_force_cmd_.setZero(m);
@@ -80,7 +89,11 @@ SimulatedRobot::SimulatedRobot(const model::DeviceConfig& cfg, const PlantTruth&
   meas_.q.setZero(n_);
   meas_.current.setZero(n_);
   meas_.joint_torque.setZero(n_);
-  meas_.has_current = cmd_.mode == Command::Mode::kCurrent;
+  meas_.has_current = interface_mode_ != Command::Mode::kJointTorque;
+  meas_.has_wrench = cfg.force_torque.present;
+  ee_velocity_prev_.setZero(m);
+  truth_.ee_acceleration.setZero(m);
+  truth_.sensor_force.setZero(m);
   truth_.q.setZero(n_);
   truth_.qd.setZero(n_);
   truth_.qdd.setZero(n_);
@@ -91,6 +104,9 @@ SimulatedRobot::SimulatedRobot(const model::DeviceConfig& cfg, const PlantTruth&
   truth_.ee_position.setZero(m);
   truth_.ee_velocity.setZero(m);
   truth_.ee_external_force.setZero(m);
+  // The handle beyond the F/T sensor moves with the last link.
+  if (cfg.force_torque.present && unit_.force_torque.present)
+    add_ee_mass(unit_.force_torque.handle_mass_kg);
   reset(VecJ::Zero(n_));
 }
 
@@ -99,11 +115,32 @@ void SimulatedRobot::reset(const VecJ& q) {
   for (int j = 0; j < n_; ++j) d_->qpos[m_->jnt_qposadr[j]] = q[j];
   friction_.reset();
   loop_state_.setZero();
+  cmd_.mode = interface_mode_;
   cmd_.value.setZero();
   for (auto& slot : delay_) slot.setZero(n_);
+  for (auto& mode : delay_mode_) mode = interface_mode_;
+  drive_velocity_.setZero();
+  drive_integral_.setZero();
+  current_ref_.setZero();
+  for (int j = 0; j < n_; ++j) drive_count_prev_[j] = std::floor(q[j] / cfg_.encoder_resolution[j]);
   step_count_ = 0;
   mj_forward(m_.get(), d_.get());
+  // A velocity drive is powered and holding at rest: its integral carries gravity (the current
+  // that balances qfrc_bias at zero velocity, through this unit's torque constant).
+  if (interface_mode_ == Command::Mode::kJointVelocity) {
+    for (int j = 0; j < n_; ++j) {
+      const double effort = d_->qfrc_bias[m_->jnt_dofadr[j]];
+      const double i = effort / (cfg_.torque_constant[j] * cfg_.transmission_ratio[j] *
+                                 unit_.torque_constant_factor[j]);
+      drive_integral_[j] = std::clamp(i, -loop_limit_[j], loop_limit_[j]);
+      loop_state_[j] = drive_integral_[j];
+      current_ref_[j] = drive_integral_[j];
+    }
+  }
   update_truth();
+  ee_velocity_prev_ = truth_.ee_velocity;
+  truth_.ee_acceleration.setZero();
+  truth_.sensor_force = truth_.ee_external_force - mass_beyond_sensor_ * cfg_.gravity_task();
 }
 
 void SimulatedRobot::ee_jacobian() {
@@ -113,12 +150,33 @@ void SimulatedRobot::ee_jacobian() {
 }
 
 void SimulatedRobot::write(const Command& cmd) {
-  // A command of the wrong mode or size is a programming error upstream: hold zero instead.
-  if (cmd.mode != cmd_.mode || cmd.value.size() != n_) {
+  // A velocity drive also takes currents (its velocity loop bypassed). A command of another mode
+  // or the wrong size is a programming error upstream: hold zero of the native mode instead.
+  const bool accepted =
+      cmd.mode == interface_mode_ ||
+      (interface_mode_ == Command::Mode::kJointVelocity && cmd.mode == Command::Mode::kCurrent);
+  if (!accepted || cmd.value.size() != n_) {
+    cmd_.mode = interface_mode_;
     cmd_.value.setZero();
     return;
   }
+  cmd_.mode = cmd.mode;
   for (int j = 0; j < n_; ++j) cmd_.value[j] = std::isfinite(cmd.value[j]) ? cmd.value[j] : 0.0;
+}
+
+void SimulatedRobot::velocity_loop(const VecJ& reference) {
+  // The drive's PI on the velocity error makes the current reference; the integral stops where
+  // the output saturates (conditional integration, no wind-up).
+  const double dt = cfg_.physics_timestep_s;
+  const auto& vl = cfg_.velocity_loop;
+  for (int j = 0; j < n_; ++j) {
+    const double e = reference[j] - drive_velocity_[j];
+    const double next = drive_integral_[j] + vl.ki[j] * e * dt;
+    const double out = vl.kp[j] * e + next;
+    if (std::abs(out) <= loop_limit_[j] || std::abs(next) < std::abs(drive_integral_[j]))
+      drive_integral_[j] = next;
+    current_ref_[j] = vl.kp[j] * e + drive_integral_[j];
+  }
 }
 
 void SimulatedRobot::step() {
@@ -129,12 +187,34 @@ void SimulatedRobot::step() {
   // now (a ring of latency_steps + 1 slots; zero until the first command has travelled).
   const int slots = static_cast<int>(delay_.size());
   delay_[step_count_ % slots] = cmd_.value;
+  delay_mode_[step_count_ % slots] = cmd_.mode;
   const VecJ& acting = delay_[(step_count_ + 1) % slots];
+  const Command::Mode acting_mode = delay_mode_[(step_count_ + 1) % slots];
   ++step_count_;
 
+  // A velocity drive: its own velocity estimate (motor-encoder counts differenced over the step,
+  // low-passed), then its PI makes the current reference, unless a current command bypasses it;
+  // then the integral takes that current, so that the loop resumes from it without a jump.
+  const VecJ* target_cmd = &acting;
+  if (interface_mode_ == Command::Mode::kJointVelocity) {
+    for (int j = 0; j < n_; ++j) {
+      const double res = cfg_.encoder_resolution[j];
+      const double count = std::floor(d_->qpos[m_->jnt_qposadr[j]] / res);
+      const double raw = (count - drive_count_prev_[j]) * res / dt;
+      drive_count_prev_[j] = count;
+      drive_velocity_[j] += drive_velocity_alpha_ * (raw - drive_velocity_[j]);
+    }
+    if (acting_mode == Command::Mode::kJointVelocity) {
+      velocity_loop(acting);
+    } else {
+      current_ref_ = acting;
+      drive_integral_ = acting;
+    }
+    target_cmd = &current_ref_;
+  }
   // Inner current (torque) loop: first order, exact discretization, output saturated.
   for (int j = 0; j < n_; ++j) {
-    const double target = std::clamp(acting[j], -loop_limit_[j], loop_limit_[j]);
+    const double target = std::clamp((*target_cmd)[j], -loop_limit_[j], loop_limit_[j]);
     loop_state_[j] += loop_alpha_[j] * (target - loop_state_[j]);
   }
   // The unit's torque constant (a torque drive: its torque gain), plus the motor's cogging
@@ -146,7 +226,7 @@ void SimulatedRobot::step() {
     cogging_effort_[j] =
         cog.amplitude_nm[j] * ratio * std::sin(cog.periods_per_rev[j] * motor_angle + cog.phase[j]);
   }
-  if (cmd_.mode == Command::Mode::kCurrent) {
+  if (interface_mode_ != Command::Mode::kJointTorque) {
     truth_.motor_current = loop_state_;
     truth_.actuator_effort = cfg_.effort_from_current(loop_state_);
   } else {
@@ -175,6 +255,12 @@ void SimulatedRobot::step() {
   }
   mj_step2(m_.get(), d_.get());
   update_truth();
+  // The F/T sensor carries what is beyond it: the applied force minus the weight and the
+  // inertia of the handle (and a hand's mass added at it).
+  truth_.ee_acceleration = (truth_.ee_velocity - ee_velocity_prev_) / dt;
+  ee_velocity_prev_ = truth_.ee_velocity;
+  truth_.sensor_force = truth_.ee_external_force -
+                        mass_beyond_sensor_ * (truth_.ee_acceleration + cfg_.gravity_task());
 }
 
 void SimulatedRobot::update_friction_levels() {
@@ -226,6 +312,29 @@ const Measurements& SimulatedRobot::read() {
       meas_.current[j] = i;
     }
   }
+  if (meas_.has_wrench) {
+    // Sensor axes = the ee site's: f_sensor = R^T f_base, then the unit's bias, noise,
+    // quantization and the sensing range.
+    const auto& ft = cfg_.force_torque;
+    Eigen::Vector3d f_base = Eigen::Vector3d::Zero();
+    for (int r = 0; r < truth_.sensor_force.size(); ++r)
+      f_base[cfg_.task_axes[r]] = truth_.sensor_force[r];
+    const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> R(d_->site_xmat +
+                                                                           9 * site_);
+    Eigen::Vector3d f = R.transpose() * f_base + unit_.force_torque.bias_force;
+    Eigen::Vector3d tq = unit_.force_torque.bias_torque;
+    for (int k = 0; k < 3; ++k) {
+      f[k] += ft.noise_std_n * ft_noise_.normal();
+      tq[k] += ft.noise_std_nm * ft_noise_.normal();
+      if (ft.resolution_n > 0.0) f[k] = std::round(f[k] / ft.resolution_n) * ft.resolution_n;
+      if (ft.resolution_nm > 0.0) tq[k] = std::round(tq[k] / ft.resolution_nm) * ft.resolution_nm;
+      f[k] = std::clamp(f[k], -ft.full_scale_n, ft.full_scale_n);
+    }
+    meas_.wrench.frame = Wrench::Frame::kSensor;
+    meas_.wrench.t = d_->time;
+    meas_.wrench.force = f;
+    meas_.wrench.torque = tq;
+  }
   return meas_;
 }
 
@@ -268,6 +377,7 @@ void SimulatedRobot::add_ee_mass(double mass_kg) {
   for (int k = 0; k < 3; ++k) m_->body_inertia[3 * b + k] += mass_kg * d2;
   m_->body_mass[b] = m0 + mass_kg;
   mj_setConst(m_.get(), d_.get());
+  if (cfg_.force_torque.present) mass_beyond_sensor_ += mass_kg;
 }
 
 Eigen::Vector3d SimulatedRobot::ee_site_local() const {

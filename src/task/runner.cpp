@@ -96,13 +96,27 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
     c_q[j] = log.add_column("q_meas_" + jn, pr ? "m" : "rad");
     c_qd[j] = log.add_column("qd_est_" + jn, pr ? "m/s" : "rad/s");
     c_qt[j] = log.add_column("q_true_" + jn, pr ? "m" : "rad");
-    const bool current = cfg.command == model::CommandInterface::kCurrent;
-    c_u[j] =
-        log.add_column((current ? "i_cmd_" : "tau_cmd_") + jn, current ? "A" : (pr ? "N" : "N m"));
+    // The command column in the drive's native unit (a velocity drive's current commands, a
+    // perturbation, appear in its measured current).
+    switch (cfg.command) {
+      case model::CommandInterface::kCurrent:
+        c_u[j] = log.add_column("i_cmd_" + jn, "A");
+        break;
+      case model::CommandInterface::kJointTorque:
+        c_u[j] = log.add_column("tau_cmd_" + jn, pr ? "N" : "N m");
+        break;
+      case model::CommandInterface::kJointVelocity:
+        c_u[j] = log.add_column("qd_cmd_" + jn, pr ? "m/s" : "rad/s");
+        break;
+    }
     c_im[j] = log.add_column("i_meas_" + jn, "A");
     c_eff[j] = log.add_column("effort_cmd_" + jn, pr ? "N" : "N m");
     c_fr[j] = log.add_column("friction_true_" + jn, pr ? "N" : "N m");
   }
+  std::vector<int> c_ft;
+  if (cfg.force_torque.present)
+    for (const char* ax : {"x", "y", "z"})
+      c_ft.push_back(log.add_column(std::string("ft_force_") + ax, "N"));  // sensor frame, raw
   const int c_safe = log.add_column("safety_ok", "1");
   log.reserve(ticks);
 
@@ -128,6 +142,7 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
     state.qd = qd;
     state.meas = &meas;
     exercise.reference(t, ref);
+    if (options.on_tick) options.on_tick(state);
     const Command& cmd = controller.update(state, ref);
     const Command& safe = safety.filter(meas, qd, cmd);
     plant.write(safe);
@@ -151,11 +166,18 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
       log.set(row, c_q[j], meas.q[j]);
       log.set(row, c_qd[j], qd[j]);
       log.set(row, c_qt[j], tr.q[j]);
-      log.set(row, c_u[j], safe.value[j]);
+      // A velocity drive's current command (a perturbation) is logged in i_meas, not here.
+      log.set(row, c_u[j],
+              safe.mode == Command::Mode::kJointVelocity ||
+                      cfg.command != model::CommandInterface::kJointVelocity
+                  ? safe.value[j]
+                  : 0.0);
       log.set(row, c_im[j], meas.has_current ? meas.current[j] : 0.0);
       log.set(row, c_eff[j], eff.size() == n ? eff[j] : 0.0);
       log.set(row, c_fr[j], tr.friction_effort[j]);
     }
+    for (size_t k = 0; k < c_ft.size(); ++k)
+      log.set(row, c_ft[k], meas.has_wrench ? meas.wrench.force[static_cast<int>(k)] : 0.0);
     log.set(row, c_safe, safety.tripped() ? 0.0 : 1.0);
     if (safety.tripped()) {
       res.completed = false;

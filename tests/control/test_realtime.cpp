@@ -3,9 +3,12 @@
 #include <gtest/gtest.h>
 
 #include "../alloc_counter.hpp"
+#include "rehab/control/admittance.hpp"
 #include "rehab/control/impedance.hpp"
 #include "rehab/estimation/filters.hpp"
+#include "rehab/human/rhythmic_subject.hpp"
 #include "rehab/runtime/safety.hpp"
+#include "rehab/sim/motion_capture.hpp"
 #include "rehab/sim/simulated_robot.hpp"
 
 using namespace rehab;
@@ -85,4 +88,50 @@ TEST(RealTime, PlantStepSafetyAndEstimatorAllocateNothing) {
     }
   });
   EXPECT_EQ(n, 0);
+}
+
+TEST(RealTime, AdmittanceVelocityDriveSubjectAndMocapAllocateNothing) {
+  // The youbot-planar tick: F/T reading, admittance update (debias, filter, null space, a
+  // perturbation), supervisor, velocity-drive plant step, the bouncing person, motion capture.
+  const auto dev = model::load_device("youbot-planar");
+  const auto& cfg = dev.config;
+  sim::SimulatedRobot plant(cfg, sim::draw_unit(dev, 1), 1);
+  model::RobotModel model(cfg);
+  const auto p = control::AdmittanceParams::from_params(dev.params, 3);
+  control::AdmittanceController ctl(cfg, model, p);
+  plant.reset(p.posture);
+  ctl.reset();
+  model.update_kinematics(p.posture);
+  const VecT x0 = model.ee_position();
+  human::RhythmicSubject person(human::RhythmicSubjectParams::from_params(dev.params, 2), x0);
+  sim::MotionCapture mocap(cfg, 1, 2.0);
+  runtime::SafetySupervisor safety(cfg);
+  control::Reference ref;
+  ref.x = x0;
+  control::RobotState st;
+  person.grasp(0.0);
+  human::GameView view;
+  view.impact = true;
+  view.ball_velocity = 4.0;
+  view.apex = 0.8;
+  view.target = 0.9;
+  const long n = test::count_allocations([&] {
+    for (int k = 0; k < 1500; ++k) {
+      const Measurements& m = plant.read();
+      st.t = m.t;
+      st.q = m.q;
+      st.qd = plant.truth().qd;
+      st.meas = &m;
+      if (k == 1000) ctl.perturb(4.0, 0.04);
+      plant.write(safety.filter(m, st.qd, ctl.update(st, ref)));
+      view.impact = k % 800 == 0;  // an impact now and then
+      person.observe(view);
+      person.act(plant.time(), plant);
+      plant.step();
+      mocap.poll(plant);
+    }
+  });
+  EXPECT_EQ(n, 0);
+  EXPECT_FALSE(safety.tripped());
+  EXPECT_TRUE(ctl.debiased());
 }

@@ -42,6 +42,9 @@ class ParamTree {
   std::string text(const std::string& key) const;
   /// A list of numbers; when `size` >= 0 the list must have exactly that many entries.
   std::vector<double> numbers(const std::string& key, int size = -1) const;
+  /// A list of `size` numbers, or one number meaning the same on all `size` entries (keys of
+  /// LengthRule::kOneOrPerTaskAxis).
+  std::vector<double> numbers_or_one(const std::string& key, int size) const;
   /// Subtree at `key` (a copy, with the same origins).
   ParamTree subtree(const std::string& key) const;
 

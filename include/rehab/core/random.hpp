@@ -49,9 +49,14 @@ enum StreamId : uint64_t {
   kStreamTrials = 3,
   kStreamForceSensor = 10,  ///< calibration rig's F/T sensor noise (experiments/zollo/calibration)
   kStreamCalibrationTrials = 11,  ///< where the calibration's friction trials are placed
-  kStreamWearer = 20,       ///< exoskeleton wearer's person-to-person variation (human/wearer)
-  kStreamWearerTrial = 21,  ///< one wearer's trial-to-trial changes (human/wearer)
-  kStreamPlantUnit = 30,    ///< the unit a seed draws from a design (sim/plant_truth)
+  kStreamWearer = 20,            ///< exoskeleton wearer's person-to-person variation (human/wearer)
+  kStreamWearerTrial = 21,       ///< one wearer's trial-to-trial changes (human/wearer)
+  kStreamPlantUnit = 30,         ///< the unit a seed draws from a design (sim/plant_truth)
+  kStreamForceTorqueUnit = 31,   ///< a unit's F/T sensor bias (sim/plant_truth)
+  kStreamForceTorqueNoise = 12,  ///< the F/T sensor's noise (sim/simulated_robot)
+  kStreamMocapNoise = 13,        ///< motion-capture marker noise (sim/motion_capture)
+  kStreamRhythmicSubject = 22,   ///< the bouncing person's variation (human/rhythmic_subject)
+  kStreamPerturbation = 23,      ///< perturbation instants and signs (experiments/fortineau)
 };
 
 }  // namespace rehab::core

@@ -15,7 +15,8 @@
 namespace rehab::core {
 
 enum class ValueKind { kNumber, kInteger, kBoolean, kText, kChoice, kNumberList, kIntegerList };
-enum class LengthRule { kScalar, kPerJoint, kPerTaskAxis, kFixed, kBounded };
+/// kOneOrPerTaskAxis: a single number (the same on every task axis) or one per task axis.
+enum class LengthRule { kScalar, kPerJoint, kPerTaskAxis, kOneOrPerTaskAxis, kFixed, kBounded };
 
 /// Allowed interval of a number (or of every list entry).
 struct Range {

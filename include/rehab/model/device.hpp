@@ -9,13 +9,17 @@
 #include <vector>
 
 #include "rehab/core/params.hpp"
+#include "rehab/core/robot_io.hpp"
 #include "rehab/core/schema.hpp"
 #include "rehab/core/types.hpp"
 
 namespace rehab::model {
 
 enum class JointType { kPrismatic, kRevolute };
-enum class CommandInterface { kCurrent, kJointTorque };
+/// What the controller commands: motor current, joint torque (a drive with an inner torque
+/// loop), or joint velocity (a drive with inner velocity and current loops, the youBot's; it
+/// also takes current commands, which bypass its velocity loop).
+enum class CommandInterface { kCurrent, kJointTorque, kJointVelocity };
 /// Where the encoder sits: on the motor shaft (counts are divided by the transmission) or on
 /// the joint (output) side, as the TTI-Exo's 800 000 pulses/rev (sensing.encoder_location).
 enum class EncoderLocation { kMotor, kJoint };
@@ -40,6 +44,32 @@ struct SafetyLimits {
   VecJ max_joint_velocity;     ///< [m/s] or [rad/s]
   VecJ joint_position_min;     ///< [m] or [rad]
   VecJ joint_position_max;     ///< [m] or [rad]
+  /// Trip level of the F/T sensor's force magnitude [N]; 0 = no F/T sensor check.
+  double max_interaction_force_n = 0.0;
+};
+
+/// The drive's inner velocity loop (actuation.velocity_loop): i_ref = kp e + ki int(e).
+struct VelocityLoopSpec {
+  bool present = false;
+  VecJ kp;  ///< [A s/rad] or [A s/m]
+  VecJ ki;  ///< [A/rad] or [A/m]
+  double velocity_filter_hz = 0.0;
+};
+
+/// A wrist force/torque sensor as its datasheet states it (sensing.force_torque).
+struct ForceTorqueSpec {
+  bool present = false;
+  double noise_std_n = 0.0, noise_std_nm = 0.0;    ///< 1 sigma
+  double resolution_n = 0.0, resolution_nm = 0.0;  ///< quantization steps
+  double full_scale_n = 0.0;
+  double handle_mass_kg = 0.0;  ///< the tool beyond the sensor, as stated
+};
+
+/// A motion-capture stream of the handle (sensing.mocap), for offline analysis only.
+struct MocapSpec {
+  bool present = false;
+  double rate_hz = 0.0;
+  double noise_std_m = 0.0;
 };
 
 struct DeviceConfig {
@@ -62,6 +92,7 @@ struct DeviceConfig {
   VecJ rated_torque;        ///< motor torque [N m]
   VecJ peak_torque;         ///< motor torque [N m]
   VecJ current_loop_bandwidth_hz;
+  VelocityLoopSpec velocity_loop;  ///< CommandInterface::kJointVelocity only
 
   // Sensing.
   EncoderLocation encoder_location = EncoderLocation::kMotor;
@@ -74,6 +105,8 @@ struct DeviceConfig {
   /// measurement it was computed from was taken (sensing.latency_s / physics_timestep_s).
   double latency_s = 0.0;
   int latency_steps = 0;
+  ForceTorqueSpec force_torque;
+  MocapSpec mocap;
 
   // Controller model.
   double model_mass_scale = 1.0;
@@ -93,6 +126,8 @@ struct DeviceConfig {
   VecJ effort_from_current(const VecJ& current) const;
   /// Motor current that produces a joint effort (inverse of effort_from_current).
   VecJ current_from_effort(const VecJ& effort) const;
+  /// The drive's own command mode (a velocity drive also takes kCurrent).
+  Command::Mode native_command_mode() const;
 };
 
 struct Device {

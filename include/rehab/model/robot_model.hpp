@@ -25,6 +25,15 @@ class RobotModel {
   /// Evaluates every term at (q, qd). Real-time safe.
   void update(const VecJ& q, const VecJ& qd);
 
+  /// The kinematic terms only (position, J, orientation, angular Jacobian) at q: cheaper than
+  /// update() when the dynamics terms are not needed. Real-time safe.
+  void update_kinematics(const VecJ& q);
+  /// World-from-site rotation of the `ee` site (the axes of a sensor mounted there).
+  const Eigen::Matrix3d& ee_rotation() const { return R_; }
+  /// (3 x n) angular-velocity Jacobian of the `ee` site, world axes [rad/s per joint unit].
+  const Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxJoints>& angular_jacobian() const {
+    return Jr_;
+  }
   const VecT& ee_position() const { return x_; }      ///< (m x 1) [m], task-plane coordinates
   const MatTJ& jacobian() const { return J_; }        ///< (m x n) translational Jacobian
   const VecT& jdot_qdot() const { return jdot_qd_; }  ///< (m x 1) [m/s^2]
@@ -35,6 +44,7 @@ class RobotModel {
  private:
   void kinematics(const VecJ& q);
   void site_jacobian(MatTJ& J);
+  void orientation();
 
   DeviceConfig cfg_;
   MjModelPtr m_;
@@ -42,7 +52,10 @@ class RobotModel {
   int n_ = 0;
   int m_task_ = 0;
   int site_ = -1;
-  double jacp_[3 * kMaxJoints] = {};            // MuJoCo row-major 3 x nv
+  double jacp_[3 * kMaxJoints] = {};  // MuJoCo row-major 3 x nv
+  double jacr_[3 * kMaxJoints] = {};  // MuJoCo row-major 3 x nv (rotation)
+  Eigen::Matrix3d R_ = Eigen::Matrix3d::Identity();
+  Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxJoints> Jr_;
   double fullM_[kMaxJoints * kMaxJoints] = {};  // MuJoCo row-major nv x nv
   VecT x_;
   MatTJ J_, Jp_, Jm_;

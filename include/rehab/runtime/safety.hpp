@@ -3,6 +3,11 @@
 // is written to fail closed: a NaN or infinity in a measurement, an estimate or a command trips it
 // in the same tick. A trip latches: from then on the command is zero effort (torque off) until
 // reset(). The first cause is kept for the log. There is no way to switch it off.
+// A drive with an inner velocity loop (the youBot's) is stopped by a zero velocity command
+// instead: its own loop brakes the arm and holds it against gravity (the device's safe state;
+// torque off would let the arm fall). It also takes current commands (a brief perturbation),
+// which are judged by the effort they ask for; velocity commands by the joint velocity limit.
+// An F/T sensor's reading must be finite and its force within safety.max_interaction_force_n.
 #pragma once
 
 #include <string>
@@ -21,6 +26,8 @@ enum class TripCause {
   kJointPosition,
   kJointVelocity,
   kEffort,
+  kVelocityCommand,
+  kInteractionForce,
 };
 
 struct TripRecord {
@@ -52,6 +59,7 @@ class SafetySupervisor {
   VecJ effort_per_command_;
   VecJ effort_limit_;
   Command::Mode mode_;
+  double max_interaction_force_ = 0.0;
   Command out_;
   TripRecord record_;
 };

@@ -57,6 +57,14 @@ struct CoggingTruth {
 /// Bodies whose inertial errors a unit carries (MJCF bodies after the world body).
 constexpr int kMaxVariedBodies = 32;
 
+/// The wrist F/T sensor of a unit (plant.force_torque): the handle beyond it and its bias.
+struct ForceTorqueTruth {
+  bool present = false;
+  double handle_mass_kg = 0.0;
+  Eigen::Vector3d bias_force = Eigen::Vector3d::Zero();   ///< sensor frame [N]
+  Eigen::Vector3d bias_torque = Eigen::Vector3d::Zero();  ///< sensor frame [N m]
+};
+
 struct PlantTruth {
   double mass_scale = 1.0;  ///< the design's masses = MJCF masses x this (plant.mass_scale)
   /// Per-body factors of this unit on mass, centre-of-mass offset (in the body frame) and
@@ -68,6 +76,7 @@ struct PlantTruth {
   FrictionTruth friction;       ///< this unit's levels, when cold, mean over the travel
   FrictionVariation friction_variation;
   CoggingTruth cogging;
+  ForceTorqueTruth force_torque;
 };
 
 /// The design's nominal unit, as device.yaml's plant block states it.

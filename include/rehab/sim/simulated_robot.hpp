@@ -32,6 +32,10 @@ struct Truth {
   VecT ee_position;        ///< [m], task plane
   VecT ee_velocity;        ///< [m/s]
   VecT ee_external_force;  ///< force applied on the end-effector by person and loads [N]
+  VecT ee_acceleration;    ///< [m/s^2], task plane (over the last physics step)
+  /// What the tool side (handle, hand) exerts on the F/T sensor, base frame, task plane [N]:
+  /// the applied force minus the weight and inertia of every mass beyond the sensor.
+  VecT sensor_force;
 };
 
 class SimulatedRobot final : public RobotIO {
@@ -66,7 +70,8 @@ class SimulatedRobot final : public RobotIO {
   /// (task plane): force m g along it, plus the mass's inertia along it. Exact for a string along
   /// one prismatic axis (Zollo Fig. 6b); other directions are refused.
   void attach_hanging_mass(double mass_kg, const VecT& direction);
-  /// Adds a point mass at the end-effector (a hand holding the handle) [kg].
+  /// Adds a point mass at the end-effector (a hand holding the handle) [kg]. It sits beyond the
+  /// F/T sensor, if the device has one: the sensor sees its weight and inertia.
   void add_ee_mass(double mass_kg);
   /// Rigidly attaches a body segment to the link that joint `joint` moves (a wearer's limb
   /// strapped to an exoskeleton link, a load): mass [kg], centre of mass in that link's frame
@@ -91,6 +96,7 @@ class SimulatedRobot final : public RobotIO {
   void update_truth();
   void ee_jacobian();
   void update_friction_levels();
+  void velocity_loop(const VecJ& reference);
 
   model::DeviceConfig cfg_;
   PlantTruth unit_;
@@ -104,6 +110,15 @@ class SimulatedRobot final : public RobotIO {
 
   Command cmd_;
   std::vector<VecJ> delay_;  ///< latency line, sized at construction (no allocation in step)
+  std::vector<Command::Mode> delay_mode_;  ///< the mode of each slot of the latency line
+  Command::Mode interface_mode_ = Command::Mode::kCurrent;  ///< the drive's native command
+  // The drive's velocity loop (CommandInterface::kJointVelocity).
+  VecJ drive_count_prev_, drive_velocity_, drive_integral_, current_ref_;
+  double drive_velocity_alpha_ = 1.0;
+  // The F/T sensor: the mass beyond it and the handle's last velocity (for its acceleration).
+  double mass_beyond_sensor_ = 0.0;
+  VecT ee_velocity_prev_;
+  core::RandomStream ft_noise_;
   long step_count_ = 0;
   double operating_time_ = 0.0;
   VecJ coulomb_factor_, viscous_factor_;  ///< ripple x warm-up, per joint

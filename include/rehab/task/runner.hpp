@@ -23,6 +23,10 @@ struct EpisodeOptions {
   double duration = -1.0;            ///< [s]; < 0: the exercise's duration
   /// Called after each tick's measurement, before the controller (test hook: e.g. a fault).
   std::function<void(Measurements&)> corrupt_measurement;
+  /// Called every tick with what the controller is about to see, before its update: an
+  /// experiment's per-tick logic that lives outside the controller (a game driven by the
+  /// measured handle, a perturbation schedule, a recorder). Must be real-time safe.
+  std::function<void(const control::RobotState&)> on_tick;
 };
 
 struct EpisodeResult {

@@ -1,0 +1,59 @@
+// `rehab stability-map`: the admittance gains' stability map of Fortineau 2020 Fig. 4a, at
+// nominal and at high co-contraction of the simulated person.
+#include <iomanip>
+#include <iostream>
+
+#include "common.hpp"
+#include "rehab/experiments/fortineau/stability_map.hpp"
+#include "rehab/io/output.hpp"
+
+namespace rehab::cli {
+
+void register_stability_map(CLI::App& app) {
+  auto* sub = app.add_subcommand(
+      "stability-map",
+      "Stability map of the admittance gains (Fortineau 2020 sec. IV-B, Fig. 4a): for each (Kp, "
+      "Ki) of a 9 x 7 grid (Kp 0.001-0.02 (m/s)/N, Ki 0.02-0.3 (m/s)/(N s)) the simulated person "
+      "moves the handle in rhythm at nominal and at high co-contraction; a 4 N, 40 ms "
+      "perturbation at 3 s excites the loop and the force response is sorted into unstable, "
+      "critical, badly-damped and well-damped by its decay (docs/BALL_BOUNCING.md)");
+  auto o = std::make_shared<CommonOptions>();
+  o->device = "youbot-planar";
+  add_common(sub, *o);
+  sub->callback([o] {
+    const auto dev = load(*o);
+    const auto out = open_output(*o);
+    const auto m = experiments::run_stability_map(dev, o->seed);
+    const auto j = experiments::stability_map_json(m);
+    if (out) {
+      experiments::plot_stability_map(m, out->path("stability_map.png"), out->dir());
+      write_metadata(out.get(), *o, dev, "stability-map", j);
+      out->commit();
+    }
+    if (o->json) {
+      print_json(j);
+      return;
+    }
+    auto letter = [](const std::string& c) {
+      return c == "unstable" ? "i" : c == "critical" ? "ii" : c == "badly-damped" ? "iii" : "iv";
+    };
+    for (const auto* cond : {&m.nominal, &m.co_contracted}) {
+      std::cout << (cond == &m.nominal ? "nominal co-contraction" : "high co-contraction")
+                << " (i unstable, ii critical, iii badly damped, iv well damped)\n"
+                << std::setw(10) << "Ki \\ Kp";
+      for (double kp : m.kp_values) std::cout << std::setw(8) << kp;
+      std::cout << "\n";
+      for (size_t b = 0; b < m.ki_values.size(); ++b) {
+        std::cout << std::setw(10) << m.ki_values[b];
+        for (size_t a = 0; a < m.kp_values.size(); ++a)
+          std::cout << std::setw(8) << letter((*cond)[a * m.ki_values.size() + b].category);
+        std::cout << "\n";
+      }
+    }
+    std::cout << "default Kp " << m.default_kp << ", Ki " << m.default_ki << ": "
+              << m.default_nominal << " (nominal), " << m.default_co_contracted
+              << " (co-contracted)\n";
+  });
+}
+
+}  // namespace rehab::cli

@@ -1,0 +1,87 @@
+// RhythmicSubject: a person bouncing the virtual ball through the handle of the ball-bouncing arm
+// (Fortineau 2020 sec. II). The arm is an endpoint mass-spring-damper (KBI, eq. 3-4, diagonal:
+// no coupling between x and z) around an intended (virtual) hand trajectory:
+//   F = K (x_v - x) + B (xd_v - xd) + I g e_z          [N] on the handle
+// the hand's mass I moving with the handle (it is added to the plant at the handle, beyond the F/T
+// sensor; the I g term is the person carrying their own arm's weight). x_v = x0 (the hand holds
+// its horizontal position), and vertically a phase oscillator
+//   z_v = z_c + A sin(phi),   phi' = 2 pi f
+// that the person keeps locked to the ball (a documented model of ours, not the paper's):
+//   - phase: at every impact k the person predicts when the ball comes back down to the paddle
+//     (ballistic flight, eq. 1, from the post-impact velocity) and sets the rhythm so that the
+//     hand's phase reaches phi* again at that instant (phase resetting); phi* is where the
+//     intended hand rises and decelerates (sin phi* > 0, cos phi* > 0), the phase at which people
+//     hit in this task (Sternad et al.), so that the bouncing is also passively stable;
+//   - amplitude: A_{k+1} = A_k (1 + gamma (h - apex_k) / h), apex_k the height the ball will reach
+//     (seen as it rises), h the target (a learning rule on the apex error);
+//   - f between 0.7 and 2.0 Hz, A between 5 mm and 8 cm, both changed smoothly (rate limits).
+// Co-contraction scales K and B (nominal or high, sec. IV-B); K, B, I and the preferred rhythm vary
+// by seed (person to person). Before grasp() the hand does not touch the handle (F = I g: only its
+// own weight carried). act() is real-time safe.
+#pragma once
+
+#include <cstdint>
+
+#include "rehab/core/params.hpp"
+#include "rehab/human/subject.hpp"
+
+namespace rehab::human {
+
+struct RhythmicSubjectParams {
+  VecT stiffness;              ///< K per task axis (x, z) [N/m]
+  VecT damping;                ///< B per task axis [N s/m]
+  double mass = 1.5;           ///< I [kg]
+  double frequency_hz = 1.2;   ///< rhythm before the first impact
+  double amplitude_m = 0.025;  ///< A before the first impact
+  double co_contraction_stiffness = 2.5;
+  double co_contraction_damping = 1.6;
+  double spread = 0.0;  ///< person-to-person half-width (relative) on K, B, I
+  /// Reads subject.{stiffness_n_per_m, damping_ns_per_m, mass_kg, rhythmic.*}.
+  static RhythmicSubjectParams from_params(const core::ParamTree& p, int task_dims);
+  /// This person (seed) at nominal or high co-contraction: K, B, I drawn within the spread, then
+  /// K, B scaled for co-contraction. Seed 0 is the nominal person.
+  RhythmicSubjectParams person(uint64_t seed, bool co_contracted) const;
+};
+
+/// What the person sees of the game at one control tick (the experiment fills it).
+struct GameView {
+  double t = 0.0;              ///< [s]
+  bool running = false;        ///< the ball is in play
+  bool impact = false;         ///< the ball was hit during the last tick
+  double ball_velocity = 0.0;  ///< after the impact [m/s] (game units)
+  double apex = 0.0;           ///< the height the ball will reach [m] (game units)
+  double target = 0.0;         ///< h [m]
+  double gravity = 9.81;
+};
+
+class RhythmicSubject final : public Subject {
+ public:
+  /// The hand holds the handle around x0 = (x, z_c) (task coordinates, x then z).
+  RhythmicSubject(const RhythmicSubjectParams& person, const VecT& hand_centre);
+
+  void act(double t, sim::SimulatedRobot& plant) override;
+  /// Takes the handle (from now on the impedance acts) and starts the rhythm at t.
+  void grasp(double t);
+  /// Stops the rhythm: the intended hand rests at the centre (the stability test's "hold").
+  void set_rhythm(bool on) { rhythm_on_ = on; }
+  /// The person sees the game (call every control tick before the physics steps).
+  void observe(const GameView& view);
+
+  const RhythmicSubjectParams& person() const { return p_; }
+  double frequency_hz() const { return f_; }
+  double amplitude_m() const { return amplitude_; }
+  /// The intended hand height and the force of the last act() [m], [N] (truth).
+  double intended_z() const { return z_v_; }
+  const VecT& force() const { return f_out_; }
+
+ private:
+  RhythmicSubjectParams p_;
+  VecT centre_;
+  bool grasped_ = false, rhythm_on_ = true;
+  double t_last_ = 0.0, phase_ = 0.0, f_ = 1.2, f_target_ = 1.2, amplitude_ = 0.025,
+         amplitude_target_ = 0.025;
+  double z_v_ = 0.0, zd_v_ = 0.0;
+  VecT f_out_;
+};
+
+}  // namespace rehab::human

@@ -1,0 +1,405 @@
+#include "rehab/experiments/fortineau/bounce.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "rehab/control/admittance.hpp"
+#include "rehab/core/error.hpp"
+#include "rehab/core/json.hpp"
+#include "rehab/core/random.hpp"
+#include "rehab/human/rhythmic_subject.hpp"
+#include "rehab/io/output.hpp"
+#include "rehab/model/device_schema.hpp"
+#include "rehab/sim/motion_capture.hpp"
+#include "rehab/sim/plant_truth.hpp"
+#include "rehab/task/ball_game.hpp"
+
+namespace rehab::experiments {
+namespace {
+
+constexpr double kBallDelay = 1.0;          ///< [s] from the grasp to the ball's drop
+constexpr double kPerturbationStart = 5.0;  ///< [s] after the drop: the rhythm has settled
+constexpr double kEndMargin = 1.0;          ///< [s] no perturbation in the last second
+constexpr double kWarmup = 10.0;            ///< [s] after the drop: game metrics start
+constexpr double kControlSeparation = 0.6;  ///< [s] control windows this far from perturbations
+
+/// The arm held at its posture q0; the reference carries x0 (the admittance's x set point).
+class PostureExercise final : public task::Exercise {
+ public:
+  PostureExercise(const VecJ& q0, const VecT& x0, double duration)
+      : q0_(q0), x0_(x0), duration_(duration) {}
+  double duration() const override { return duration_; }
+  void reference(double, control::Reference& r) const override {
+    r.joint_space = false;
+    r.x = x0_;
+    r.xd.setZero(x0_.size());
+    r.xdd.setZero(x0_.size());
+  }
+  const std::vector<task::Segment>& segments() const override { return segments_; }
+  const VecT& start() const override { return x0_; }
+  VecJ start_configuration(model::RobotModel&) const override { return q0_; }
+
+ private:
+  VecJ q0_;
+  VecT x0_;
+  double duration_;
+  std::vector<task::Segment> segments_;
+};
+
+}  // namespace
+
+SessionResult run_session(const model::Device& dev, uint64_t seed, const SessionOptions& o) {
+  model::require_features(dev,
+                          {"velocity_drive", "force_torque_sensor", "motion_capture", "admittance",
+                           "bounce", "rhythmic_subject"},
+                          "bounce");
+  const auto& cfg = dev.config;
+  const auto& p = dev.params;
+  const double T = cfg.control_period_s;
+  if (!(o.duration_s > 0.0 && o.duration_s <= model::kMaxEpisodeSeconds))
+    throw ConfigError("", "--duration",
+                      "must be in (0, " + std::to_string(model::kMaxEpisodeSeconds) + "] s");
+
+  auto ap = control::AdmittanceParams::from_params(p, cfg.dofs);
+  if (o.kp) ap.kp = *o.kp;
+  if (o.ki) ap.ki = *o.ki;
+  model::RobotModel ctl_model(cfg), game_model(cfg), log_model(cfg);
+  control::AdmittanceController ctl(cfg, ctl_model, ap);
+
+  // The handle's set point and rest height: forward kinematics of the posture.
+  game_model.update_kinematics(ap.posture);
+  const VecT x_rest = game_model.ee_position();
+
+  const std::string b = "exercise.bounce.";
+  task::BallGameParams gp;
+  gp.target_height = p.positive(b + "target_height_m");
+  gp.restitution = p.number(b + "restitution");
+  gp.ball_mass = p.positive(b + "ball_mass_kg");
+  gp.paddle_mass = p.positive(b + "paddle_mass_kg");
+  gp.gravity = kGravity;
+  task::BallGame game(gp);
+  const double scale = p.positive(b + "paddle_scale");
+  const double f_pert = p.non_negative(b + "perturbation.force_n");
+  const double d_pert = p.positive(b + "perturbation.duration_s");
+  const double min_gap = p.positive(b + "perturbation.min_interval_s");
+  const double max_gap = p.positive(b + "perturbation.max_interval_s");
+
+  SessionResult r;
+  r.t_grasp = ap.debias_s + p.non_negative(b + "grasp_s");
+  r.t_ball = r.t_grasp + kBallDelay;
+  r.x0 = x_rest[0];
+  r.z_rest = x_rest[1];
+  r.paddle_scale = scale;
+  r.target_height = gp.target_height;
+  r.handle_mass_stated_kg = ap.handle_mass;
+
+  // The person (seed) and the plant (unit); the hand's mass moves with the handle.
+  const auto person = human::RhythmicSubjectParams::from_params(p, 2).person(seed, o.co_contracted);
+  r.stiffness_n_per_m = person.stiffness[1];
+  r.damping_ns_per_m = person.damping[1];
+  r.mass_kg = person.mass;
+  sim::SimulatedRobot plant(cfg, sim::draw_unit(dev, seed), seed * 7919ULL + 17ULL);
+  plant.add_ee_mass(person.mass);
+  human::RhythmicSubject subject(person, x_rest);
+  subject.set_rhythm(o.rhythm);
+  sim::MotionCapture mocap(cfg, seed * 104729ULL + 3ULL, o.duration_s + 1.0);
+  core::RandomStream pert_rng(seed, core::kStreamPerturbation);
+
+  const auto ticks = static_cast<size_t>(std::llround(o.duration_s / T)) + 2;
+  for (auto* v :
+       {&r.t, &r.paddle, &r.ball, &r.force_z, &r.force_z_filtered, &r.hand_force_z_true, &r.x_true})
+    v->reserve(ticks);
+  r.perturbation_t.reserve(static_cast<size_t>(o.duration_s / min_gap) + 2);
+  r.perturbation_force.reserve(r.perturbation_t.capacity());
+  r.impact_t.reserve(static_cast<size_t>(o.duration_s * 5) + 2);
+  r.impact_apex.reserve(r.impact_t.capacity());
+
+  bool grasped = false, ball_running = false;
+  double next_perturbation = r.t_ball + kPerturbationStart +
+                             (min_gap + (max_gap - min_gap) * pert_rng.uniform()) - min_gap;
+  task::EpisodeOptions opt;
+  opt.velocity_filter_hz = p.positive("controller.velocity_filter_hz");
+  opt.duration = o.duration_s;
+  opt.on_tick = [&](const control::RobotState& s) {
+    const double t = s.t;
+    game_model.update_kinematics(s.q);
+    const double paddle = scale * (game_model.ee_position()[1] - r.z_rest);
+    human::GameView view;
+    view.t = t;
+    view.target = gp.target_height;
+    view.gravity = gp.gravity;
+    if (!grasped && t >= r.t_grasp) {
+      subject.grasp(t);
+      grasped = true;
+    }
+    if (o.ball && t >= r.t_ball) {
+      if (!ball_running) {
+        game.reset(gp.target_height, 0.0, paddle, 0.0);
+        ball_running = true;
+      } else if (game.step(T, paddle)) {
+        view.impact = true;
+        r.impact_t.push_back(game.last_impact_time() + r.t_ball);
+        r.impact_apex.push_back(game.last_apex());
+      }
+      view.running = true;
+      view.ball_velocity = game.last_post_velocity();
+      view.apex = game.last_apex();
+    }
+    subject.observe(view);
+    // Perturbations: pseudo-random instants (uniform gaps), random sign, constant magnitude.
+    const bool window_open = (o.ball ? ball_running : grasped) && t < o.duration_s - kEndMargin;
+    if (o.perturb && f_pert > 0.0 && window_open) {
+      const bool due = o.single_perturbation_at_s
+                           ? (r.perturbation_t.empty() && t >= *o.single_perturbation_at_s)
+                           : t >= next_perturbation;
+      if (due && r.perturbation_t.size() < r.perturbation_t.capacity()) {
+        const double sign = pert_rng.uniform() < 0.5 ? -1.0 : 1.0;
+        ctl.perturb(sign * f_pert, d_pert);
+        r.perturbation_t.push_back(t);
+        r.perturbation_force.push_back(sign * f_pert);
+        next_perturbation = t + min_gap + (max_gap - min_gap) * pert_rng.uniform();
+      }
+    }
+    mocap.poll(plant);
+    if (r.t.size() < r.t.capacity()) {
+      r.t.push_back(t);
+      r.paddle.push_back(paddle);
+      r.ball.push_back(ball_running ? game.ball_height() : std::nan(""));
+      r.force_z.push_back(ctl.force_z());
+      r.force_z_filtered.push_back(ctl.force_z_filtered());
+      r.hand_force_z_true.push_back(subject.force()[1] - person.mass * kGravity);
+      r.x_true.push_back(plant.truth().ee_position[0]);
+    }
+  };
+  PostureExercise exercise(ap.posture, x_rest, o.duration_s);
+  runtime::SafetySupervisor safety(cfg);
+  r.episode = task::run_episode(plant, log_model, ctl, exercise, safety, &subject, opt);
+  r.completed = r.episode.completed;
+
+  // The interaction force as the estimation uses it (sec. IV-A): the raw F/T reading of every
+  // tick, debiased with the controller's bias, rotated to the base frame, the handle's weight
+  // removed, unfiltered. (force_z above lags one tick: it is the controller's of that tick.)
+  const auto& log = r.episode.log;
+  const int c_t = log.find("t");
+  const int c_f[3] = {log.find("ft_force_x"), log.find("ft_force_y"), log.find("ft_force_z")};
+  std::vector<int> c_q;
+  for (const auto& jn : cfg.joint_names) c_q.push_back(log.find("q_meas_" + jn));
+  r.force_z.assign(log.rows(), 0.0);
+  for (size_t k = 0; k < log.rows(); ++k) {
+    VecJ q(cfg.dofs);
+    for (int j = 0; j < cfg.dofs; ++j) q[j] = log.at(k, c_q[j]);
+    log_model.update_kinematics(q);
+    const Eigen::Vector3d reading(log.at(k, c_f[0]), log.at(k, c_f[1]), log.at(k, c_f[2]));
+    const Eigen::Vector3d f = log_model.ee_rotation() * (reading - ctl.bias());
+    r.force_z[k] = f[2] + ap.handle_mass * kGravity;
+  }
+  r.t.resize(std::min(r.t.size(), log.rows()));
+  for (size_t k = 0; k < r.t.size(); ++k) r.t[k] = log.at(k, c_t);
+  r.force_z.resize(r.t.size());
+  for (const auto& fr : mocap.frames()) {
+    r.mocap_t.push_back(fr.t);
+    r.mocap_z.push_back(fr.x[1]);
+  }
+  return r;
+}
+
+BounceResult run_bounce(const model::Device& dev, uint64_t seed, double duration_s,
+                        bool co_contracted) {
+  SessionOptions o;
+  o.duration_s = duration_s;
+  o.co_contracted = co_contracted;
+  BounceResult r;
+  r.session = run_session(dev, seed, o);
+  const auto& s = r.session;
+  const auto& p = dev.params;
+  r.kbi.window_s = p.positive("exercise.bounce.estimation.window_s");
+  r.kbi.delay_s = p.non_negative("exercise.bounce.estimation.delay_s");
+  r.kbi.filter_hz = p.positive("exercise.bounce.estimation.filter_hz");
+  r.kbi.sample_period_s = dev.config.control_period_s;
+  r.perturbations_applied = static_cast<int>(s.perturbation_t.size());
+
+  // The game: every impact counts as a cycle; rhythm and apex over the impacts after warm-up.
+  r.cycles = static_cast<int>(s.impact_t.size());
+  std::vector<double> it, apex;
+  for (size_t k = 0; k < s.impact_t.size(); ++k)
+    if (s.impact_t[k] >= s.t_ball + kWarmup) {
+      it.push_back(s.impact_t[k]);
+      apex.push_back(s.impact_apex[k]);
+    }
+  r.frequency_hz = it.size() >= 2 ? (it.size() - 1) / (it.back() - it.front()) : 0.0;
+  double se = 0.0;
+  for (double a : apex) se += (a - s.target_height) * (a - s.target_height);
+  r.apex_rms_error_m = apex.empty() ? std::nan("") : std::sqrt(se / apex.size());
+  for (size_t k = 0; k < s.t.size() && k < s.x_true.size(); ++k)
+    if (s.t[k] >= s.t_grasp)
+      r.x_deviation_max_m = std::max(r.x_deviation_max_m, std::abs(s.x_true[k] - s.x0));
+
+  // Impedance from the perturbations, and the same on unperturbed control windows.
+  if (s.completed && s.mocap_t.size() > 100) {
+    std::vector<double> ft(s.t.begin(), s.t.end());
+    const auto sig =
+        identification::prepare_kbi_signals(ft, s.force_z, s.mocap_t, s.mocap_z, r.kbi);
+    for (double tp : s.perturbation_t)
+      r.windows.push_back(identification::estimate_kbi_window(sig, tp, r.kbi));
+    for (double tc : identification::control_onsets(s.perturbation_t, kControlSeparation))
+      r.control_windows.push_back(identification::estimate_kbi_window(sig, tc, r.kbi));
+  }
+  r.estimate = identification::summarize_kbi(r.windows);
+  r.perturbations_used = r.estimate.windows;
+  // The fit's mass holds the handle beyond the sensor (its inertia is in the F/T force); the
+  // handle's stated mass is known, the person's is the rest.
+  r.estimated_mass_kg = r.estimate.mass_mean - s.handle_mass_stated_kg;
+  r.stiffness_error_pct =
+      100.0 * std::abs(r.estimate.stiffness_mean - s.stiffness_n_per_m) / s.stiffness_n_per_m;
+  return r;
+}
+
+nlohmann::ordered_json bounce_json(const BounceResult& r) {
+  const auto& s = r.session;
+  auto num = [](double v) { return core::finite_or_null(v); };
+  nlohmann::ordered_json j;
+  j["frequency_hz"] = num(r.frequency_hz);
+  j["apex_rms_error_m"] = num(r.apex_rms_error_m);
+  j["cycles"] = r.cycles;
+  j["perturbations_applied"] = r.perturbations_applied;
+  j["perturbations_used"] = r.perturbations_used;
+  j["x_deviation_max_m"] = num(r.x_deviation_max_m);
+  j["estimate"] = {
+      {"stiffness_n_per_m", num(r.estimate.stiffness_mean)},
+      {"damping_ns_per_m", num(r.estimate.damping_mean)},
+      {"mass_kg", num(r.estimated_mass_kg)},
+      {"r2_mean", num(r.estimate.r2_mean)},
+      {"rsd_stiffness_pct", num(r.estimate.stiffness_rsd_pct)},
+      {"rsd_damping_pct", num(r.estimate.damping_rsd_pct)},
+      {"stiffness_error_pct", num(r.stiffness_error_pct)},
+      {"damping_error_pct",
+       num(100.0 * std::abs(r.estimate.damping_mean - s.damping_ns_per_m) / s.damping_ns_per_m)},
+      {"mass_error_pct", num(100.0 * std::abs(r.estimated_mass_kg - s.mass_kg) / s.mass_kg)}};
+  j["unperturbed_r2_mean"] = num(r.control.r2_mean);
+  j["unperturbed_windows"] = r.control.windows;
+  j["truth"] = {{"stiffness_n_per_m", s.stiffness_n_per_m},
+                {"damping_ns_per_m", s.damping_ns_per_m},
+                {"mass_kg", s.mass_kg}};
+  j["estimation"] = {{"window_s", r.kbi.window_s},
+                     {"delay_s", r.kbi.delay_s},
+                     {"filter_hz", r.kbi.filter_hz},
+                     {"handle_mass_removed_kg", s.handle_mass_stated_kg}};
+  j["completed"] = s.completed;
+  return j;
+}
+
+void plot_bounce(const BounceResult& r, const std::string& dir, const std::string& work_dir) {
+  const auto& s = r.session;
+  // Fig. 5: paddle and ball in game coordinates, target, perturbation marks.
+  {
+    const std::string dat = work_dir + "/bounce_session.dat";
+    std::ostringstream d;
+    for (size_t k = 0; k < s.t.size(); k += 5)
+      d << s.t[k] << " " << s.paddle[k] << " " << (std::isfinite(s.ball[k]) ? s.ball[k] : 0.0)
+        << "\n";
+    io::write_file_atomic(dat, d.str());
+    const std::string pdat = work_dir + "/bounce_perturbations.dat";
+    std::ostringstream pd;
+    for (size_t k = 0; k < s.perturbation_t.size(); ++k)
+      pd << s.perturbation_t[k] << " " << (s.perturbation_force[k] > 0 ? 1 : -1) << "\n";
+    io::write_file_atomic(pdat, pd.str() + "\n");
+    std::ostringstream g;
+    const double t1 = s.t.empty() ? 1.0 : s.t.back();
+    const double t0 = std::max(s.t_ball, t1 - 30.0);
+    g << "set terminal pngcairo size 1400,500 font 'Sans,10'\nset output "
+      << io::gp(dir + "/bounce_session.png")
+      << "\nset title sprintf('Ball bouncing (Fortineau Fig. 5): %.2f Hz, apex RMS error %.3f m, "
+         "%d perturbations (arrows)', "
+      << r.frequency_hz << ", " << (std::isfinite(r.apex_rms_error_m) ? r.apex_rms_error_m : 0.0)
+      << ", " << r.perturbations_applied
+      << ")\nset xlabel 't [s]'\nset ylabel 'height in the game [m]'\n"
+      << "set grid\nset xrange [" << t0 << ":" << t1 << "]\nset yrange [-0.4:1.3]\n"
+      << "plot " << io::gp(dat)
+      << " using 1:2 with lines lw 1.5 lc rgb '#1f77b4' title 'paddle (handle height x scale)', "
+         "'' using 1:3 with lines lw 1.5 lc rgb '#d62728' title 'ball', "
+      << s.target_height << " with lines dt 2 lc rgb '#d62728' title 'target h', " << io::gp(pdat)
+      << " using 1:(-0.35):(0):(0.15) with vectors head filled lc rgb 'black' title "
+         "'perturbation'\n";
+    io::run_gnuplot(g.str(), work_dir + "/bounce_session.gp");
+  }
+  // Fig. 6 and 7: windows.
+  const identification::KbiWindow* pert = nullptr;
+  const identification::KbiWindow* ctrl = nullptr;
+  for (const auto& w : r.windows)
+    if (w.valid && (!pert || w.r2 > 0.0)) {
+      pert = &w;
+      break;
+    }
+  for (const auto& w : r.control_windows)
+    if (w.valid) {
+      ctrl = &w;
+      break;
+    }
+  if (!pert) return;
+  {
+    std::ostringstream g;
+    g << "set terminal pngcairo size 1200,500 font 'Sans,10'\nset output "
+      << io::gp(dir + "/bounce_reconstruction.png")
+      << "\nset multiplot layout 1,2 title 'Virtual trajectory by cubic splines (Fortineau Fig. "
+         "6)'\nset grid\nset xlabel 't [s]'\nset ylabel 'handle z [cm]'\n";
+    int idx = 0;
+    for (const auto* w : {pert, ctrl}) {
+      if (!w) continue;
+      const std::string dat = work_dir + "/bounce_window" + std::to_string(idx++) + ".dat";
+      std::ostringstream d;
+      for (size_t k = 0; k < w->t.size(); ++k)
+        d << w->t[k] << " " << 100.0 * (w->z_virtual[k] + w->dz[k]) << " "
+          << 100.0 * w->z_virtual[k] << "\n";
+      io::write_file_atomic(dat, d.str());
+      g << "set title sprintf('" << (w == pert ? "perturbed" : "unperturbed")
+        << " window at %.2f s, R^2 = %.2f', " << w->onset_s << ", " << w->r2 << ")\nplot "
+        << io::gp(dat)
+        << " using 1:2 with lines lw 2 lc rgb '#1f77b4' title 'measured (mocap, filtered)', '' "
+           "using 1:3 with lines lw 2 dt 2 lc rgb '#ff7f0e' title 'spline (virtual)'\n";
+    }
+    g << "unset multiplot\n";
+    io::run_gnuplot(g.str(), work_dir + "/bounce_reconstruction.gp");
+  }
+  {
+    // Fig. 7: dF measured against -(K dz + B dzd + I dzdd) for up to 8 perturbed windows, and
+    // the histogram of the reconstruction error.
+    std::ostringstream g;
+    g << "set terminal pngcairo size 1400,700 font 'Sans,9'\nset output "
+      << io::gp(dir + "/bounce_force_deviation.png")
+      << "\nset multiplot layout 3,3 title sprintf('Force deviations from the virtual force "
+         "(Fortineau Fig. 7): K = %.0f N/m (truth %.0f), B = %.1f N s/m (truth %.1f), mean R^2 "
+         "%.2f', "
+      << r.estimate.stiffness_mean << ", " << s.stiffness_n_per_m << ", " << r.estimate.damping_mean
+      << ", " << s.damping_ns_per_m << ", " << r.estimate.r2_mean
+      << ")\nset grid\nset xlabel 't - t_s [ms]'\nset ylabel 'dF [N]'\n";
+    int shown = 0;
+    std::ostringstream err;
+    for (const auto& w : r.windows) {
+      if (!w.valid) continue;
+      for (size_t k = 0; k < w.t.size(); ++k) err << w.df[k] - w.df_fit[k] << "\n";
+      if (shown >= 8) continue;
+      const std::string dat = work_dir + "/bounce_df" + std::to_string(shown) + ".dat";
+      std::ostringstream d;
+      for (size_t k = 0; k < w.t.size(); ++k)
+        d << 1000.0 * (w.t[k] - w.start_s) << " " << w.df[k] << " " << w.df_fit[k] << "\n";
+      io::write_file_atomic(dat, d.str());
+      g << "set title sprintf('t_p = %.2f s, R^2 = %.2f', " << w.onset_s << ", " << w.r2
+        << ")\nplot " << io::gp(dat)
+        << " using 1:2 with lines lw 2 lc rgb '#1f77b4' title 'measured', '' using 1:3 with "
+           "lines lw 2 dt 2 lc rgb '#ff7f0e' title 'KBI fit'\n";
+      ++shown;
+    }
+    const std::string edat = work_dir + "/bounce_df_error.dat";
+    io::write_file_atomic(edat, err.str() + "\n");
+    g << "set title 'reconstruction error, all perturbed windows'\nset xlabel 'error [N]'\n"
+         "set ylabel 'samples'\nbinwidth = 0.05\nbin(x) = binwidth * floor(x / binwidth)\n"
+         "set style fill solid 0.6\nplot "
+      << io::gp(edat)
+      << " using (bin($1)):(1.0) smooth freq with boxes lc rgb '#2ca02c' notitle\nunset "
+         "multiplot\n";
+    io::run_gnuplot(g.str(), work_dir + "/bounce_force_deviation.gp");
+  }
+}
+
+}  // namespace rehab::experiments

@@ -1,0 +1,133 @@
+// The admittance controller (Fortineau 2020 Fig. 3) on the youbot-planar plant against its closed
+// form: a constant vertical force F on the handle after the debias makes the handle rise at
+// zd(t) = Kp F + Ki F (t - t0) (the PI of C_z), while x stays at x0; a perturbation commands
+// currents tau_0 + J^T f_p for its duration and then hands back to the velocity loops.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "../test_util.hpp"
+#include "rehab/control/admittance.hpp"
+#include "rehab/human/subject.hpp"
+#include "rehab/model/device.hpp"
+#include "rehab/model/robot_model.hpp"
+#include "rehab/runtime/safety.hpp"
+#include "rehab/sim/plant_truth.hpp"
+#include "rehab/sim/simulated_robot.hpp"
+
+using namespace rehab;
+
+namespace {
+
+/// A constant force on the handle from t_on.
+class ConstantForce final : public human::Subject {
+ public:
+  ConstantForce(double fz, double t_on) : fz_(fz), t_on_(t_on) { f_.setZero(2); }
+  void act(double t, sim::SimulatedRobot& plant) override {
+    f_[1] = t >= t_on_ ? fz_ : 0.0;
+    plant.set_ee_force(f_);
+  }
+
+ private:
+  double fz_, t_on_;
+  VecT f_;
+};
+
+struct Rig {
+  model::Device dev = model::load_device("youbot-planar");
+  sim::SimulatedRobot plant{dev.config, sim::draw_unit(dev, 2), 2};
+  model::RobotModel model{dev.config};
+  control::AdmittanceParams p = control::AdmittanceParams::from_params(dev.params, 3);
+};
+
+}  // namespace
+
+TEST(Admittance, ConstantForceGivesTheVelocityOfItsPI) {
+  Rig rig;
+  const double F = 4.0, t_on = 0.6;
+  rig.p.debias_s = 0.5;
+  control::AdmittanceController ctl(rig.dev.config, rig.model, rig.p);
+  ConstantForce hand(F, t_on);
+  rig.plant.reset(rig.p.posture);
+  rig.model.update_kinematics(rig.p.posture);
+  const VecT x0 = rig.model.ee_position();
+  ctl.reset();
+  control::Reference ref;
+  ref.x = x0;
+  ref.xd = ref.xdd = VecT::Zero(2);
+  control::RobotState s;
+  runtime::SafetySupervisor safety(rig.dev.config);
+  const double T = rig.dev.config.control_period_s;
+  double max_dx = 0.0;
+  for (int k = 0; k <= static_cast<int>(std::lround(1.2 / T)); ++k) {
+    const double t = k * T;
+    const Measurements& m = rig.plant.read();
+    s.t = t;
+    s.q = m.q;
+    s.qd = rig.plant.truth().qd;
+    s.meas = &m;
+    rig.plant.write(safety.filter(m, s.qd, ctl.update(s, ref)));
+    hand.act(rig.plant.time(), rig.plant);
+    rig.plant.step();
+    max_dx = std::max(max_dx, std::abs(rig.plant.truth().ee_position[0] - x0[0]));
+    // Before the force: the debias, then at rest.
+    if (t < t_on) {
+      EXPECT_LT(std::abs(rig.plant.truth().ee_velocity[1]), 2e-3) << t;
+    }
+  }
+  ASSERT_FALSE(safety.tripped());
+  EXPECT_TRUE(ctl.debiased());
+  // 0.6 s of force: the reference is the PI of the filtered force, zd = Kp F + Ki F (0.6 s -
+  // the filter's delay, 4th-order Butterworth at 30 Hz: about 2.6 / (2 pi 30 Hz) = 14 ms); the
+  // handle follows it through the drives' velocity loops (within 15 %: their lag on a ramp).
+  const double expected = rig.p.kp * F + rig.p.ki * F * (1.2 - t_on - 0.014);
+  EXPECT_TRUE(test::near(ctl.z_velocity_reference(), expected, 0.0, 0.03));
+  EXPECT_TRUE(test::near(rig.plant.truth().ee_velocity[1], expected, 0.0, 0.15))
+      << "expected " << expected;
+  // The measured force the loop uses: F (the handle's inertia adds m_h a, small here).
+  EXPECT_TRUE(test::near(ctl.force_z_filtered(), F, 0.15));
+  EXPECT_LT(max_dx, 2e-3);  // the Kx loop holds x0 while the handle rises 0.13 m
+}
+
+TEST(Admittance, PerturbationSendsTau0PlusJTransposeFThenReturnsToVelocity) {
+  Rig rig;
+  control::AdmittanceController ctl(rig.dev.config, rig.model, rig.p);
+  rig.plant.reset(rig.p.posture);
+  ctl.reset();
+  control::Reference ref;
+  rig.model.update_kinematics(rig.p.posture);
+  ref.x = rig.model.ee_position();
+  control::RobotState s;
+  const double T = rig.dev.config.control_period_s;
+  const int debias = static_cast<int>(std::lround(rig.p.debias_s / T)) + 50;
+  Command last;
+  for (int k = 0; k < debias + 60; ++k) {
+    if (k == debias) ctl.perturb(4.0, 0.04);
+    const Measurements& m = rig.plant.read();
+    s.t = k * T;
+    s.q = m.q;
+    s.qd = rig.plant.truth().qd;
+    s.meas = &m;
+    last = ctl.update(s, ref);
+    rig.plant.write(last);
+    rig.plant.step();
+    if (k >= debias && k < debias + 40) {
+      ASSERT_EQ(last.mode, Command::Mode::kCurrent) << k;
+      // tau - tau_0 = J^T (0, 4 N): the z-row of J times 4, through Kt N.
+      const MatTJ& J = rig.model.jacobian();
+      const VecJ tau = rig.dev.config.effort_from_current(last.value);
+      EXPECT_TRUE(test::near((tau - ctl.effort()).norm(), 0.0, 1e-9));
+      if (k == debias) {
+        VecJ jt(3);
+        for (int j = 0; j < 3; ++j) jt[j] = 4.0 * J(1, j);
+        const VecJ tau0 = tau - jt;
+        // tau_0 is what the drives gave just before: the gravity torque they were holding.
+        EXPECT_TRUE(test::all_near(tau0, rig.dev.config.effort_from_current(m.current), 0.3));
+      }
+    }
+    if (k >= debias + 40) {
+      EXPECT_EQ(last.mode, Command::Mode::kJointVelocity) << k;
+    }
+  }
+  EXPECT_FALSE(ctl.perturbing());
+}

@@ -1,0 +1,62 @@
+// Issue 10 (in progress): the ball-bouncing commands exist with the issue's JSON keys, and the
+// parts that are physics rather than targets hold: the stability map's highest Kp is unstable in
+// both conditions (the hand's mass through Kp: |L| = Kp I w exceeds 1 beyond the 30 Hz filter's
+// -180 deg, docs/BALL_BOUNCING.md), and the person's truth is the device file's person, scaled
+// by co-contraction. The issue's accuracy targets are not asserted yet (not met: see
+// docs/BALL_BOUNCING.md).
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "../test_util.hpp"
+#include "rehab/experiments/fortineau/stability_map.hpp"
+#include "rehab/model/device.hpp"
+
+using nlohmann::json;
+using rehab::test::cli_json;
+
+TEST(Bounce, JsonCarriesTheIssueKeys) {
+  const auto j = cli_json("bounce --device youbot-planar --duration 30 --seed 2");
+  for (const char* k : {"frequency_hz", "apex_rms_error_m", "cycles", "perturbations_used",
+                        "x_deviation_max_m", "estimate", "unperturbed_r2_mean", "truth"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  for (const char* k : {"stiffness_n_per_m", "damping_ns_per_m", "mass_kg", "r2_mean",
+                        "rsd_stiffness_pct", "stiffness_error_pct"})
+    EXPECT_TRUE(j["estimate"].contains(k)) << k;
+  for (const char* k : {"stiffness_n_per_m", "damping_ns_per_m", "mass_kg"})
+    EXPECT_TRUE(j["truth"][k].is_number()) << k;
+  EXPECT_GT(int(j["cycles"]), 0);
+}
+
+TEST(Bounce, TheSubjectKeysSetThePersonsTruth) {
+  // One number sets every axis; the seed's person-to-person spread is switched off here.
+  const auto j = cli_json(
+      "bounce --device youbot-planar --duration 12 --set subject.stiffness_n_per_m=400 --set "
+      "subject.damping_ns_per_m=12 --set subject.mass_kg=1.2 --set "
+      "subject.rhythmic.impedance_spread=0");
+  EXPECT_DOUBLE_EQ(double(j["truth"]["stiffness_n_per_m"]), 400.0);
+  EXPECT_DOUBLE_EQ(double(j["truth"]["damping_ns_per_m"]), 12.0);
+  EXPECT_DOUBLE_EQ(double(j["truth"]["mass_kg"]), 1.2);
+  const auto c = cli_json(
+      "bounce --device youbot-planar --duration 12 --co-contracted --set "
+      "subject.stiffness_n_per_m=400 --set subject.rhythmic.impedance_spread=0");
+  EXPECT_DOUBLE_EQ(double(c["truth"]["stiffness_n_per_m"]), 400.0 * 2.5);
+}
+
+TEST(StabilityMap, HighestKpIsUnstableInBothConditions) {
+  const auto dev = rehab::model::load_device("youbot-planar");
+  const auto m = rehab::experiments::run_stability_map(dev, 1, {0.004, 0.02}, {0.05, 0.2});
+  const auto j = rehab::experiments::stability_map_json(m);
+  const std::set<std::string> allowed = {"unstable", "critical", "badly-damped", "well-damped"};
+  for (const char* cond : {"nominal", "co-contracted"}) {
+    ASSERT_EQ(j[cond].size(), 4u);
+    for (const auto& c : j[cond]) {
+      EXPECT_TRUE(allowed.count(c["category"].get<std::string>())) << c.dump();
+      ASSERT_TRUE(c.contains("kp") && c.contains("ki"));
+      if (double(c["kp"]) == 0.02) {
+        EXPECT_EQ(c["category"], "unstable") << cond << c.dump();
+      }
+    }
+  }
+}
