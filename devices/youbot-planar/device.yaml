@@ -129,9 +129,10 @@ controller:
   velocity_filter_hz: 100.0   # [A] encoder velocity for logging and the supervisor
   # Cartesian admittance along z, PI on the measured vertical force [F] sec. III-B, Fig. 3;
   # defaults chosen from the stability map (`rehab stability-map`, docs/BALL_BOUNCING.md):
-  # well damped at nominal and high co-contraction.
+  # well damped at nominal and high co-contraction (Kp 0.008; at 0.004 the coupled arm-robot mode
+  # is less damped and the person lost the ball on some seeds).
   admittance:
-    kp_m_per_ns: 0.004          # Kp [(m/s)/N]
+    kp_m_per_ns: 0.008          # Kp [(m/s)/N]
     ki_m_per_ns2: 0.1           # Ki [(m/s)/(N s)]
     kx_per_s: 20.0              # Kx [1/s] holding x at x0 [F] sec. III-B b) [A]
     posture_gain_per_s: 2.0     # K2 [1/s] of the posture task, eq. (5) [A]

@@ -10,12 +10,13 @@ namespace {
 
 // The model's constants (see the header); [A] each.
 constexpr double kImpactPhase =
-    kPi / 5.0;                          ///< phi*: rising at 0.81 of its peak speed, decelerating
-constexpr double kAmplitudeGain = 0.3;  ///< gamma of the apex learning rule
+    kPi / 5.0;                           ///< phi*: rising at 0.81 of its peak speed, decelerating
+constexpr double kAmplitudeGain = 0.15;  ///< gamma of the apex learning rule
 constexpr double kMinFrequency = 0.7, kMaxFrequency = 2.0;     ///< [Hz]
 constexpr double kMinAmplitude = 0.005, kMaxAmplitude = 0.06;  ///< [m]
 constexpr double kFrequencyTime = 0.15;  ///< [s] time constant of a change of rhythm
 constexpr double kAmplitudeTime = 0.3;   ///< [s] time constant of a change of amplitude
+constexpr double kMinStroke = 0.35;      ///< [s] impacts closer than this: the same stroke
 
 double symmetric(core::RandomStream& rng) {
   return 2.0 * rng.uniform() - 1.0;
@@ -72,9 +73,13 @@ void RhythmicSubject::grasp(double t) {
 
 void RhythmicSubject::observe(const GameView& v) {
   if (!v.impact || !grasped_ || !rhythm_on_) return;
+  // One correction per stroke: a re-hit soon after an impact (the ball dribbling on the paddle)
+  // is not a new cycle to adapt to.
+  if (v.t - last_impact_t_ < kMinStroke) return;
+  last_impact_t_ = v.t;
   // Phase: back at phi* when the ball is back down, T = 2 zd+ / g from now (eq. 1).
   const double flight = 2.0 * std::max(v.ball_velocity, 0.0) / v.gravity;
-  if (flight > 0.05) {
+  if (flight >= kMinStroke) {
     const double now = std::fmod(phase_, 2.0 * kPi);
     double to_go = std::fmod(kImpactPhase - now + 4.0 * kPi, 2.0 * kPi);
     if (to_go < kPi) to_go += 2.0 * kPi;  // about one cycle per flight, never a double stroke

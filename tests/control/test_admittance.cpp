@@ -44,7 +44,7 @@ struct Rig {
 
 TEST(Admittance, ConstantForceGivesTheVelocityOfItsPI) {
   Rig rig;
-  const double F = 4.0, t_on = 0.6;
+  const double F = 2.5, t_on = 0.6;  // a rise within the joints' speed limits
   rig.p.debias_s = 0.5;
   control::AdmittanceController ctl(rig.dev.config, rig.model, rig.p);
   ConstantForce hand(F, t_on);
@@ -101,9 +101,11 @@ TEST(Admittance, PerturbationSendsTau0PlusJTransposeFThenReturnsToVelocity) {
   const double T = rig.dev.config.control_period_s;
   const int debias = static_cast<int>(std::lround(rig.p.debias_s / T)) + 50;
   Command last;
+  VecJ recent[5];  // the measured currents of the last five ticks
   for (int k = 0; k < debias + 60; ++k) {
     if (k == debias) ctl.perturb(4.0, 0.04);
     const Measurements& m = rig.plant.read();
+    recent[k % 5] = m.current;
     s.t = k * T;
     s.q = m.q;
     s.qd = rig.plant.truth().qd;
@@ -121,8 +123,12 @@ TEST(Admittance, PerturbationSendsTau0PlusJTransposeFThenReturnsToVelocity) {
         VecJ jt(3);
         for (int j = 0; j < 3; ++j) jt[j] = 4.0 * J(1, j);
         const VecJ tau0 = tau - jt;
-        // tau_0 is what the drives gave just before: the gravity torque they were holding.
-        EXPECT_TRUE(test::all_near(tau0, rig.dev.config.effort_from_current(m.current), 0.3));
+        // tau_0 is what the drives gave just before: the mean of the five measured currents up
+        // to this tick, through the datasheet Kt N.
+        VecJ mean = VecJ::Zero(3);
+        for (const auto& c : recent) mean += c / 5.0;
+        EXPECT_TRUE(test::all_near(tau0, rig.dev.config.effort_from_current(mean), 1e-9));
+        EXPECT_GT(tau0.cwiseAbs().maxCoeff(), 1.0);  // it carries gravity
       }
     }
     if (k >= debias + 40) {

@@ -14,7 +14,9 @@
 //     hit in this task (Sternad et al.), so that the bouncing is also passively stable;
 //   - amplitude: A_{k+1} = A_k (1 + gamma (h - apex_k) / h), apex_k the height the ball will reach
 //     (seen as it rises), h the target (a learning rule on the apex error);
-//   - f between 0.7 and 2.0 Hz, A between 5 mm and 8 cm, both changed smoothly (rate limits).
+//   - f between 0.7 and 2.0 Hz, A between 5 mm and 6 cm, both changed smoothly (first-order
+//     relaxation); impacts within 0.35 s of the last one counted (a re-hit, the ball dribbling)
+//     do not count as a new stroke.
 // Co-contraction scales K and B (nominal or high, sec. IV-B); K, B, I and the preferred rhythm vary
 // by seed (person to person). Before grasp() the hand does not touch the handle (F = I g: only its
 // own weight carried). act() is real-time safe.
@@ -81,6 +83,7 @@ class RhythmicSubject final : public Subject {
   double t_last_ = 0.0, phase_ = 0.0, f_ = 1.2, f_target_ = 1.2, amplitude_ = 0.025,
          amplitude_target_ = 0.025;
   double z_v_ = 0.0, zd_v_ = 0.0;
+  double last_impact_t_ = -1e9;
   VecT f_out_;
 };
 

@@ -23,6 +23,7 @@ constexpr double kPerturbationStart = 5.0;  ///< [s] after the drop: the rhythm 
 constexpr double kEndMargin = 1.0;          ///< [s] no perturbation in the last second
 constexpr double kWarmup = 10.0;            ///< [s] after the drop: game metrics start
 constexpr double kControlSeparation = 0.6;  ///< [s] control windows this far from perturbations
+constexpr double kMinFlight = 0.2;          ///< [s] a shorter flight is a re-hit in one stroke
 
 /// The arm held at its posture q0; the reference carries x0 (the admittance's x set point).
 class PostureExercise final : public task::Exercise {
@@ -219,14 +220,27 @@ BounceResult run_bounce(const model::Device& dev, uint64_t seed, double duration
   r.kbi.sample_period_s = dev.config.control_period_s;
   r.perturbations_applied = static_cast<int>(s.perturbation_t.size());
 
-  // The game: every impact counts as a cycle; rhythm and apex over the impacts after warm-up.
-  r.cycles = static_cast<int>(s.impact_t.size());
-  std::vector<double> it, apex;
+  // The game, by bounces: impacts closer than kMinFlight to the previous one are re-hits within
+  // one stroke (the imposed paddle catching the ball up again just after an impact), not a new
+  // cycle. Each bounce's apex is the ball's highest point in its flight (from its last impact to
+  // the next bounce); rhythm and apex error over the bounces after warm-up.
+  std::vector<size_t> first;  // index of each bounce's first impact
   for (size_t k = 0; k < s.impact_t.size(); ++k)
-    if (s.impact_t[k] >= s.t_ball + kWarmup) {
-      it.push_back(s.impact_t[k]);
-      apex.push_back(s.impact_apex[k]);
+    if (k == 0 || s.impact_t[k] - s.impact_t[k - 1] >= kMinFlight) first.push_back(k);
+  r.cycles = static_cast<int>(first.size());
+  std::vector<double> it, apex;
+  size_t row = 0;
+  for (size_t b = 0; b + 1 < first.size(); ++b) {
+    const double t0 = s.impact_t[first[b + 1] - 1], t1 = s.impact_t[first[b + 1]];
+    double top = -1e9;
+    while (row < s.t.size() && s.t[row] < t0) ++row;
+    for (size_t k = row; k < s.t.size() && s.t[k] <= t1; ++k)
+      if (std::isfinite(s.ball[k])) top = std::max(top, s.ball[k]);
+    if (s.impact_t[first[b]] >= s.t_ball + kWarmup) {
+      it.push_back(s.impact_t[first[b]]);
+      apex.push_back(top);
     }
+  }
   r.frequency_hz = it.size() >= 2 ? (it.size() - 1) / (it.back() - it.front()) : 0.0;
   double se = 0.0;
   for (double a : apex) se += (a - s.target_height) * (a - s.target_height);
@@ -246,6 +260,7 @@ BounceResult run_bounce(const model::Device& dev, uint64_t seed, double duration
       r.control_windows.push_back(identification::estimate_kbi_window(sig, tc, r.kbi));
   }
   r.estimate = identification::summarize_kbi(r.windows);
+  r.control = identification::summarize_kbi(r.control_windows);
   r.perturbations_used = r.estimate.windows;
   // The fit's mass holds the handle beyond the sensor (its inertia is in the F/T force); the
   // handle's stated mass is known, the person's is the rest.
