@@ -161,8 +161,9 @@ exercise:
       delay_s: 0.02             # [F] delta t
       # Ours, not [F]'s 25 Hz: at 25 Hz the 120 Hz mocap's 0.2 mm noise becomes ~1 m/s^2 of
       # acceleration noise, as large as a 4 N perturbation's own; both signals pass the same
-      # filter, so eq. (7) still holds at 8 Hz (identification/kbi_estimation.hpp).
-      filter_hz: 8.0
+      # filter, so eq. (7) still holds at 7 Hz (identification/kbi_estimation.hpp; docs/
+      # BALL_BOUNCING.md has the sweep over 6-12 Hz).
+      filter_hz: 7.0
 
 # The simulated person: endpoint impedance around a rhythmic intent (docs/BALL_BOUNCING.md).
 subject:

@@ -59,6 +59,7 @@ nlohmann::ordered_json reproduce(const std::string& out, uint64_t seed,
   reproduce_zollo_clock(ctx);
   reproduce_zollo_calibration(ctx);
   reproduce_ugurlu(ctx);
+  reproduce_fortineau(ctx);
   reproduce_robustness(ctx);
   io::write_file_atomic(out + "/RESULTS.md", ctx.md.str());
   io::write_file_atomic(out + "/summary.json", ctx.summary.dump(2) + "\n");

@@ -99,6 +99,7 @@ void reproduce_robustness(ReproduceContext& ctx) {
       {"assist_5_gravity",
        {"assist", "--device", "tti-exo", "--mode", "gravity", "--load-kg", "5"}},
       {"assist_5_noexo", {"assist", "--device", "tti-exo", "--mode", "no-exo", "--load-kg", "5"}},
+      {"bounce", {"bounce", "--device", "youbot-planar", "--duration", "120"}},
       {"assist_5_paper",
        {"assist", "--device", "tti-exo", "--mode", "full", "--load-kg", "5", "--set",
         "exercise.assist.full_carries_arm_weight=false"}},
@@ -442,6 +443,37 @@ void reproduce_robustness(ReproduceContext& ctx) {
        nan,
        false,
        1},
+      {"youbot-planar",
+       "ball bouncing: apex RMS error over 120 s [m]",
+       "—",
+       "p95 ≤ 0.1",
+       {"bounce"},
+       field("apex_rms_error_m"),
+       0.1,
+       true,
+       3},
+      {"youbot-planar",
+       "person's stiffness estimate, error against the truth [%]",
+       "— (no truth; 1140 N/m, RSD 27 %)",
+       "p95 ≤ 15",
+       {"bounce"},
+       [](const std::vector<const Json*>& j) {
+         return (*j[0])["estimate"]["stiffness_error_pct"].get<double>();
+       },
+       15.0,
+       true,
+       1},
+      {"youbot-planar",
+       "mean R² of the perturbed windows [-]",
+       "0.96",
+       "p5 ≥ 0.9",
+       {"bounce"},
+       [](const std::vector<const Json*>& j) {
+         return (*j[0])["estimate"]["r2_mean"].get<double>();
+       },
+       0.9,
+       false,
+       2},
   };
 
   auto& md = ctx.md;

@@ -31,6 +31,8 @@ void reproduce_zollo_clock(ReproduceContext& ctx);   // Zollo 2011 Table 1 (cloc
 void reproduce_zollo_calibration(ReproduceContext& ctx);
 // Ugurlu 2015 (TTI-Exo): eq. (9)-(10), Fig. 5, 6, 11, 12, 13 (reproduce_ugurlu.cpp)
 void reproduce_ugurlu(ReproduceContext& ctx);
+// Fortineau 2020 (ball bouncing): Table I, sec. V-B, Fig. 4a-7 (fortineau/reproduce_fortineau.cpp)
+void reproduce_fortineau(ReproduceContext& ctx);
 // Every headline over ctx.sweep_seeds drawn units, as `rehab sweep` runs them
 // (reproduce_robustness.cpp)
 void reproduce_robustness(ReproduceContext& ctx);
