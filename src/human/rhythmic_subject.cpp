@@ -18,10 +18,6 @@ constexpr double kFrequencyTime = 0.15;  ///< [s] time constant of a change of r
 constexpr double kAmplitudeTime = 0.3;   ///< [s] time constant of a change of amplitude
 constexpr double kMinStroke = 0.35;      ///< [s] impacts closer than this: the same stroke
 
-double symmetric(core::RandomStream& rng) {
-  return 2.0 * rng.uniform() - 1.0;
-}
-
 }  // namespace
 
 RhythmicSubjectParams RhythmicSubjectParams::from_params(const core::ParamTree& p, int m) {
@@ -43,11 +39,11 @@ RhythmicSubjectParams RhythmicSubjectParams::person(uint64_t seed, bool co_contr
   if (seed != 0 && spread > 0.0) {
     core::RandomStream rng(seed, core::kStreamRhythmicSubject);
     for (int a = 0; a < out.stiffness.size(); ++a) {
-      out.stiffness[a] *= 1.0 + spread * symmetric(rng);
-      out.damping[a] *= 1.0 + spread * symmetric(rng);
+      out.stiffness[a] *= 1.0 + spread * rng.symmetric();
+      out.damping[a] *= 1.0 + spread * rng.symmetric();
     }
-    out.mass *= 1.0 + spread * symmetric(rng);
-    out.frequency_hz *= 1.0 + 0.1 * symmetric(rng);  // preferred rhythm +-10 %
+    out.mass *= 1.0 + spread * rng.symmetric();
+    out.frequency_hz *= 1.0 + 0.1 * rng.symmetric();  // preferred rhythm +-10 %
   }
   if (co_contracted) {
     out.stiffness *= co_contraction_stiffness;

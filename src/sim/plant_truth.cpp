@@ -10,16 +10,11 @@ VecJ list(const core::ParamTree& p, const std::string& key, int n) {
   return to_eigen<VecJ>(p.numbers(key, n));
 }
 
-/// Uniform in [-1, 1).
-double symmetric(core::RandomStream& rng) {
-  return 2.0 * rng.uniform() - 1.0;
-}
-
 /// Levels by direction drawn independently: +: L (1 + a)(1 + s u1), -: L (1 - a)(1 + s u2);
 /// returns the new mean and asymmetry in `level` and `asym`.
 void draw_directional(double& level, double& asym, double spread, core::RandomStream& rng) {
-  const double pos = level * (1.0 + asym) * (1.0 + spread * symmetric(rng));
-  const double neg = level * (1.0 - asym) * (1.0 + spread * symmetric(rng));
+  const double pos = level * (1.0 + asym) * (1.0 + spread * rng.symmetric());
+  const double neg = level * (1.0 - asym) * (1.0 + spread * rng.symmetric());
   if (pos + neg <= 0.0) return;  // no friction on this joint: nothing to vary
   level = 0.5 * (pos + neg);
   asym = (pos - neg) / (pos + neg);
@@ -77,18 +72,18 @@ PlantTruth draw_unit(const model::Device& dev, uint64_t seed) {
   core::RandomStream rng(seed, core::kStreamPlantUnit);
   const double sm = spread("body_mass"), sc = spread("body_com"), si = spread("body_inertia");
   for (int b = 0; b < kMaxVariedBodies; ++b) {
-    u.body_mass[b] = 1.0 + sm * symmetric(rng);
-    u.body_com[b] = 1.0 + sc * symmetric(rng);
-    u.body_inertia[b] = 1.0 + si * symmetric(rng);
+    u.body_mass[b] = 1.0 + sm * rng.symmetric();
+    u.body_com[b] = 1.0 + sc * rng.symmetric();
+    u.body_inertia[b] = 1.0 + si * rng.symmetric();
   }
   const double sr = spread("rotor_inertia"), sk = spread("torque_constant");
   const double sfc = spread("coulomb"), sfv = spread("viscous");
   const VecJ offset = list(p, "variation.current_offset_a", n);
   auto& f = u.friction;
   for (int j = 0; j < n; ++j) {
-    u.rotor_inertia_factor[j] = 1.0 + sr * symmetric(rng);
-    u.torque_constant_factor[j] = 1.0 + sk * symmetric(rng);
-    u.current_offset_a[j] = scale * offset[j] * symmetric(rng);
+    u.rotor_inertia_factor[j] = 1.0 + sr * rng.symmetric();
+    u.torque_constant_factor[j] = 1.0 + sk * rng.symmetric();
+    u.current_offset_a[j] = scale * offset[j] * rng.symmetric();
     draw_directional(f.coulomb[j], f.direction_asymmetry[j], sfc, rng);
     draw_directional(f.viscous[j], f.viscous_direction_asymmetry[j], sfv, rng);
     u.friction_variation.ripple_phase[j] = 2.0 * kPi * rng.uniform();
@@ -99,8 +94,8 @@ PlantTruth draw_unit(const model::Device& dev, uint64_t seed) {
     core::RandomStream ft(seed, core::kStreamForceTorqueUnit);
     const double bf = scale * p.number("force_torque.bias_n");
     const double bt = scale * p.number("force_torque.bias_nm");
-    for (int k = 0; k < 3; ++k) u.force_torque.bias_force[k] = bf * symmetric(ft);
-    for (int k = 0; k < 3; ++k) u.force_torque.bias_torque[k] = bt * symmetric(ft);
+    for (int k = 0; k < 3; ++k) u.force_torque.bias_force[k] = bf * ft.symmetric();
+    for (int k = 0; k < 3; ++k) u.force_torque.bias_torque[k] = bt * ft.symmetric();
   }
   return u;
 }

@@ -29,6 +29,8 @@ class RandomStream {
   }
   /// Uniform in [0, 1).
   double uniform() { return (engine_() >> 11) * (1.0 / 9007199254740992.0); }
+  /// Uniform in [-1, 1): a tolerance band's draw (one uniform() sample).
+  double symmetric() { return 2.0 * uniform() - 1.0; }
 
  private:
   static uint64_t mix(uint64_t seed, uint64_t id) {

@@ -108,9 +108,7 @@ SessionResult run_session(const model::Device& dev, uint64_t seed, const Session
   core::RandomStream pert_rng(seed, core::kStreamPerturbation);
 
   const auto ticks = static_cast<size_t>(std::llround(o.duration_s / T)) + 2;
-  for (auto* v :
-       {&r.t, &r.paddle, &r.ball, &r.force_z, &r.force_z_filtered, &r.hand_force_z_true, &r.x_true})
-    v->reserve(ticks);
+  for (auto* v : {&r.t, &r.paddle, &r.ball, &r.x_true}) v->reserve(ticks);
   r.perturbation_t.reserve(static_cast<size_t>(o.duration_s / min_gap) + 2);
   r.perturbation_force.reserve(r.perturbation_t.capacity());
   r.impact_t.reserve(static_cast<size_t>(o.duration_s * 5) + 2);
@@ -167,9 +165,6 @@ SessionResult run_session(const model::Device& dev, uint64_t seed, const Session
       r.t.push_back(t);
       r.paddle.push_back(paddle);
       r.ball.push_back(ball_running ? game.ball_height() : std::nan(""));
-      r.force_z.push_back(ctl.force_z());
-      r.force_z_filtered.push_back(ctl.force_z_filtered());
-      r.hand_force_z_true.push_back(subject.force()[1] - person.mass * kGravity);
       r.x_true.push_back(plant.truth().ee_position[0]);
     }
   };
@@ -180,7 +175,7 @@ SessionResult run_session(const model::Device& dev, uint64_t seed, const Session
 
   // The interaction force as the estimation uses it (sec. IV-A): the raw F/T reading of every
   // tick, debiased with the controller's bias, rotated to the base frame, the handle's weight
-  // removed, unfiltered. (force_z above lags one tick: it is the controller's of that tick.)
+  // removed, unfiltered.
   const auto& log = r.episode.log;
   const int c_t = log.find("t");
   const int c_f[3] = {log.find("ft_force_x"), log.find("ft_force_y"), log.find("ft_force_z")};

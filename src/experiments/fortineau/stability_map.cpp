@@ -79,7 +79,7 @@ StabilityCell classify_stability(const model::Device& dev, uint64_t seed, double
   size_t kmax = k0;
   for (size_t k = k0; k < k1; ++k)
     if (std::abs(r[k]) > std::abs(r[kmax])) kmax = k;
-  c.rms_after_n = k1 > k0 ? std::abs(r[kmax]) : 0.0;
+  c.peak_response_n = k1 > k0 ? std::abs(r[kmax]) : 0.0;
   // The alternating extrema from the largest on (up to four half cycles, each above the noise):
   // d is their mean half-cycle ratio, (|p_n| / |p_1|)^(1 / (n - 1)).
   double first = std::abs(r[kmax]), last = first, sign = r[kmax];
@@ -98,7 +98,7 @@ StabilityCell classify_stability(const model::Device& dev, uint64_t seed, double
   c.damping_ratio = c.decay_ratio > 0.0 ? l / std::sqrt(kPi * kPi + l * l) : 1.0;
   if (c.rms_before_n > kSustainedRms || c.decay_ratio >= 1.0)
     c.category = "unstable";
-  else if (c.rms_after_n < kNoiseRms || opposite < kNoiseRms)
+  else if (c.peak_response_n < kNoiseRms || opposite < kNoiseRms)
     c.category = "well-damped";  // no oscillation above the noise
   else if (c.damping_ratio < 0.1)
     c.category = "critical";
@@ -141,7 +141,7 @@ nlohmann::ordered_json stability_map_json(const StabilityMap& m) {
            {"decay_ratio", std::isfinite(c.decay_ratio) ? nlohmann::ordered_json(c.decay_ratio)
                                                         : nlohmann::ordered_json()},
            {"damping_ratio", c.damping_ratio},
-           {"peak_response_n", c.rms_after_n},
+           {"peak_response_n", c.peak_response_n},
            {"rms_before_n", c.rms_before_n},
            {"completed", c.completed}});
     return a;

@@ -45,7 +45,10 @@ struct SessionResult {
   double x0 = 0.0, z_rest = 0.0;  ///< the handle's set point and rest height [m]
   double paddle_scale = 1.0, target_height = 0.0;
   // Control-rate traces.
-  std::vector<double> t, paddle, ball, force_z, force_z_filtered, hand_force_z_true, x_true;
+  std::vector<double> t, paddle, ball, x_true;
+  /// The F/T force as the estimation uses it: base frame, debiased, handle weight removed,
+  /// unfiltered, vertical [N], one per tick of t.
+  std::vector<double> force_z;
   std::vector<double> mocap_t, mocap_z;
   std::vector<double> perturbation_t, perturbation_force;
   std::vector<double> impact_t, impact_apex;

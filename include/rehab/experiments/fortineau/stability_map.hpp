@@ -25,11 +25,11 @@ namespace rehab::experiments {
 
 struct StabilityCell {
   double kp = 0.0, ki = 0.0;
-  std::string category;        ///< unstable, critical, badly-damped, well-damped
-  double decay_ratio = 0.0;    ///< d, the half-cycle decay of the response
-  double damping_ratio = 1.0;  ///< zeta from d
-  double rms_after_n = 0.0;    ///< the response's largest extremum [N]
-  double rms_before_n = 0.0;   ///< E0 [N]
+  std::string category;          ///< unstable, critical, badly-damped, well-damped
+  double decay_ratio = 0.0;      ///< d, the half-cycle decay of the response
+  double damping_ratio = 1.0;    ///< zeta from d
+  double peak_response_n = 0.0;  ///< the response's largest extremum [N]
+  double rms_before_n = 0.0;     ///< E0 [N]
   bool completed = true;
 };
 
