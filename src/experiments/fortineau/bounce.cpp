@@ -54,7 +54,7 @@ SessionResult run_session(const model::Device& dev, uint64_t seed, const Session
   model::require_features(dev,
                           {"velocity_drive", "force_torque_sensor", "motion_capture", "admittance",
                            "bounce", "rhythmic_subject"},
-                          "bounce");
+                          o.command);
   const auto& cfg = dev.config;
   const auto& p = dev.params;
   const double T = cfg.control_period_s;

@@ -36,6 +36,7 @@ StabilityCell classify_stability(const model::Device& dev, uint64_t seed, double
   SessionOptions o;
   o.duration_s = kDuration;
   o.co_contracted = co_contracted;
+  o.command = "stability-map";
   o.ball = false;
   o.rhythm = true;  // moving in rhythm, as the paper's testers did
   o.kp = kp;

@@ -35,7 +35,8 @@ struct SessionOptions {
   /// Perturbations: the device's schedule (pseudo-random), or exactly one at `single_at_s`.
   bool perturb = true;
   std::optional<double> single_perturbation_at_s;
-  std::optional<double> kp, ki;  ///< admittance gains instead of the device's
+  std::optional<double> kp, ki;    ///< admittance gains instead of the device's
+  std::string command = "bounce";  ///< the subcommand named when the device lacks a block
 };
 
 struct SessionResult {
