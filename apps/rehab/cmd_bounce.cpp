@@ -17,8 +17,10 @@ void register_bounce(CLI::App& app) {
       "height x exercise.bounce.paddle_scale); 4 N perturbations of 40 ms (random sign, "
       "pseudo-random instants) bypass the velocity loops; afterwards K, B, I of the person's "
       "vertical endpoint impedance are estimated from the F/T force and the 120 Hz motion "
-      "capture (zero-phase 25 Hz Butterworth, cubic-spline virtual trajectory, least squares "
-      "over 200 ms, eq. 7) and scored against the person's truth. Set the person with --set "
+      "capture (zero-phase Butterworth at exercise.bounce.estimation.filter_hz, 7 Hz by "
+      "default against the paper's 25 Hz; the virtual trajectory a polynomial through 0.5 s "
+      "on each side; least squares over 200 ms, eq. 7) and scored against the person's truth "
+      "(docs/BALL_BOUNCING.md). Set the person with --set "
       "subject.stiffness_n_per_m=..., subject.damping_ns_per_m=..., subject.mass_kg=...");
   auto o = std::make_shared<CommonOptions>();
   o->device = "youbot-planar";

@@ -134,6 +134,7 @@ controller:
   admittance:
     kp_m_per_ns: 0.008          # Kp [(m/s)/N]
     ki_m_per_ns2: 0.1           # Ki [(m/s)/(N s)]
+    integral_leak_per_s: 0.0    # a [1/s]: C_z = Kp + Ki / (s + a); 0 is [F]'s PI
     kx_per_s: 20.0              # Kx [1/s] holding x at x0 [F] sec. III-B b) [A]
     posture_gain_per_s: 2.0     # K2 [1/s] of the posture task, eq. (5) [A]
     posture_deg: [30.0, 70.0, -10.0]   # q0: handle 0.34 m forward, 0.11 m up, link 4 level [A]

@@ -13,6 +13,7 @@ AdmittanceParams AdmittanceParams::from_params(const core::ParamTree& p, int dof
   AdmittanceParams o;
   o.kp = p.non_negative(a + "kp_m_per_ns");
   o.ki = p.non_negative(a + "ki_m_per_ns2");
+  o.integral_leak = p.non_negative(a + "integral_leak_per_s");
   o.kx = p.non_negative(a + "kx_per_s");
   o.posture_gain = p.non_negative(a + "posture_gain_per_s");
   o.posture = to_eigen<VecJ>(p.numbers(a + "posture_deg", dofs)) * (kPi / 180.0);
@@ -139,7 +140,7 @@ const Command& AdmittanceController::update(const RobotState& s, const Reference
 
   // Admittance along z: PI on the filtered vertical force, |zd| <= max_speed.
   const double prop = p_.kp * fz_filtered_;
-  const double next = integral_ + p_.ki * fz_filtered_ * period_;
+  const double next = integral_ + (p_.ki * fz_filtered_ - p_.integral_leak * integral_) * period_;
   if (std::abs(prop + next) <= p_.max_speed || std::abs(next) < std::abs(integral_))
     integral_ = next;
   zd_ref_ = std::clamp(prop + integral_, -p_.max_speed, p_.max_speed);

@@ -471,6 +471,9 @@ std::vector<KeySpec> build_keys() {
              "Kp of the PI admittance C_z (Fortineau 2020 Fig. 3)"),
       number(ad + "ki_m_per_ns2", A, Range::non_negative(100.0), "(m/s)/(N s)",
              "Ki of the PI admittance C_z"),
+      number(ad + "integral_leak_per_s", A, Range::non_negative(1e3), "1/s",
+             "a of the integral term Ki / (s + a): the virtual mass 1/Ki gets a virtual damper "
+             "a / Ki in parallel (0: the paper's PI)"),
       number(ad + "kx_per_s", A, Range::non_negative(1e3), "1/s", "Kx: holds x at x0"),
       number(ad + "posture_gain_per_s", A, Range::non_negative(1e3), "1/s",
              "K2: joint posture task projected into the z-task's null space (eq. 5-6)"),

@@ -40,12 +40,14 @@ struct Rig {
   control::AdmittanceParams p = control::AdmittanceParams::from_params(dev.params, 3);
 };
 
-}  // namespace
+/// Runs the controller on the rig with a constant force F from t_on until t_end.
+struct ConstantForceRun {
+  double z_velocity_reference = 0.0, z_velocity = 0.0, force_z_filtered = 0.0;
+  double max_dx = 0.0, max_rest_speed = 0.0;
+  bool tripped = true, debiased = false;
+};
 
-TEST(Admittance, ConstantForceGivesTheVelocityOfItsPI) {
-  Rig rig;
-  const double F = 2.5, t_on = 0.6;  // a rise within the joints' speed limits
-  rig.p.debias_s = 0.5;
+ConstantForceRun run_constant_force(Rig& rig, double F, double t_on, double t_end) {
   control::AdmittanceController ctl(rig.dev.config, rig.model, rig.p);
   ConstantForce hand(F, t_on);
   rig.plant.reset(rig.p.posture);
@@ -58,8 +60,8 @@ TEST(Admittance, ConstantForceGivesTheVelocityOfItsPI) {
   control::RobotState s;
   runtime::SafetySupervisor safety(rig.dev.config);
   const double T = rig.dev.config.control_period_s;
-  double max_dx = 0.0;
-  for (int k = 0; k <= static_cast<int>(std::lround(1.2 / T)); ++k) {
+  ConstantForceRun out;
+  for (int k = 0; k <= static_cast<int>(std::lround(t_end / T)); ++k) {
     const double t = k * T;
     const Measurements& m = rig.plant.read();
     s.t = t;
@@ -69,24 +71,61 @@ TEST(Admittance, ConstantForceGivesTheVelocityOfItsPI) {
     rig.plant.write(safety.filter(m, s.qd, ctl.update(s, ref)));
     hand.act(rig.plant.time(), rig.plant);
     rig.plant.step();
-    max_dx = std::max(max_dx, std::abs(rig.plant.truth().ee_position[0] - x0[0]));
-    // Before the force: the debias, then at rest.
-    if (t < t_on) {
-      EXPECT_LT(std::abs(rig.plant.truth().ee_velocity[1]), 2e-3) << t;
-    }
+    out.max_dx = std::max(out.max_dx, std::abs(rig.plant.truth().ee_position[0] - x0[0]));
+    if (t < t_on)  // before the force: the debias, then at rest
+      out.max_rest_speed = std::max(out.max_rest_speed, std::abs(rig.plant.truth().ee_velocity[1]));
   }
-  ASSERT_FALSE(safety.tripped());
-  EXPECT_TRUE(ctl.debiased());
+  out.tripped = safety.tripped();
+  out.debiased = ctl.debiased();
+  out.z_velocity_reference = ctl.z_velocity_reference();
+  out.z_velocity = rig.plant.truth().ee_velocity[1];
+  out.force_z_filtered = ctl.force_z_filtered();
+  return out;
+}
+
+// The 4th-order Butterworth at 30 Hz delays the force by about 2.6 / (2 pi 30 Hz) = 14 ms.
+constexpr double kFilterDelay = 0.014;
+
+}  // namespace
+
+TEST(Admittance, ConstantForceGivesTheVelocityOfItsPI) {
+  Rig rig;
+  const double F = 2.5, t_on = 0.6, t_end = 1.2;  // a rise within the joints' speed limits
+  rig.p.debias_s = 0.5;
+  rig.p.integral_leak = 0.0;
+  const auto r = run_constant_force(rig, F, t_on, t_end);
+  ASSERT_FALSE(r.tripped);
+  EXPECT_TRUE(r.debiased);
+  EXPECT_LT(r.max_rest_speed, 2e-3);
   // 0.6 s of force: the reference is the PI of the filtered force, zd = Kp F + Ki F (0.6 s -
-  // the filter's delay, 4th-order Butterworth at 30 Hz: about 2.6 / (2 pi 30 Hz) = 14 ms); the
-  // handle follows it through the drives' velocity loops (within 15 %: their lag on a ramp).
-  const double expected = rig.p.kp * F + rig.p.ki * F * (1.2 - t_on - 0.014);
-  EXPECT_TRUE(test::near(ctl.z_velocity_reference(), expected, 0.0, 0.03));
-  EXPECT_TRUE(test::near(rig.plant.truth().ee_velocity[1], expected, 0.0, 0.15))
-      << "expected " << expected;
+  // the filter's delay); the handle follows it through the drives' velocity loops (within 15 %:
+  // their lag on a ramp).
+  const double expected = rig.p.kp * F + rig.p.ki * F * (t_end - t_on - kFilterDelay);
+  EXPECT_TRUE(test::near(r.z_velocity_reference, expected, 0.0, 0.03));
+  EXPECT_TRUE(test::near(r.z_velocity, expected, 0.0, 0.15)) << "expected " << expected;
   // The measured force the loop uses: F (the handle's inertia adds m_h a, small here).
-  EXPECT_TRUE(test::near(ctl.force_z_filtered(), F, 0.15));
-  EXPECT_LT(max_dx, 2e-3);  // the Kx loop holds x0 while the handle rises 0.13 m
+  EXPECT_TRUE(test::near(r.force_z_filtered, F, 0.15));
+  EXPECT_LT(r.max_dx, 2e-3);  // the Kx loop holds x0 while the handle rises 0.13 m
+}
+
+// With a leak a the integral term is Ki / (s + a): under a constant F it settles at Ki F / a
+// with time constant 1/a instead of growing without bound (a virtual damper a / Ki in parallel
+// with the virtual mass 1/Ki).
+TEST(Admittance, LeakyIntegralSettlesAtKiFOverA) {
+  Rig rig;
+  const double F = 2.5, t_on = 0.6, t_end = 1.2;
+  rig.p.debias_s = 0.5;
+  rig.p.ki = 0.3;
+  rig.p.integral_leak = 8.0;  // 1/a = 0.125 s: 4.7 time constants in the 0.6 s of force
+  const auto r = run_constant_force(rig, F, t_on, t_end);
+  ASSERT_FALSE(r.tripped);
+  const double settle = 1.0 - std::exp(-rig.p.integral_leak * (t_end - t_on - kFilterDelay));
+  const double expected = rig.p.kp * F + rig.p.ki * F / rig.p.integral_leak * settle;
+  EXPECT_TRUE(test::near(r.z_velocity_reference, expected, 0.0, 0.03)) << "expected " << expected;
+  // Not the unleaked ramp, which would be 2.4 x higher by now.
+  const double ramp = rig.p.kp * F + rig.p.ki * F * (t_end - t_on - kFilterDelay);
+  EXPECT_LT(r.z_velocity_reference, 0.6 * ramp);
+  EXPECT_TRUE(test::near(r.z_velocity, expected, 0.0, 0.15));
 }
 
 TEST(Admittance, PerturbationSendsTau0PlusJTransposeFThenReturnsToVelocity) {

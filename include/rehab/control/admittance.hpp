@@ -9,7 +9,7 @@
 // by a Butterworth filter (4th order at 30 Hz); only the vertical component f_z is used.
 //
 // Loops (Fig. 3), every control tick:
-//   zd_d = C_z(s) f_z,  C_z = Kp + Ki / s                 (admittance along z)   [m/s]
+//   zd_d = C_z(s) f_z,  C_z = Kp + Ki / (s + a)           (admittance along z)   [m/s]
 //   xd_d = Kx (x0 - x)                                    (holds x at x0)         [m/s]
 //   qd_d = J+ [xd_d, zd_d]^T + N2 K2 (q0 - q)             (eq. 5)                 [rad/s]
 // J the 2 x 3 Jacobian of the handle's (x, z) and J+ = J^T (J J^T)^-1 its minimum-norm inverse;
@@ -21,6 +21,10 @@
 // velocity references go to the drives' inner velocity loops; they are kept within the
 // supervisor's joint-velocity limit (x 0.95) and |zd_d| within max_speed_mps by the controller
 // itself (the integral stops where the output saturates).
+//
+// a = 0 is the paper's PI (a damper 1/Kp in series with a mass 1/Ki); a > 0 (ours, off by default)
+// puts a virtual damper a/Ki in parallel with that mass, which damps the hand's spring against
+// it (docs/BALL_BOUNCING.md, "Why the soft arm loses the game").
 //
 // Perturbation (sec. III-C1): perturb(f, T) bypasses the velocity loops for T (< 50 ms): the drives
 // get currents i = i0 + (J^T f_p) / (Kt N), i0 the current the drive was giving just before (the
@@ -39,11 +43,12 @@
 namespace rehab::control {
 
 struct AdmittanceParams {
-  double kp = 0.0;            ///< Kp [(m/s)/N]
-  double ki = 0.0;            ///< Ki [(m/s)/(N s)]
-  double kx = 0.0;            ///< Kx [1/s]
-  double posture_gain = 0.0;  ///< K2 [1/s]
-  VecJ posture;               ///< q0 [rad]
+  double kp = 0.0;             ///< Kp [(m/s)/N]
+  double ki = 0.0;             ///< Ki [(m/s)/(N s)]
+  double integral_leak = 0.0;  ///< a [1/s]: C_z = Kp + Ki / (s + a); 0 is the paper's PI
+  double kx = 0.0;             ///< Kx [1/s]
+  double posture_gain = 0.0;   ///< K2 [1/s]
+  VecJ posture;                ///< q0 [rad]
   double force_filter_hz = 30.0;
   int force_filter_order = 4;
   double debias_s = 0.5;     ///< [s]
