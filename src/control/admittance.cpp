@@ -138,7 +138,8 @@ const Command& AdmittanceController::update(const RobotState& s, const Reference
   }
   effort_.setZero();
 
-  // Admittance along z: PI on the filtered vertical force, |zd| <= max_speed.
+  // Admittance along z: PI on the filtered vertical force (its integral leaking at a when a > 0),
+  // |zd| <= max_speed.
   const double prop = p_.kp * fz_filtered_;
   const double next = integral_ + (p_.ki * fz_filtered_ - p_.integral_leak * integral_) * period_;
   if (std::abs(prop + next) <= p_.max_speed || std::abs(next) < std::abs(integral_))

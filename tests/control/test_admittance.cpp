@@ -40,13 +40,14 @@ struct Rig {
   control::AdmittanceParams p = control::AdmittanceParams::from_params(dev.params, 3);
 };
 
-/// Runs the controller on the rig with a constant force F from t_on until t_end.
+/// What the controller and the handle did under a constant force (run_constant_force).
 struct ConstantForceRun {
   double z_velocity_reference = 0.0, z_velocity = 0.0, force_z_filtered = 0.0;
   double max_dx = 0.0, max_rest_speed = 0.0;
   bool tripped = true, debiased = false;
 };
 
+/// Runs the controller on the rig with a constant vertical force F from t_on until t_end.
 ConstantForceRun run_constant_force(Rig& rig, double F, double t_on, double t_end) {
   control::AdmittanceController ctl(rig.dev.config, rig.model, rig.p);
   ConstantForce hand(F, t_on);
@@ -122,7 +123,7 @@ TEST(Admittance, LeakyIntegralSettlesAtKiFOverA) {
   const double settle = 1.0 - std::exp(-rig.p.integral_leak * (t_end - t_on - kFilterDelay));
   const double expected = rig.p.kp * F + rig.p.ki * F / rig.p.integral_leak * settle;
   EXPECT_TRUE(test::near(r.z_velocity_reference, expected, 0.0, 0.03)) << "expected " << expected;
-  // Not the unleaked ramp, which would be 2.4 x higher by now.
+  // Not the unleaked ramp, which would be about 4 x higher by now (0.46 against 0.11 m/s).
   const double ramp = rig.p.kp * F + rig.p.ki * F * (t_end - t_on - kFilterDelay);
   EXPECT_LT(r.z_velocity_reference, 0.6 * ramp);
   EXPECT_TRUE(test::near(r.z_velocity, expected, 0.0, 0.15));
