@@ -5,18 +5,54 @@
 
 #include "rehab/estimation/butterworth.hpp"
 #include "rehab/experiments/fortineau/bounce.hpp"
+#include "rehab/identification/damped_modes.hpp"
 #include "rehab/io/output.hpp"
 
 namespace rehab::experiments {
 namespace {
 
-constexpr double kDuration = 5.0;        ///< [s] one test
-constexpr double kPulseAt = 3.0;         ///< [s]
-constexpr double kHighPassHz = 3.0;      ///< above the rhythm
-constexpr double kSmoothHz = 20.0;       ///< noise low-pass of the response
-constexpr double kResponseWindow = 2.0;  ///< [s] after the pulse
-constexpr double kNoiseRms = 0.3;        ///< [N] extrema below this are noise
-constexpr double kSustainedRms = 1.5;    ///< [N] before the pulse: a limit cycle
+constexpr double kDuration = 5.0;      ///< [s] one test
+constexpr double kPulseAt = 3.0;       ///< [s]
+constexpr double kHighPassHz = 3.0;    ///< above the rhythm (E0)
+constexpr double kSmoothHz = 20.0;     ///< noise low-pass of the handle's height
+constexpr double kSustainedRms = 1.5;  ///< [N] before the pulse: a limit cycle
+// The slow mode (the handle's motion): 1.9 s of the height at 100 Hz, a 4th-order model (two
+// pairs), oscillations between 0.3 and 8 Hz, 0.2 mm and larger.
+constexpr double kSlowWindow = 1.9;  ///< [s]
+constexpr int kSlowDecimation = 10;
+constexpr int kSlowOrder = 4;
+constexpr double kSlowBand[2] = {0.3, 8.0};  ///< [Hz]
+constexpr double kSlowFloorM = 2e-4;         ///< [m]
+// The fast mode (the force's ringing): 0.5 s of the 8-80 Hz force at 500 Hz, a 6th-order model,
+// 1 N and larger.
+constexpr double kFastWindow = 0.5;  ///< [s]
+constexpr int kFastDecimation = 2;
+constexpr int kFastOrder = 6;
+constexpr double kFastBand[2] = {8.0, 80.0};  ///< [Hz]
+constexpr double kFastFloorN = 1.0;           ///< [N]
+
+/// `seconds` of x from k0 on, every `decimation`-th sample.
+std::vector<double> window(const std::vector<double>& x, size_t k0, double seconds, double dt,
+                           int decimation) {
+  std::vector<double> w;
+  const size_t n = static_cast<size_t>(std::lround(seconds / dt));
+  for (size_t k = k0; k < std::min(x.size(), k0 + n); k += decimation) w.push_back(x[k]);
+  return w;
+}
+
+/// The least damped oscillatory mode inside `band` with an amplitude above `floor` (a large
+/// overdamped drift must not hide a ringing one); a mode of zeta 1 (nothing to damp) when there
+/// is none.
+identification::DampedMode least_damped_mode(const std::vector<double>& x, double dt, int order,
+                                             const double (&band)[2], double floor) {
+  identification::DampedMode worst;
+  if (x.size() < static_cast<size_t>(3 * order)) return worst;
+  for (const auto& m : identification::fit_damped_modes(x, dt, order))
+    if (m.frequency_hz >= band[0] && m.frequency_hz <= band[1] && m.amplitude >= floor &&
+        m.damping_ratio < worst.damping_ratio)
+      worst = m;
+  return worst;
+}
 
 double rms(const std::vector<double>& t, const std::vector<double>& x, double t0, double t1) {
   double s = 0.0;
@@ -55,52 +91,60 @@ StabilityCell classify_stability(const model::Device& dev, uint64_t seed, double
   c.completed = s.completed && base.completed;
   if (!c.completed || s.perturbation_t.empty() || s.t.size() != base.t.size()) {
     c.category = "unstable";
-    c.decay_ratio = std::nan("");
+    c.damping_ratio = std::nan("");
     return c;
   }
   // A spontaneous oscillation of the loop without any pulse: the force above the rhythm.
-  const estimation::ButterworthLowPass lp(4, kHighPassHz, dev.config.control_period_s);
+  const double dt = dev.config.control_period_s;
+  const estimation::ButterworthLowPass lp(4, kHighPassHz, dt);
   const auto low = estimation::filtfilt(lp, base.force_z);
-  std::vector<double> high(base.force_z.size()), response(s.force_z.size());
+  std::vector<double> high(base.force_z.size());
   for (size_t k = 0; k < high.size(); ++k) high[k] = base.force_z[k] - low[k];
-  for (size_t k = 0; k < response.size(); ++k) response[k] = s.force_z[k] - base.force_z[k];
   const double tp = s.perturbation_t.front();
   const double te = tp + dev.params.positive("exercise.bounce.perturbation.duration_s");
   c.rms_before_n = rms(base.t, high, tp - 1.0, tp + 1.5);
-  // The response's oscillation: its extrema after the pulse (noise taken out by a zero-phase
-  // 20 Hz low-pass); the largest one, then the next of opposite sign: their ratio d is the
-  // half-cycle decay, exp(-pi zeta / sqrt(1 - zeta^2)) for a damped oscillation.
-  const estimation::ButterworthLowPass smooth(4, kSmoothHz, dev.config.control_period_s);
-  const auto r = estimation::filtfilt(smooth, response);
   size_t k0 = 0;
   while (k0 < s.t.size() && s.t[k0] < te) ++k0;
-  const size_t k1 = std::min(
-      s.t.size(),
-      k0 + static_cast<size_t>(std::lround(kResponseWindow / dev.config.control_period_s)));
-  size_t kmax = k0;
-  for (size_t k = k0; k < k1; ++k)
-    if (std::abs(r[k]) > std::abs(r[kmax])) kmax = k;
-  c.peak_response_n = k1 > k0 ? std::abs(r[kmax]) : 0.0;
-  // The alternating extrema from the largest on (up to four half cycles, each above the noise):
-  // d is their mean half-cycle ratio, (|p_n| / |p_1|)^(1 / (n - 1)).
-  double first = std::abs(r[kmax]), last = first, sign = r[kmax];
-  int extrema = 1;
-  for (size_t k = kmax + 1; k + 1 < k1 && extrema < 5; ++k) {
-    const bool extremum = (r[k] - r[k - 1]) * (r[k + 1] - r[k]) <= 0.0;
-    if (!extremum || r[k] * sign >= 0.0) continue;
-    if (std::abs(r[k]) < kNoiseRms) break;
-    last = std::abs(r[k]);
-    sign = r[k];
-    ++extrema;
+
+  // The slow mode: the handle's height (the paddle over its scale), difference of the two runs,
+  // zero-phase low-passed at 20 Hz and decimated to 100 Hz.
+  std::vector<double> height(s.paddle.size());
+  for (size_t k = 0; k < height.size(); ++k)
+    height[k] = (s.paddle[k] - base.paddle[k]) / s.paddle_scale;
+  const auto height_smooth =
+      estimation::filtfilt(estimation::ButterworthLowPass(4, kSmoothHz, dt), height);
+  const auto slow = least_damped_mode(window(height_smooth, k0, kSlowWindow, dt, kSlowDecimation),
+                                      dt * kSlowDecimation, kSlowOrder, kSlowBand, kSlowFloorM);
+  // The fast mode: the F/T force difference above 8 Hz (minus its zero-phase low-pass), below
+  // 80 Hz, decimated to 500 Hz.
+  std::vector<double> response(s.force_z.size());
+  for (size_t k = 0; k < response.size(); ++k) response[k] = s.force_z[k] - base.force_z[k];
+  const auto response_low =
+      estimation::filtfilt(estimation::ButterworthLowPass(4, kFastBand[0], dt), response);
+  for (size_t k = 0; k < response.size(); ++k) response[k] -= response_low[k];
+  const auto response_band =
+      estimation::filtfilt(estimation::ButterworthLowPass(4, kFastBand[1], dt), response);
+  const auto fast = least_damped_mode(window(response_band, k0, kFastWindow, dt, kFastDecimation),
+                                      dt * kFastDecimation, kFastOrder, kFastBand, kFastFloorN);
+
+  double peak_height = 0.0, peak_force = 0.0;
+  const size_t k1 = std::min(s.t.size(), k0 + static_cast<size_t>(std::lround(kSlowWindow / dt)));
+  for (size_t k = k0; k < k1; ++k) {
+    peak_height = std::max(peak_height, std::abs(height_smooth[k]));
+    peak_force = std::max(peak_force, std::abs(s.force_z[k] - base.force_z[k]));
   }
-  const double opposite = extrema >= 2 ? last : 0.0;
-  c.decay_ratio = extrema >= 2 ? std::pow(last / first, 1.0 / (extrema - 1)) : 0.0;
-  const double l = -std::log(std::max(c.decay_ratio, 1e-12));
-  c.damping_ratio = c.decay_ratio > 0.0 ? l / std::sqrt(kPi * kPi + l * l) : 1.0;
-  if (c.rms_before_n > kSustainedRms || c.decay_ratio >= 1.0)
+  c.peak_response_mm = 1e3 * peak_height;
+  c.peak_response_n = peak_force;
+  c.slow_frequency_hz = slow.frequency_hz;
+  c.slow_damping_ratio = slow.damping_ratio;
+  c.slow_amplitude_mm = 1e3 * slow.amplitude;
+  c.fast_frequency_hz = fast.frequency_hz;
+  c.fast_damping_ratio = fast.damping_ratio;
+  c.fast_amplitude_n = fast.amplitude;
+  c.damping_ratio = std::min(slow.damping_ratio, fast.damping_ratio);
+  if (!std::isfinite(c.damping_ratio) || !std::isfinite(c.rms_before_n) ||
+      c.rms_before_n > kSustainedRms || c.damping_ratio <= 0.0)
     c.category = "unstable";
-  else if (c.peak_response_n < kNoiseRms || opposite < kNoiseRms)
-    c.category = "well-damped";  // no oscillation above the noise
   else if (c.damping_ratio < 0.1)
     c.category = "critical";
   else if (c.damping_ratio < 0.3)
@@ -132,19 +176,26 @@ StabilityMap run_stability_map(const model::Device& dev, uint64_t seed,
 }
 
 nlohmann::ordered_json stability_map_json(const StabilityMap& m) {
-  auto cells = [](const std::vector<StabilityCell>& v) {
+  auto finite_or_null = [](double v) {
+    return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json();
+  };
+  auto cells = [&](const std::vector<StabilityCell>& v) {
     nlohmann::ordered_json a = nlohmann::ordered_json::array();
     for (const auto& c : v)
-      a.push_back(
-          {{"kp", c.kp},
-           {"ki", c.ki},
-           {"category", c.category},
-           {"decay_ratio", std::isfinite(c.decay_ratio) ? nlohmann::ordered_json(c.decay_ratio)
-                                                        : nlohmann::ordered_json()},
-           {"damping_ratio", c.damping_ratio},
-           {"peak_response_n", c.peak_response_n},
-           {"rms_before_n", c.rms_before_n},
-           {"completed", c.completed}});
+      a.push_back({{"kp", c.kp},
+                   {"ki", c.ki},
+                   {"category", c.category},
+                   {"damping_ratio", finite_or_null(c.damping_ratio)},
+                   {"slow_frequency_hz", c.slow_frequency_hz},
+                   {"slow_damping_ratio", finite_or_null(c.slow_damping_ratio)},
+                   {"slow_amplitude_mm", c.slow_amplitude_mm},
+                   {"fast_frequency_hz", c.fast_frequency_hz},
+                   {"fast_damping_ratio", finite_or_null(c.fast_damping_ratio)},
+                   {"fast_amplitude_n", c.fast_amplitude_n},
+                   {"peak_response_mm", c.peak_response_mm},
+                   {"peak_response_n", c.peak_response_n},
+                   {"rms_before_n", c.rms_before_n},
+                   {"completed", c.completed}});
     return a;
   };
   nlohmann::ordered_json j;
@@ -154,7 +205,11 @@ nlohmann::ordered_json stability_map_json(const StabilityMap& m) {
                   {"ki", m.default_ki},
                   {"nominal", m.default_nominal},
                   {"co-contracted", m.default_co_contracted}};
-  j["units"] = {{"kp", "(m/s)/N"}, {"ki", "(m/s)/(N s)"}};
+  j["units"] = {
+      {"kp", "(m/s)/N"},          {"ki", "(m/s)/(N s)"},
+      {"frequency", "Hz"},        {"amplitude", "mm (slow, handle height), N (fast, F/T force)"},
+      {"peak_response_mm", "mm"}, {"peak_response_n", "N"},
+      {"rms_before_n", "N"}};
   return j;
 }
 

@@ -1,18 +1,25 @@
 // The stability map of the admittance gains (Fortineau 2020 sec. IV-B, Fig. 4): for each (Kp, Ki)
 // of a grid the person moves the handle in rhythm (no ball) at nominal and at high
-// co-contraction; one 4 N perturbation at t = 3 s excites the closed loop, and the vertical
-// force's response is sorted into the paper's four categories by a criterion of ours (the paper
-// sorted by feel and by eye, Fig. 4b). The session runs twice, with and without the pulse: the
-// simulation is deterministic (same unit, person, noise), so the difference of the two forces is
-// the loop's response to the pulse alone. Its oscillation is measured by the half-cycle decay d
-// = |second extremum| / |largest extremum| (opposite signs, after the pulse, noise low-passed at
-// 20 Hz), zeta = -ln d / sqrt(pi^2 + ln^2 d) for a damped oscillation. E0 is the RMS of the run
-// without pulse above 3 Hz (the force minus its zero-phase 4th-order Butterworth low-pass):
-//   - unstable:     a safety stop in either run, d >= 1 (growing), or a sustained oscillation
-//                   without any pulse (E0 > 1.5 N);
+// co-contraction; one 4 N perturbation at t = 3 s excites the closed loop, and its response is
+// sorted into the paper's four categories by a criterion of ours (the paper sorted by feel and by
+// eye, Fig. 4b). The session runs twice, with and without the pulse: the simulation is
+// deterministic (same unit, person, noise), so the difference of the two runs is the loop's
+// response to the pulse alone. That response has two modes, each read by the matrix pencil
+// method (identification/damped_modes.hpp) from the end of the pulse on:
+//   - slow: the handle's motion (the admittance against the arm's stiffness, 1-3 Hz), from the
+//     handle height (20 Hz zero-phase low-pass, 1.9 s at 100 Hz, order 4, 0.3-8 Hz, >= 0.2 mm);
+//   - fast: the force's ringing (the hand's mass against the velocity loop and the 30 Hz F/T
+//     filter, 20-30 Hz), from the F/T force (8-80 Hz zero-phase band, 0.5 s at 500 Hz, order 6,
+//     >= 1 N). A 20 Hz smoother of the force, as an earlier reading used, hides it.
+// Of each the least damped mode in its band above its floor counts (none: zeta 1); zeta is the
+// smaller of the two.
+// E0 is the RMS of the run without pulse above 3 Hz (the force minus its zero-phase 4th-order
+// Butterworth low-pass):
+//   - unstable:     a safety stop in either run, zeta <= 0 (growing), or a sustained
+//                   oscillation without any pulse (E0 > 1.5 N);
 //   - critical:     zeta < 0.1 (each half cycle keeps more than 73 %);
 //   - badly damped: zeta < 0.3 (more than 37 %);
-//   - well damped:  zeta >= 0.3, or no oscillation above the noise (extrema < 0.3 N).
+//   - well damped:  zeta >= 0.3.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -25,11 +32,13 @@ namespace rehab::experiments {
 
 struct StabilityCell {
   double kp = 0.0, ki = 0.0;
-  std::string category;          ///< unstable, critical, badly-damped, well-damped
-  double decay_ratio = 0.0;      ///< d, the half-cycle decay of the response
-  double damping_ratio = 1.0;    ///< zeta from d
-  double peak_response_n = 0.0;  ///< the response's largest extremum [N]
-  double rms_before_n = 0.0;     ///< E0 [N]
+  std::string category;        ///< unstable, critical, badly-damped, well-damped
+  double damping_ratio = 1.0;  ///< the smaller of the two modes' zeta
+  double slow_frequency_hz = 0.0, slow_damping_ratio = 1.0, slow_amplitude_mm = 0.0;
+  double fast_frequency_hz = 0.0, fast_damping_ratio = 1.0, fast_amplitude_n = 0.0;
+  double peak_response_mm = 0.0;  ///< the handle height's largest deviation [mm]
+  double peak_response_n = 0.0;   ///< the F/T force's largest deviation [N]
+  double rms_before_n = 0.0;      ///< E0 [N]
   bool completed = true;
 };
 
