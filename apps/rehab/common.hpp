@@ -81,12 +81,14 @@ void register_reproduce(CLI::App& app);
 void register_passive(CLI::App& app);
 void register_active(CLI::App& app);
 void register_assist(CLI::App& app);
-void register_identify(CLI::App& app);       // cmd_identify.cpp (Zollo calibration)
-void register_backdrive(CLI::App& app);      // cmd_backdrive.cpp (Zollo Table 2)
-void register_constrained(CLI::App& app);    // cmd_constrained.cpp (Zollo Table 3)
-void register_sweep(CLI::App& app);          // cmd_sweep.cpp (any experiment over many units)
-void register_apparent_mass(CLI::App& app);  // cmd_apparent_mass.cpp (Zollo eq. 18-22, M_d)
-void register_bounce(CLI::App& app);         // cmd_bounce.cpp (Fortineau 2020)
-void register_stability_map(CLI::App& app);  // cmd_stability_map.cpp (Fortineau Fig. 4a)
+void register_identify(CLI::App& app);             // cmd_identify.cpp (Zollo calibration)
+void register_backdrive(CLI::App& app);            // cmd_backdrive.cpp (Zollo Table 2)
+void register_constrained(CLI::App& app);          // cmd_constrained.cpp (Zollo Table 3)
+void register_sweep(CLI::App& app);                // cmd_sweep.cpp (any experiment over many units)
+void register_apparent_mass(CLI::App& app);        // cmd_apparent_mass.cpp (Zollo eq. 18-22, M_d)
+void register_bounce(CLI::App& app);               // cmd_bounce.cpp (Fortineau 2020)
+void register_stability_map(CLI::App& app);        // cmd_stability_map.cpp (Fortineau Fig. 4a)
+void register_natural_frequencies(CLI::App& app);  // Rehab-Exos Table V
+void register_wall(CLI::App& app);                 // Rehab-Exos haptic rendering
 
 }  // namespace rehab::cli

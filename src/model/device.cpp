@@ -204,6 +204,27 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
     c.velocity_loop.velocity_filter_hz = p.positive("actuation.velocity_loop.velocity_filter_hz");
   }
 
+  if (p.has("actuation.elastic.stiffness_nm_per_rad")) {
+    c.elastic.present = true;
+    c.elastic.stiffness = positive_list(p, "actuation.elastic.stiffness_nm_per_rad", n);
+    c.elastic.damping = non_negative_list(p, "actuation.elastic.damping_nms_per_rad", n);
+  }
+  if (p.has("actuation.voltage_limit.supply_v")) {
+    auto& v = c.voltage_limit;
+    v.present = true;
+    v.supply_v = positive_list(p, "actuation.voltage_limit.supply_v", n);
+    v.resistance_ohm = positive_list(p, "actuation.voltage_limit.resistance_ohm", n);
+    v.back_emf_v_s_per_rad =
+        non_negative_list(p, "actuation.voltage_limit.back_emf_v_s_per_rad", n);
+  }
+  if (p.has("sensing.joint_torque.full_scale_nm")) {
+    auto& t = c.joint_torque;
+    t.present = true;
+    t.full_scale_nm = positive_list(p, "sensing.joint_torque.full_scale_nm", n);
+    t.adc_bits = static_cast<int>(p.number("sensing.joint_torque.adc_bits"));
+    t.noise_std_nm = non_negative_list(p, "sensing.joint_torque.noise_std_nm", n);
+  }
+
   const VecJ counts = positive_list(p, "sensing.encoder_counts_per_rev", n);
   const std::string location = p.text("sensing.encoder_location");
   if (location == "motor") {

@@ -520,6 +520,118 @@ std::vector<KeySpec> build_keys() {
              "the intended hand amplitude before the first bounce"),
   };
   k.insert(k.end(), fo.begin(), fo.end());
+
+  // Rehab-Exos: elastic joints with joint torque sensors, and the supply-voltage limit.
+  const std::string E = "elastic_joint", el = "actuation.elastic.", pel = "plant.elastic.",
+                    jt = "sensing.joint_torque.", pjt = "plant.joint_torque.";
+  const std::string VL = "voltage_limit", vo = "actuation.voltage_limit.";
+  std::vector<KeySpec> re = {
+      joints(el + "stiffness_nm_per_rad", E, Range::positive(1e7), "N m/rad",
+             "k_t, the transmission's stiffness at the link, as characterized (Rehab-Exos eq. 7)"),
+      joints(el + "damping_nms_per_rad", E, Range::non_negative(1e4), "N m s/rad",
+             "c_t, the transmission's damping, as characterized"),
+      joints(pel + "stiffness_nm_per_rad", E, Range::positive(1e7), "N m/rad",
+             "the unit's transmission stiffness (truth)"),
+      joints(pel + "damping_nms_per_rad", E, Range::non_negative(1e4), "N m s/rad",
+             "the unit's transmission damping (truth)"),
+      number(pel + "stiffness_spread", E, Range::closed(0.0, 0.5), "-",
+             "unit-to-unit stiffness error, half-width of a uniform draw (relative)"),
+      number(pel + "damping_spread", E, Range::closed(0.0, 0.9), "-",
+             "unit-to-unit damping error, half-width (relative)"),
+      joints(jt + "full_scale_nm", E, Range::positive(1e4), "N m",
+             "the torque sensor's ADC range +-this"),
+      whole(jt + "adc_bits", E, Range::closed(8, 24), "ADC resolution: 2 full_scale / 2^bits"),
+      joints(jt + "noise_std_nm", E, Range::non_negative(100.0), "N m",
+             "torque reading noise, 1 sigma"),
+      joints(pjt + "bias_nm", E, Range::non_negative(100.0), "N m",
+             "per-joint offset of a unit, half-width of a uniform draw (truth)"),
+      joints(pjt + "crosstalk_sensitivity", E, Range::closed(0.0, 1.0), "-",
+             "reading per N m of non-axial moment on the sensor (Rehab-Exos eq. 5), along a "
+             "sensor-fixed direction drawn per unit (truth)"),
+      joints(pjt + "mounting_error_nm", E, Range::non_negative(100.0), "N m",
+             "amplitude of a reading error periodic in the joint angle (a misaligned mounting), "
+             "phase drawn per unit (truth)"),
+      joints(vo + "supply_v", VL, Range::positive(1e4), "V", "V_max of eq. (14)"),
+      joints(vo + "resistance_ohm", VL, Range::positive(1e3), "ohm", "winding resistance R"),
+      joints(vo + "back_emf_v_s_per_rad", VL, Range::non_negative(100.0), "V s/rad",
+             "k_v, the back-EMF constant at the motor shaft"),
+  };
+  k.insert(k.end(), re.begin(), re.end());
+
+  const std::string NF = "natural_frequencies", nf = "exercise.natural_frequencies.";
+  const std::string TS = "torque_sensor_design", ts = "design.torque_sensor.";
+  std::vector<KeySpec> rx = {
+      joints(nf + "pose_deg", NF, kAngleDeg, "deg",
+             "the pose of the test (the transparency circle's centre)"),
+      number(nf + "chirp_start_hz", NF, Range::positive(1e3), "Hz", "the chirp's first frequency"),
+      number(nf + "chirp_end_hz", NF, Range::positive(1e3), "Hz", "the chirp's last frequency"),
+      number(nf + "duration_s", NF, kDuration, "s", "the chirp's length (logarithmic sweep)"),
+      number(nf + "amplitude_nm", NF, Range::positive(1e3), "N m", "the chirp's motor torque"),
+      number(nf + "brake_kp_nm_per_rad", NF, Range::positive(1e6), "N m/rad",
+             "motor-side PD stiffness holding the joints not under test"),
+      number(nf + "hold_bandwidth_hz", NF, Range::positive(100.0), "Hz",
+             "the weak PD holding the joint under test (well below its mode)"),
+      number(ts + "youngs_modulus_pa", TS, Range::positive(1e13), "Pa", "E of the sensor's steel"),
+      number(ts + "outer_radius_m", TS, Range::positive(1.0), "m", "R (Table I)"),
+      number(ts + "inner_radius_m", TS, Range::positive(1.0), "m", "r, the inner ring (Table I)"),
+      number(ts + "beam_length_m", TS, Range::positive(1.0), "m",
+             "L, the spoke's length (Table I)"),
+      number(ts + "beam_side_m", TS, Range::positive(1.0), "m",
+             "a, the side of the spoke's square section (Table I)"),
+  };
+  k.insert(k.end(), rx.begin(), rx.end());
+
+  const std::string JT = "joint_torque_control", jc2 = "controller.jtfc.";
+  std::vector<KeySpec> jtk = {
+      number(jc2 + "bandwidth_ratio", JT, Range::closed(1.0, 10.0), "-",
+             "w_c / sqrt(k_t / I_i): the minimum-ITAE error dynamics' bandwidth over the joint's "
+             "natural frequency (control/joint_torque.hpp)"),
+      joints(jc2 + "reference_pose_deg", JT, kAngleDeg, "deg",
+             "where the constant link inertias M_bar = diag M(q) are taken"),
+      joints(jc2 + "hold_kp_nm_per_rad", JT, Range::non_negative(1e6), "N m/rad",
+             "joints held in position by a motor-side PD instead (> 0; J3 on the Rehab-Exos)"),
+      joints(jc2 + "hold_kd_nms_per_rad", JT, Range::non_negative(1e5), "N m s/rad",
+             "the position hold's damping"),
+      number(jc2 + "alpha", JT, Range::closed(0.0, 1.0), "-",
+             "dynamics compensation scale alpha of eq. (18)"),
+      number(jc2 + "kalman.link_torque_psd", JT, Range::positive(1e9), "(N m)^2/s",
+             "V_l: spectral density of the link torque's random walk (eq. 19)"),
+      number(jc2 + "kalman.disturbance_psd", JT, Range::positive(1e9), "(N m)^2/s",
+             "V_d: spectral density of the motor disturbance's random walk"),
+      joints(jc2 + "kalman.torque_variance", JT, Range::positive(1e4), "(N m)^2",
+             "W_tau: the torque reading's noise variance"),
+      joints(jc2 + "kalman.encoder_variance", JT, Range::positive(1.0), "rad^2",
+             "W_theta: the motor encoder's noise variance (quantization q^2 / 12)"),
+      number(jc2 + "acceleration.jerk_psd", JT, Range::positive(1e12), "rad^2/s^5",
+             "the acceleration observer's process noise (eq. 15)"),
+      number(jc2 + "acceleration.model_variance", JT, Range::positive(1e8), "(rad/s^2)^2",
+             "variance of eq. (13)'s model acceleration as a measurement"),
+  };
+  k.insert(k.end(), jtk.begin(), jtk.end());
+
+  const std::string WL = "wall", wa = "exercise.wall.";
+  std::vector<KeySpec> wk = {
+      axes(wa + "point_m", WL, kPosition, "m", "a point of the virtual wall's plane"),
+      axes(wa + "normal", WL, Range::closed(-1.0, 1.0), "-",
+           "the plane's normal, pointing into the wall (normalized at load)"),
+      number(wa + "hand_stiffness_n_per_m", WL, Range::positive(1e5), "N/m",
+             "the experimenter's hand stiffness"),
+      number(wa + "hand_damping_ns_per_m", WL, Range::non_negative(1e4), "N s/m",
+             "the experimenter's hand damping"),
+      number(wa + "hand_mass_kg", WL, Range::non_negative(10.0), "kg",
+             "the hand's mass on the handle"),
+      number(wa + "hand_spread", WL, Range::closed(0.0, 0.5), "-",
+             "experimenter-to-experimenter spread of stiffness and damping by seed (half-width)"),
+      bounded(wa + "slide_force_n", WL, 2, 2, Range::positive(500.0), "N",
+              "T1, T2: the normal force the experimenter aims at while sliding"),
+      number(wa + "slide_amplitude_m", WL, Range::positive(0.5), "m", "T1, T2: slide amplitude"),
+      number(wa + "slide_frequency_hz", WL, Range::closed(0.05, 5.0), "Hz", "T1, T2: slide rate"),
+      bounded(wa + "strike_force_n", WL, 2, 2, Range::positive(500.0), "N",
+              "T3, T4: the peak force the experimenter aims at when striking"),
+      bounded(wa + "strike_rise_s", WL, 2, 2, Range::closed(0.02, 5.0), "s",
+              "T3, T4: the press-in time of a strike (sets the force's slope)"),
+  };
+  k.insert(k.end(), wk.begin(), wk.end());
   return k;
 }
 
@@ -549,6 +661,18 @@ std::vector<std::string> feature_docs() {
       "(Fortineau 2020 sec. II-A, III-C, V-B): `bounce`.",
       "rhythmic_subject: A person bouncing the ball through the handle (endpoint K, B, I around "
       "a rhythmic intent).",
+      "elastic_joint: Two-mass elastic joints with joint torque sensors (Rehab-Exos eq. 7): the "
+      "motor's state apart from the link's, motor-side encoders, torque sensors with ADC "
+      "quantization, noise, offset and crosstalk.",
+      "voltage_limit: The motor torque bounded by the supply voltage and the back-EMF "
+      "(Rehab-Exos eq. 14).",
+      "natural_frequencies: The joints' natural frequencies on a chirp test rig (Rehab-Exos "
+      "Table V, Fig. 6): `natural-frequencies`.",
+      "torque_sensor_design: The joint torque sensor's spoke geometry (Rehab-Exos Table I, "
+      "eq. 1-2).",
+      "joint_torque_control: The joint torque controllers JTFC1-3 with their Kalman filters and "
+      "dynamics compensation (Rehab-Exos sec. III-B, IV).",
+      "wall: Haptic rendering of a virtual wall, trials T1-T4 (Rehab-Exos sec. V-B): `wall`.",
   };
 }
 
@@ -632,6 +756,32 @@ void check_cross_key_rules(const Device& dev, std::vector<core::Problem>& proble
     }
   }
 
+  if (c.elastic.present) {
+    if (c.command != CommandInterface::kJointTorque)
+      add(problems, p, "actuation.command",
+          "elastic joints need a torque interface (the drive's current loop as a torque "
+          "source): 'torque'");
+    if (c.encoder_location != EncoderLocation::kMotor)
+      add(problems, p, "sensing.encoder_location",
+          "elastic joints have their encoders on the motor: 'motor'");
+    for (int j = 0; j < n; ++j)
+      if (!(c.reflected_inertia[j] > 0.0))
+        add(problems, p, "actuation.rotor_inertia_kgm2",
+            "joint " + std::to_string(j) + ": an elastic joint's motor needs an inertia > 0");
+    // The two-mass mode must be resolved by the physics step (explicit coupling to MuJoCo):
+    // at least 20 steps per period of the stiffest joint with the motor alone.
+    for (int j = 0; j < n; ++j) {
+      const double w = std::sqrt(c.elastic.stiffness[j] / std::max(c.reflected_inertia[j], 1e-12));
+      if (!(w * c.physics_timestep_s <= 2.0 * kPi / 20.0))
+        add(problems, p, "sensing.physics_timestep_s",
+            "joint " + std::to_string(j) + ": the elastic mode (" + std::to_string(w / (2 * kPi)) +
+                " Hz, motor against the spring) needs a step of at most 1/20 of its period");
+    }
+  }
+  if (c.joint_torque.present && !c.elastic.present)
+    add(problems, p, "sensing.joint_torque.full_scale_nm",
+        "joint torque sensors are simulated for elastic joints only (actuation.elastic)");
+
   if (c.command == CommandInterface::kJointVelocity &&
       !p.has("actuation.velocity_loop.kp_a_s_per_rad"))
     add(problems, p, "actuation.command",
@@ -696,6 +846,9 @@ void check_cross_key_rules(const Device& dev, std::vector<core::Problem>& proble
   if (has_all(p, {"exercise.clock.move_time_s", "exercise.clock.hold_time_s"}))
     episode("exercise.clock.move_time_s", 18.0 * (p.number("exercise.clock.move_time_s") +
                                                   p.number("exercise.clock.hold_time_s")));
+  if (p.has("exercise.natural_frequencies.duration_s"))
+    episode("exercise.natural_frequencies.duration_s",
+            p.number("exercise.natural_frequencies.duration_s"));
   if (p.has("exercise.passive.duration_s"))
     episode("exercise.passive.duration_s", p.number("exercise.passive.duration_s"));
   if (has_all(p, {"exercise.active.period_s", "exercise.active.cycles"}))

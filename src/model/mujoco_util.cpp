@@ -167,7 +167,9 @@ MjModelPtr build_device_model(const DeviceConfig& cfg, double mass_scale) {
   for (int j = 0; j < cfg.dofs; ++j) {
     const int dof = m->jnt_dofadr[j];
     // MJCF armature stands for moving masses the serial chain cannot hold (see model.xml).
-    m->dof_armature[dof] = m->dof_armature[dof] * mass_scale + cfg.reflected_inertia[j];
+    // An elastic joint's rotor is a state of its own, beyond the spring (sim/simulated_robot).
+    m->dof_armature[dof] =
+        m->dof_armature[dof] * mass_scale + (cfg.elastic.present ? 0.0 : cfg.reflected_inertia[j]);
   }
   m->opt.timestep = cfg.physics_timestep_s;
   // Derived constants (subtree masses, etc.) must follow the new inertias.

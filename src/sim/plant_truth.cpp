@@ -57,6 +57,17 @@ PlantTruth nominal_unit(const model::Device& dev) {
     u.force_torque.present = true;
     u.force_torque.handle_mass_kg = p.number("force_torque.handle_mass_kg");
   }
+  if (p.has("elastic.stiffness_nm_per_rad")) {
+    auto& e = u.elastic;
+    e.present = true;
+    e.stiffness = list(p, "elastic.stiffness_nm_per_rad", n);
+    e.damping = list(p, "elastic.damping_nms_per_rad", n);
+    e.sensor_bias_nm = VecJ::Zero(n);
+    e.crosstalk_sensitivity = list(p, "joint_torque.crosstalk_sensitivity", n);
+    e.crosstalk_direction_rad = VecJ::Zero(n);
+    e.mounting_error_nm = list(p, "joint_torque.mounting_error_nm", n);
+    e.mounting_phase_rad = VecJ::Zero(n);
+  }
   return u;
 }
 
@@ -96,6 +107,21 @@ PlantTruth draw_unit(const model::Device& dev, uint64_t seed) {
     const double bt = scale * p.number("force_torque.bias_nm");
     for (int k = 0; k < 3; ++k) u.force_torque.bias_force[k] = bf * ft.symmetric();
     for (int k = 0; k < 3; ++k) u.force_torque.bias_torque[k] = bt * ft.symmetric();
+  }
+  // Transmissions and torque sensors from their own stream likewise.
+  if (u.elastic.present) {
+    core::RandomStream es(seed, core::kStreamElasticUnit);
+    auto& e = u.elastic;
+    const double sk = scale * p.number("elastic.stiffness_spread");
+    const double sd = scale * p.number("elastic.damping_spread");
+    const VecJ bias = list(p, "joint_torque.bias_nm", n);
+    for (int j = 0; j < n; ++j) {
+      e.stiffness[j] *= 1.0 + sk * es.symmetric();
+      e.damping[j] *= 1.0 + sd * es.symmetric();
+      e.sensor_bias_nm[j] = scale * bias[j] * es.symmetric();
+      e.crosstalk_direction_rad[j] = 2.0 * kPi * es.uniform();
+      e.mounting_phase_rad[j] = 2.0 * kPi * es.uniform();
+    }
   }
   return u;
 }

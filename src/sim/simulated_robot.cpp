@@ -29,7 +29,8 @@ model::MjModelPtr build_unit_model(const model::DeviceConfig& cfg, const PlantTr
     }
   }
   for (int j = 0; j < cfg.dofs; ++j) {
-    if (u.rotor_inertia_factor[j] == 1.0) continue;
+    // An elastic joint's motor is not on the link (its inertia is the motor state's).
+    if (u.rotor_inertia_factor[j] == 1.0 || cfg.elastic.present) continue;
     varied = true;
     m->dof_armature[m->jnt_dofadr[j]] +=
         (u.rotor_inertia_factor[j] - 1.0) * cfg.reflected_inertia[j];
@@ -51,7 +52,8 @@ SimulatedRobot::SimulatedRobot(const model::DeviceConfig& cfg, const PlantTruth&
       d_(mj_makeData(m_.get())),
       friction_(truth.friction),
       noise_(noise_seed, core::kStreamCurrentNoise),
-      ft_noise_(noise_seed, core::kStreamForceTorqueNoise) {
+      ft_noise_(noise_seed, core::kStreamForceTorqueNoise),
+      torque_noise_(noise_seed, core::kStreamJointTorqueNoise) {
   n_ = cfg.dofs;
   site_ = mj_name2id(m_.get(), mjOBJ_SITE, cfg.ee_site.c_str());
   substeps_ = static_cast<int>(std::lround(cfg.control_period_s / cfg.physics_timestep_s));
@@ -77,6 +79,15 @@ SimulatedRobot::SimulatedRobot(const model::DeviceConfig& cfg, const PlantTruth&
   loop_limit_ = interface_mode_ != Command::Mode::kJointTorque
                     ? VecJ(cfg.peak_torque.cwiseQuotient(cfg.torque_constant))
                     : cfg.peak_joint_effort();
+  elastic_ = cfg.elastic.present;
+  if (elastic_ && !unit_.elastic.present)
+    throw ConfigError(cfg.yaml_path, "plant.elastic", "elastic joints need the unit's truth");
+  motor_inertia_ = cfg.reflected_inertia.cwiseProduct(unit_.rotor_inertia_factor);
+  truth_.motor_q.setZero(n_);
+  truth_.motor_qd.setZero(n_);
+  truth_.transmission_torque.setZero(n_);
+  truth_.non_axial_moment.setZero(n_);
+  meas_.has_joint_torque = cfg.joint_torque.present;
   ee_force_cmd_.setZero(m);
   joint_effort_cmd_.setZero(n_);
   coulomb_factor_.setOnes(n_);
@@ -125,6 +136,13 @@ void SimulatedRobot::reset(const VecJ& q) {
   for (int j = 0; j < n_; ++j) drive_count_prev_[j] = std::floor(q[j] / cfg_.encoder_resolution[j]);
   step_count_ = 0;
   mj_forward(m_.get(), d_.get());
+  // An elastic joint at rest: the spring carries the link's gravity (qfrc_bias at zero
+  // velocity), theta_m = q + g(q) / k; the motor is still, its friction state zero.
+  if (elastic_)
+    for (int j = 0; j < n_; ++j) {
+      truth_.motor_q[j] = q[j] + d_->qfrc_bias[m_->jnt_dofadr[j]] / unit_.elastic.stiffness[j];
+      truth_.motor_qd[j] = 0.0;
+    }
   // A velocity drive is powered and holding at rest: its integral carries gravity (the current
   // that balances qfrc_bias at zero velocity, through this unit's torque constant).
   if (interface_mode_ == Command::Mode::kJointVelocity) {
@@ -238,7 +256,11 @@ void SimulatedRobot::step() {
 
   for (int j = 0; j < n_; ++j) qd_[j] = d_->qvel[m_->jnt_dofadr[j]];
   update_friction_levels();
-  truth_.friction_effort = friction_.step(qd_, dt);
+  if (elastic_) {
+    elastic_step(dt);  // friction acts on the motor there
+  } else {
+    truth_.friction_effort = friction_.step(qd_, dt);
+  }
   operating_time_ += dt;
 
   // External loads: the person's hand force at the end-effector plus the hanging mass's weight,
@@ -250,8 +272,13 @@ void SimulatedRobot::step() {
   truth_.external_effort.noalias() += J_.transpose() * truth_.ee_external_force;
 
   for (int j = 0; j < n_; ++j) {
-    d_->ctrl[j] = truth_.actuator_effort[j];
-    d_->qfrc_applied[m_->jnt_dofadr[j]] = truth_.external_effort[j] - truth_.friction_effort[j];
+    if (elastic_) {
+      d_->ctrl[j] = truth_.transmission_torque[j];
+      d_->qfrc_applied[m_->jnt_dofadr[j]] = truth_.external_effort[j];
+    } else {
+      d_->ctrl[j] = truth_.actuator_effort[j];
+      d_->qfrc_applied[m_->jnt_dofadr[j]] = truth_.external_effort[j] - truth_.friction_effort[j];
+    }
   }
   mj_step2(m_.get(), d_.get());
   update_truth();
@@ -261,6 +288,82 @@ void SimulatedRobot::step() {
   ee_velocity_prev_ = truth_.ee_velocity;
   truth_.sensor_force = truth_.ee_external_force -
                         mass_beyond_sensor_ * (truth_.ee_acceleration + cfg_.gravity_task());
+}
+
+void SimulatedRobot::elastic_step(double dt) {
+  // Rehab-Exos eq. (7), link side: I_m ddtheta_m = tau_m - tau_t - friction(dtheta_m), with the
+  // transmission's torque on the link tau_t = k (theta_m - q) + c (dtheta_m - dq). The motor is
+  // integrated semi-implicitly (velocity first) alongside MuJoCo's link step, the spring taken
+  // at the step's start (explicit coupling; the schema asks for >= 20 steps per period).
+  const auto& e = unit_.elastic;
+  const auto& vl = cfg_.voltage_limit;
+  for (int j = 0; j < n_; ++j) {
+    double tau_m = truth_.actuator_effort[j];
+    if (vl.present) {
+      // Eq. (14): the winding voltage bounds the current as the back-EMF grows (motor side:
+      // speed N dtheta_m, torque Kt i with this unit's Kt), mapped to the link through N.
+      const double ratio = cfg_.transmission_ratio[j];
+      const double kt = cfg_.torque_constant[j] * unit_.torque_constant_factor[j];
+      const double emf = vl.back_emf_v_s_per_rad[j] * ratio * truth_.motor_qd[j];
+      const double hi = ratio * kt * (vl.supply_v[j] - emf) / vl.resistance_ohm[j];
+      const double lo = ratio * kt * (-vl.supply_v[j] - emf) / vl.resistance_ohm[j];
+      tau_m = std::clamp(tau_m, lo, hi);
+      truth_.actuator_effort[j] = tau_m;
+    }
+    const double q = d_->qpos[m_->jnt_qposadr[j]];
+    truth_.transmission_torque[j] =
+        e.stiffness[j] * (truth_.motor_q[j] - q) + e.damping[j] * (truth_.motor_qd[j] - qd_[j]);
+  }
+  truth_.friction_effort = friction_.step(truth_.motor_qd, dt);
+  for (int j = 0; j < n_; ++j) {
+    const double acc =
+        (truth_.actuator_effort[j] - truth_.transmission_torque[j] - truth_.friction_effort[j]) /
+        motor_inertia_[j];
+    truth_.motor_qd[j] += acc * dt;
+    truth_.motor_q[j] += truth_.motor_qd[j] * dt;
+  }
+}
+
+void SimulatedRobot::read_joint_torque() {
+  // The moment each joint's bearings carry: the internal spatial force of the joint's body
+  // (what its parent exerts on it, com-based: torque about the subtree root's centre of mass),
+  // moved to the joint's anchor; the part normal to the axis loads the sensor off-axis.
+  mj_rnePostConstraint(m_.get(), d_.get());
+  const auto& e = unit_.elastic;
+  const auto& ts = cfg_.joint_torque;
+  for (int j = 0; j < n_; ++j) {
+    const int b = m_->jnt_bodyid[j];
+    const mjtNum* f = d_->cfrc_int + 6 * b;  // [torque; force]
+    const mjtNum* c = d_->subtree_com + 3 * m_->body_rootid[b];
+    const Eigen::Vector3d torque(f[0], f[1], f[2]), force(f[3], f[4], f[5]);
+    const Eigen::Vector3d anchor(d_->xanchor[3 * j], d_->xanchor[3 * j + 1],
+                                 d_->xanchor[3 * j + 2]);
+    const Eigen::Vector3d axis(d_->xaxis[3 * j], d_->xaxis[3 * j + 1], d_->xaxis[3 * j + 2]);
+    const Eigen::Vector3d cv(c[0], c[1], c[2]);
+    Eigen::Vector3d moment = torque + (cv - anchor).cross(force);
+    moment -= moment.dot(axis) * axis;
+    truth_.non_axial_moment[j] = moment.norm();
+    // The sensor-fixed direction e(phi) normal to the axis: the link frame's axes rotated by phi
+    // about the joint axis (the frame turns with the link, so the crosstalk depends on the pose).
+    const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> R(d_->xmat + 9 * b);
+    Eigen::Vector3d u = R.col(0) - R.col(0).dot(axis) * axis;
+    if (u.norm() < 1e-6) u = R.col(1) - R.col(1).dot(axis) * axis;
+    u.normalize();
+    const Eigen::Vector3d w = axis.cross(u);
+    const double phi = e.crosstalk_direction_rad[j];
+    const double cross =
+        e.crosstalk_sensitivity[j] * moment.dot(std::cos(phi) * u + std::sin(phi) * w);
+    const double q = d_->qpos[m_->jnt_qposadr[j]];
+    // The strain gauges read the spring's deflection, k (theta_m - q) (eq. 11, with the sign
+    // of the torque on the link); the damper's part does not strain them.
+    const double spring = e.stiffness[j] * (truth_.motor_q[j] - q);
+    double tau = spring + e.sensor_bias_nm[j] + cross +
+                 e.mounting_error_nm[j] * std::sin(q + e.mounting_phase_rad[j]) +
+                 ts.noise_std_nm[j] * torque_noise_.normal();
+    const double step = ts.resolution(j);
+    tau = std::clamp(std::round(tau / step) * step, -ts.full_scale_nm[j], ts.full_scale_nm[j]);
+    meas_.joint_torque[j] = tau;
+  }
 }
 
 void SimulatedRobot::update_friction_levels() {
@@ -299,10 +402,12 @@ void SimulatedRobot::update_truth() {
 const Measurements& SimulatedRobot::read() {
   meas_.t = d_->time;
   for (int j = 0; j < n_; ++j) {
-    // Incremental encoder: whole counts, truncated towards minus infinity.
+    // Incremental encoder: whole counts, truncated towards minus infinity (an elastic joint's
+    // encoder turns with the motor).
     const double res = cfg_.encoder_resolution[j];
-    meas_.q[j] = std::floor(truth_.q[j] / res) * res;
+    meas_.q[j] = std::floor((elastic_ ? truth_.motor_q[j] : truth_.q[j]) / res) * res;
   }
+  if (meas_.has_joint_torque) read_joint_torque();
   if (meas_.has_current) {
     for (int j = 0; j < n_; ++j) {
       double i = truth_.motor_current[j] + unit_.current_offset_a[j] +
@@ -378,6 +483,11 @@ void SimulatedRobot::add_ee_mass(double mass_kg) {
   m_->body_mass[b] = m0 + mass_kg;
   mj_setConst(m_.get(), d_.get());
   if (cfg_.force_torque.present) mass_beyond_sensor_ += mass_kg;
+}
+
+void SimulatedRobot::clamp_link(int joint) {
+  if (joint < 0 || joint >= n_) throw ConfigError("", "joint", "no such joint");
+  m_->dof_damping[m_->jnt_dofadr[joint]] = 1e7;
 }
 
 Eigen::Vector3d SimulatedRobot::ee_site_local() const {

@@ -59,6 +59,9 @@ enum StreamId : uint64_t {
   kStreamMocapNoise = 13,        ///< motion-capture marker noise (sim/motion_capture)
   kStreamRhythmicSubject = 22,   ///< the bouncing person's variation (human/rhythmic_subject)
   kStreamPerturbation = 23,      ///< perturbation instants and signs (experiments/fortineau)
+  kStreamElasticUnit = 32,       ///< a unit's transmissions and torque sensors (sim/plant_truth)
+  kStreamJointTorqueNoise = 14,  ///< the joint torque sensors' noise (sim/simulated_robot)
+  kStreamExosSubject = 24,       ///< Rehab-Exos subjects' variation (human/, rehab_exos)
 };
 
 }  // namespace rehab::core

@@ -65,6 +65,34 @@ struct ForceTorqueSpec {
   double handle_mass_kg = 0.0;  ///< the tool beyond the sensor, as stated
 };
 
+/// Elastic joints (actuation.elastic): a two-mass joint per actuator, the motor (its reflected
+/// rotor inertia, rotor_inertia x N^2) coupled to the link through a spring-damper, the
+/// transmission's compliance (Harmonic Drive, torque sensor, tendon). The values a controller
+/// is given: the characterized stiffness and damping (Rehab-Exos sec. III-A1); the unit's own
+/// are in plant.elastic. Encoders are on the motor (sensing.encoder_location: motor).
+struct ElasticSpec {
+  bool present = false;
+  VecJ stiffness;  ///< k_t, link side [N m/rad]
+  VecJ damping;    ///< c_t [N m s/rad]
+};
+
+/// Joint torque sensors (sensing.joint_torque): the transmitted torque read through an ADC.
+struct JointTorqueSensorSpec {
+  bool present = false;
+  VecJ full_scale_nm;  ///< the ADC's range is +-this [N m]
+  int adc_bits = 14;
+  VecJ noise_std_nm;  ///< 1 sigma [N m]
+  /// The ADC's step: 2 full_scale / 2^bits [N m].
+  double resolution(int j) const { return 2.0 * full_scale_nm[j] / double(1L << adc_bits); }
+};
+
+/// The supply voltage bounds the motor torque as the back-EMF grows (actuation.voltage_limit;
+/// Rehab-Exos eq. (14)): Kt (+-V - Ke w_motor) / R, motor side.
+struct VoltageLimitSpec {
+  bool present = false;
+  VecJ supply_v, resistance_ohm, back_emf_v_s_per_rad;
+};
+
 /// A motion-capture stream of the handle (sensing.mocap), for offline analysis only.
 struct MocapSpec {
   bool present = false;
@@ -93,6 +121,8 @@ struct DeviceConfig {
   VecJ peak_torque;         ///< motor torque [N m]
   VecJ current_loop_bandwidth_hz;
   VelocityLoopSpec velocity_loop;  ///< CommandInterface::kJointVelocity only
+  ElasticSpec elastic;             ///< elastic joints (motor state apart from the link)
+  VoltageLimitSpec voltage_limit;
 
   // Sensing.
   EncoderLocation encoder_location = EncoderLocation::kMotor;
@@ -106,6 +136,7 @@ struct DeviceConfig {
   double latency_s = 0.0;
   int latency_steps = 0;
   ForceTorqueSpec force_torque;
+  JointTorqueSensorSpec joint_torque;
   MocapSpec mocap;
 
   // Controller model.

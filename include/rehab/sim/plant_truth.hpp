@@ -65,6 +65,21 @@ struct ForceTorqueTruth {
   Eigen::Vector3d bias_torque = Eigen::Vector3d::Zero();  ///< sensor frame [N m]
 };
 
+/// Elastic transmissions and joint torque sensors of a unit (plant.elastic, plant.joint_torque).
+/// The sensor reads the spring's torque k (theta_m - q) (the strain of its deflection) plus its
+/// bias, a crosstalk S m_perp . e(phi) from the non-axial moment m_perp the joint's bearings carry
+/// (e a unit vector normal to the axis, fixed in the link at angle phi, drawn per unit; Rehab-Exos
+/// sec. II-B, eq. 5) and a mounting error A sin(q + psi).
+struct ElasticTruth {
+  bool present = false;
+  VecJ stiffness, damping;       ///< [N m/rad], [N m s/rad]
+  VecJ sensor_bias_nm;           ///< [N m]
+  VecJ crosstalk_sensitivity;    ///< S [-]
+  VecJ crosstalk_direction_rad;  ///< phi
+  VecJ mounting_error_nm;        ///< A [N m]
+  VecJ mounting_phase_rad;       ///< psi
+};
+
 struct PlantTruth {
   double mass_scale = 1.0;  ///< the design's masses = MJCF masses x this (plant.mass_scale)
   /// Per-body factors of this unit on mass, centre-of-mass offset (in the body frame) and
@@ -77,6 +92,7 @@ struct PlantTruth {
   FrictionVariation friction_variation;
   CoggingTruth cogging;
   ForceTorqueTruth force_torque;
+  ElasticTruth elastic;
 };
 
 /// The design's nominal unit, as device.yaml's plant block states it.

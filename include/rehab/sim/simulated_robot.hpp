@@ -5,8 +5,12 @@
 // current measurement with the unit's offset, zero-order hold of the command between control
 // ticks, a measurement-to-actuation latency of whole physics steps (sensing.latency_s), and
 // external loads (a person's hand force at the end-effector, a mass hanging from a pulley
-// string). The unit's inertial errors (per body, per rotor) are applied to the MJCF model. It
-// implements RobotIO for controllers; truth() is for evaluation code only.
+// string). With elastic joints (actuation.elastic; Rehab-Exos eq. 7) each motor is a state of
+// its own, coupled to its link through the transmission's spring and damper; the encoders read
+// the motor and joint torque sensors read the transmitted torque (with ADC quantization, noise,
+// offset, crosstalk from non-axial moments and a mounting error). The unit's inertial errors (per
+// body, per rotor) are applied to the MJCF model. It implements RobotIO for controllers; truth() is
+// for evaluation code only.
 #pragma once
 
 #include <cstdint>
@@ -36,6 +40,11 @@ struct Truth {
   /// What the tool side (handle, hand) exerts on the F/T sensor, base frame, task plane [N]:
   /// the applied force minus the weight and inertia of every mass beyond the sensor.
   VecT sensor_force;
+  // Elastic joints (actuation.elastic): the motor's own state (link side: motor angle / N) and
+  // the torque the transmission passes to the link, k (theta_m - q) + c (dtheta_m - dq).
+  VecJ motor_q, motor_qd;    ///< [rad], [rad/s]
+  VecJ transmission_torque;  ///< on the link [N m] (what an ideal torque sensor reads)
+  VecJ non_axial_moment;     ///< |m_perp| the joint's bearings carry [N m]
 };
 
 class SimulatedRobot final : public RobotIO {
@@ -80,6 +89,11 @@ class SimulatedRobot final : public RobotIO {
   /// Not real-time: call before an episode. Throws ConfigError on a bad joint or mass.
   void add_body_mass(int joint, double mass_kg, const Eigen::Vector3d& com_local,
                      const Eigen::Vector3d& inertia_diag);
+  /// A test bench's clamp: the link that joint `joint` moves is held where it is (its joint gets
+  /// a damping of 1e7 N m s/rad, so it creeps by microradians under any load the motors can
+  /// give). For rigs that test one joint with the others fixed (Rehab-Exos Table V). Not
+  /// real-time; reset() keeps it. Throws ConfigError on a bad joint.
+  void clamp_link(int joint);
   /// Position of the end-effector site in the frame of its link [m] (for add_body_mass).
   Eigen::Vector3d ee_site_local() const;
   /// The unit's true task-space inertia at its present configuration, Lambda = (J M^-1 J^T)^-1
@@ -97,6 +111,8 @@ class SimulatedRobot final : public RobotIO {
   void ee_jacobian();
   void update_friction_levels();
   void velocity_loop(const VecJ& reference);
+  void elastic_step(double dt);
+  void read_joint_torque();
 
   model::DeviceConfig cfg_;
   PlantTruth unit_;
@@ -126,6 +142,10 @@ class SimulatedRobot final : public RobotIO {
   VecJ loop_state_;                       ///< current [A] (current mode) or effort (torque mode)
   VecJ loop_alpha_;                       ///< first-order loop gain per physics step
   VecJ loop_limit_;
+  // Elastic joints: motor inertia (reflected, this unit's) and the torque sensors' noise.
+  bool elastic_ = false;
+  VecJ motor_inertia_;
+  core::RandomStream torque_noise_;
   VecT ee_force_cmd_;
   VecJ joint_effort_cmd_;
   double hanging_mass_ = 0.0;
