@@ -6,6 +6,7 @@
 
 #include "common.hpp"
 #include "rehab/core/error.hpp"
+#include "rehab/experiments/rehab_exos/crosstalk.hpp"
 #include "rehab/experiments/ugurlu/exo.hpp"
 #include "rehab/experiments/zollo/calibration.hpp"
 #include "rehab/io/output.hpp"
@@ -96,6 +97,39 @@ void register_identify(CLI::App& app) {
     print_vec("  paper eq. (16) [N s/m]", {3.42, 4.59}, "");
     print_vec("sliding Coulomb level [N]", to_std(rec.viscous_friction.coulomb), "");
     print_vec("LS residual rms [N]", to_std(rec.viscous_friction.residual_rms), "");
+  });
+
+  auto* ct = sub->add_subcommand(
+      "crosstalk",
+      "Rehab-Exos torque sensors' crosstalk calibration (sec. II-B): 414 static poses, one "
+      "network per joint (J1, J2, J4: 4 angles and the gravity torque in, 7 sigmoid units) "
+      "trained on 70 %, validated on 20 %, tested on 10 %. JSON: r_test (the smallest test R), "
+      "residual_rms_before_nm and residual_rms_after_nm on the test poses [N m]");
+  auto cto = std::make_shared<CommonOptions>();
+  cto->device = "rehab-exos";
+  add_common(ct, *cto);
+  ct->callback([cto] {
+    const auto dev = load(*cto);
+    const auto out = open_output(*cto);
+    const auto c = experiments::identify_crosstalk(dev, cto->seed);
+    const auto j = experiments::crosstalk_json(c);
+    if (out) {
+      experiments::plot_crosstalk(c, out->path("crosstalk.png"), out->dir());
+      write_metadata(out.get(), *cto, dev, "identify crosstalk", j);
+      out->commit();
+    }
+    if (cto->json) {
+      print_json(j);
+      return;
+    }
+    std::cout << "Torque-sensor crosstalk on " << dev.config.name << ", " << c.poses
+              << " poses, seed " << cto->seed
+              << "\njoint  R (test)  residual RMS before -> after [N m]\n";
+    for (const auto& cj : c.joints)
+      std::cout << "  " << cj.name << "   " << cj.report.r_test << "   "
+                << cj.report.rms_before_test << " -> " << cj.report.rms_after_test << "\n";
+    std::cout << "  all  R >= " << c.r_test << " (paper 0.99)   " << c.residual_rms_before_nm
+              << " -> " << c.residual_rms_after_nm << "\n";
   });
 
   auto* fc = sub->add_subcommand(

@@ -151,18 +151,32 @@ exercise:
     strike_force_n: [90.0, 125.0]      # Table VIII: T3 peaks ~83-104 N, T4 ~112-137 N
     strike_rise_s: [0.7, 0.22]         # [A] giving Table VIII's slopes (~120-160, ~520-620 N/s)
 
+identification:
+  crosstalk:
+    poses: 414                          # [R] sec. II-B
+    # The poses' box [A]: the arm's working range in front of the body.
+    min_deg: [-20.0, -10.0, -30.0, 15.0]
+    max_deg: [50.0, 90.0, 30.0, 115.0]
+    move_s: 0.15                        # at least; longer moves at speed_rad_s
+    speed_rad_s: 1.0
+    hold_s: 0.3                         # the 20-40 Hz joint modes settle (zeta ~0.1)
+    average_s: 0.1                      # 200 readings at 2 kHz, two periods of the slowest mode
+    hold_kp_nm_per_rad: 3000.0          # [A] stiff: friction leaves < 1 mrad
+
 controller:
   velocity_filter_hz: 100.0
   jtfc:
-    # [A] w_c = 2 x each joint's natural frequency: the torque loop closes above the joint's own
+    # [A] w_c = 3 x each joint's natural frequency: the torque loop closes above the joint's own
     # mode (the point of JTFC1's pole placement) with 0.5 ms of latency leaving ~20 deg of phase.
-    bandwidth_ratio: 2.0
+    bandwidth_ratio: 3.0
     reference_pose_deg: [0.0, 24.8, 0.0, 89.2]   # the transparency circle's centre
     # J3 held by a motor-side PD in every experiment [R] sec. V-A2 (our reading; see
     # control/joint_torque.hpp): 8 Hz with the motor and link inertia (~0.5 kg m^2), damping 0.7.
     hold_kp_nm_per_rad: [0.0, 0.0, 1200.0, 0.0]
     hold_kd_nms_per_rad: [0.0, 0.0, 35.0, 0.0]
-    alpha: 0.6                  # [A] eq. (18)'s 0 < alpha < 1: a part of the estimated dynamics
+    # [A] eq. (18)'s 0 < alpha < 1: 0.1. Above ~0.2 the compensation (minus alpha M^ q"^ through
+    # the torque loop, with the observer's lag) destabilizes the arm at rest (docs/REHAB_EXOS.md).
+    alpha: 0.1
     kalman:
       # [A] the person's torque may change by ~0.5 N m in 5 ms: V_l = 0.5^2 / 0.005 = 50
       link_torque_psd: 50.0

@@ -632,6 +632,22 @@ std::vector<KeySpec> build_keys() {
               "T3, T4: the press-in time of a strike (sets the force's slope)"),
   };
   k.insert(k.end(), wk.begin(), wk.end());
+
+  const std::string CT = "crosstalk_identification", ct = "identification.crosstalk.";
+  std::vector<KeySpec> ck = {
+      whole(ct + "poses", CT, Range::closed(30, 5000), "static poses visited (sec. II-B: 414)"),
+      joints(ct + "min_deg", CT, kAngleDeg, "deg", "the poses' box, lower corner"),
+      joints(ct + "max_deg", CT, kAngleDeg, "deg", "the poses' box, upper corner"),
+      number(ct + "move_s", CT, Range::positive(10.0), "s", "move from pose to pose"),
+      number(ct + "hold_s", CT, Range::positive(10.0), "s", "hold at each pose"),
+      number(ct + "speed_rad_s", CT, Range::positive(10.0), "rad/s",
+             "peak joint speed of a move (longer moves take longer)"),
+      number(ct + "average_s", CT, Range::positive(10.0), "s",
+             "the readings are averaged over the hold's last this long"),
+      number(ct + "hold_kp_nm_per_rad", CT, Range::positive(1e6), "N m/rad",
+             "the position hold's motor-side stiffness"),
+  };
+  k.insert(k.end(), ck.begin(), ck.end());
   return k;
 }
 
@@ -673,6 +689,8 @@ std::vector<std::string> feature_docs() {
       "joint_torque_control: The joint torque controllers JTFC1-3 with their Kalman filters and "
       "dynamics compensation (Rehab-Exos sec. III-B, IV).",
       "wall: Haptic rendering of a virtual wall, trials T1-T4 (Rehab-Exos sec. V-B): `wall`.",
+      "crosstalk_identification: The torque sensors' crosstalk calibration over static poses "
+      "(Rehab-Exos sec. II-B): `identify crosstalk`.",
   };
 }
 
@@ -849,6 +867,11 @@ void check_cross_key_rules(const Device& dev, std::vector<core::Problem>& proble
   if (p.has("exercise.natural_frequencies.duration_s"))
     episode("exercise.natural_frequencies.duration_s",
             p.number("exercise.natural_frequencies.duration_s"));
+  if (has_all(p, {"identification.crosstalk.poses", "identification.crosstalk.move_s",
+                  "identification.crosstalk.hold_s"}))
+    episode("identification.crosstalk.poses", p.number("identification.crosstalk.poses") *
+                                                  (p.number("identification.crosstalk.move_s") +
+                                                   p.number("identification.crosstalk.hold_s")));
   if (p.has("exercise.passive.duration_s"))
     episode("exercise.passive.duration_s", p.number("exercise.passive.duration_s"));
   if (has_all(p, {"exercise.active.period_s", "exercise.active.cycles"}))

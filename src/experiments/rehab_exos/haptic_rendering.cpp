@@ -6,6 +6,7 @@
 #include "rehab/core/error.hpp"
 #include "rehab/core/random.hpp"
 #include "rehab/estimation/butterworth.hpp"
+#include "rehab/experiments/rehab_exos/crosstalk.hpp"
 #include "rehab/experiments/rehab_exos/exos_common.hpp"
 #include "rehab/human/subject.hpp"
 #include "rehab/io/output.hpp"
@@ -21,7 +22,8 @@ constexpr double kContactForce = 2.0;    ///< [N] F^D above this: in contact
 constexpr double kMaxForce = 400.0;      ///< [N] beyond this the rendering has failed
 constexpr double kVibrationHz = 15.0;    ///< content above this is vibration
 constexpr double kVibrationFloor = 3.0;  ///< [N]
-constexpr double kOutside = 0.03;        ///< [m] start this far outside the wall
+constexpr double kOutside = 0.03;        ///< [m] a slide starts this far outside the wall
+constexpr double kStrikeOutside = 0.01;  ///< [m] a strike starts this far out
 
 /// A smooth 0 -> 1 over [t0, t0 + T] (minimum jerk).
 double blend(double t, double t0, double T) {
@@ -116,6 +118,8 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
     k.duration = 0.5 + k.strikes * (k.rise_s + k.hold_s + k.out_s + k.pause_s);
   }
 
+  // The power-on calibration first: the torque sensors' crosstalk networks of this unit.
+  const CrosstalkCalibration calibration = identify_crosstalk(dev, seed);
   WallResult res;
   res.law = law;
   res.stiffness = stiffness;
@@ -151,14 +155,13 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
       }
       const double cycle = plan.rise_s + plan.hold_s + plan.out_s + plan.pause_s;
       const double tc = t - 0.5;
-      if (tc < 0.0) return -kOutside;
+      if (tc < 0.0 || tc >= plan.strikes * cycle) return -kStrikeOutside;
       const double u = std::fmod(tc, cycle);
-      if (tc >= plan.strikes * cycle) return -kOutside;
       const double in =
           blend(u, 0.0, plan.rise_s) - blend(u, plan.rise_s + plan.hold_s, plan.out_s);
-      rate = (depth + kOutside) * (blend_rate(u, 0.0, plan.rise_s) -
-                                   blend_rate(u, plan.rise_s + plan.hold_s, plan.out_s));
-      return -kOutside + (depth + kOutside) * in;
+      rate = (depth + kStrikeOutside) * (blend_rate(u, 0.0, plan.rise_s) -
+                                         blend_rate(u, plan.rise_s + plan.hold_s, plan.out_s));
+      return -kStrikeOutside + (depth + kStrikeOutside) * in;
     };
     auto slide_of = [&](double t, double& rate) {
       rate = 0.0;
@@ -180,6 +183,7 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
       x = point + d * normal + s * tangent;
       xd = dr * normal + sr * tangent;
       f.setZero(3);
+      f[2] = mh * kGravity;  // the person carries their own hand's weight
     });
     sim::SimulatedRobot plant(cfg, unit, seed * 1009 + i);
     plant.add_ee_mass(mh);
@@ -187,6 +191,7 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
     control::JointTorqueController ctl(cfg, model,
                                        jtfc_options(dev, law, p.number("controller.jtfc.alpha")));
     ctl.set_task_force(&wall);
+    ctl.set_crosstalk(calibration.networks);
     PosedHold ex(q_start, x_start, plan.duration);
     runtime::SafetySupervisor safety(cfg);
     task::EpisodeOptions opt;
@@ -197,10 +202,12 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
         err_normal_t, f_mag, f_tan;
     const size_t ticks = static_cast<size_t>(plan.duration / cfg.control_period_s) + 4;
     for (auto* v : {&fd_t, &fd_n, &f_n, &fd_tr_n, &f_mag, &f_tan}) v->reserve(ticks);
-    VecT h_truth(3);
+    VecT h_truth(3), F(3);
     opt.on_tick = [&](const control::RobotState& s) {
       const auto& truth = plant.truth();
-      const VecT& F = truth.ee_external_force;  // the hand's force on the handle
+      // What the palm exerts on the handle: the arm's force on the hand minus the hand's own
+      // weight and inertia (the hand's mass rides on the handle in the plant).
+      F = truth.ee_external_force - mh * (truth.ee_acceleration + cfg.gravity_task());
       const VecT& FD = ctl.desired_force();
       truth_wall.desired_force(truth.ee_position, truth.ee_velocity, h_truth);
       fd_t.push_back(s.t);

@@ -1,0 +1,77 @@
+// Rehab-Exos pieces checked against something independent of the code under test:
+//  - the spoke sensor's stiffness, eq. (1)-(2), by hand from Table I;
+//  - the nominal unit's measured natural frequencies against the two-mass closed form with the
+//    plant's own link inertia (physics), and the design's inertias against Table V (the device
+//    file states it chose them to give Table V's average link inertias);
+//  - the virtual wall law, eq. (29), and the controller names;
+//  - the crosstalk calibration halves the residual on held-out poses (the contract), on two
+//    units.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "../test_util.hpp"
+#include "rehab/control/joint_torque.hpp"
+#include "rehab/core/error.hpp"
+#include "rehab/experiments/rehab_exos/natural_frequencies.hpp"
+
+using namespace rehab;
+using rehab::test::cli_json;
+
+TEST(RehabExos, SpokeSensorStiffnessByHand) {
+  // Table I: r = 38 mm, L = 24 mm, a = 4 mm; E = 196 GPa. Q = (3r + L)/(6r + 3L) = 138/300.
+  double q = 0.0;
+  const double k = experiments::spoke_sensor_stiffness(196e9, 0.004, 0.038, 0.024, &q);
+  EXPECT_DOUBLE_EQ(q, 0.46);
+  const double by_hand = 196e9 * 2.56e-10 * (0.038 + 0.024 * 0.54) / (3.0 * 0.024 * 0.024 * 0.04);
+  EXPECT_TRUE(test::near(k, by_hand, 0.0, 1e-12));
+  EXPECT_THROW(experiments::spoke_sensor_stiffness(196e9, 0.0, 0.038, 0.024),
+               std::invalid_argument);
+}
+
+TEST(RehabExos, NominalUnitRingsAtTheTwoMassFrequency) {
+  const auto j = cli_json("natural-frequencies --device rehab-exos --set plant.variation.scale=0");
+  ASSERT_EQ(j["joints"].size(), 3u);
+  const double table_v[] = {19.3930, 18.3501, 39.6797};
+  for (size_t i = 0; i < 3; ++i) {
+    const auto& f = j["joints"][i];
+    // The measured peak against sqrt(k / I_i) from the controller's model (3 % heavier than the
+    // plant: its closed form sits ~1.5 % low) within 4 %.
+    EXPECT_TRUE(test::near(f["hz"].get<double>(), f["closed_form_hz"].get<double>(), 0.0, 0.04))
+        << f["name"];
+    // The nominal design against Table V within 5 %.
+    EXPECT_TRUE(test::near(f["hz"].get<double>(), table_v[i], 0.0, 0.05)) << f["name"];
+  }
+  EXPECT_EQ(j["joints"][0]["name"], "J1");
+  EXPECT_EQ(j["joints"][2]["name"], "J4");
+}
+
+TEST(RehabExos, VirtualWallIsEquation29) {
+  VecT p(3), n(3), x(3), xd(3), h(3);
+  p << 0.4, 0.0, -0.2;
+  n << 0.0, 0.0, -2.0;  // normalized inside
+  control::VirtualWall wall(p, n, 20000.0, 7.0);
+  x = p;
+  x[2] -= 0.003;  // 3 mm in
+  xd << 0.1, 0.0, -0.05;
+  wall.desired_force(x, xd, h);
+  EXPECT_TRUE(test::near(h[2], -(20000.0 * 0.003 + 7.0 * 0.05), 1e-9));
+  EXPECT_TRUE(test::near(h[0], 0.0, 1e-12));
+  x[2] = p[2] + 0.001;  // outside: nothing
+  wall.desired_force(x, xd, h);
+  EXPECT_TRUE(test::near(h.norm(), 0.0, 1e-12));
+  EXPECT_EQ(control::torque_law_from_name("jtfc3", "--controller"), control::TorqueLaw::kJtfc3);
+  EXPECT_THROW(control::torque_law_from_name("jtfc4", "--controller"), ConfigError);
+}
+
+TEST(RehabExos, CrosstalkCalibrationHalvesTheHeldOutResidual) {
+  for (const char* seed : {"1", "7"}) {
+    const auto j = cli_json(std::string("identify crosstalk --device rehab-exos --seed ") + seed);
+    const double before = j["residual_rms_before_nm"], after = j["residual_rms_after_nm"];
+    // The residual is the sensors' crosstalk, mounting error and offset plus the gravity
+    // model's error: about 1 N m RMS on this unit design.
+    EXPECT_GT(before, 0.3) << seed;
+    EXPECT_LE(after, 0.5 * before) << seed;
+    EXPECT_GT(j["r_test"].get<double>(), 0.9) << seed;
+  }
+}
