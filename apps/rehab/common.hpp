@@ -90,5 +90,6 @@ void register_bounce(CLI::App& app);               // cmd_bounce.cpp (Fortineau 
 void register_stability_map(CLI::App& app);        // cmd_stability_map.cpp (Fortineau Fig. 4a)
 void register_natural_frequencies(CLI::App& app);  // Rehab-Exos Table V
 void register_wall(CLI::App& app);                 // Rehab-Exos haptic rendering
+void register_transparency(CLI::App& app);         // Rehab-Exos transparency
 
 }  // namespace rehab::cli

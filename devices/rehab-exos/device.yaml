@@ -110,7 +110,7 @@ safety:
   max_torque_nm: 140.0                          # [A] below the 150 N m peak [R] sec. II-A
   max_joint_velocity: [3.0, 3.0, 3.0, 3.0]      # rad/s [A]
   joint_position_min: [-0.7, -0.5, -1.0, 0.0]
-  joint_position_max: [1.6, 2.0, 1.0, 2.2]
+  joint_position_max: [1.6, 2.0, 1.0, 2.4]
 
 # The torque sensor's four-spoke geometry [R] Table I and its steel [R] sec. II-B (AISI 630,
 # E = 196 GPa): eq. (1)-(2) give its axial stiffness (`rehab natural-frequencies` prints it
@@ -134,6 +134,24 @@ exercise:
     amplitude_nm: 15.0          # [A] breaks the motor's stiction through the sweep
     brake_kp_nm_per_rad: 3000.0 # [A] the other joints held
     hold_bandwidth_hz: 1.0      # [A] the joint under test barely held
+
+  transparency:
+    # [A] in front of the right shoulder, at chest height (0.33 m below the shoulder): with J3
+    # held the circle's sideways motion is the abduction J1's: -24 to +39 deg here (5 cm out to the
+    # right, where abduction has room).
+    centre_m: [0.25, -0.05, -0.33]
+    diameter_m: 0.3                    # [R] sec. V-A2
+    slow_deg_s: 45.0                   # [R]
+    fast_deg_s: 90.0                   # [R]
+    ramp_s: 1.0
+    # [A] a person moving voluntarily: tens of N m/rad at the shoulder, less at the elbow; the
+    # value sets how closely the arm follows, not the torque the exoskeleton costs.
+    joint_stiffness_nm_per_rad: [40.0, 40.0, 20.0, 20.0]
+    joint_damping_nms_per_rad: [3.0, 3.0, 1.5, 1.5]
+    hand_stiffness_n_per_m: 400.0      # [A] single contact
+    hand_damping_ns_per_m: 20.0
+    centre_spread_m: 0.03              # [A] people's size
+    impedance_spread: 0.3
 
   wall:
     # A plane slanted 30 deg, pressed down and forward [A] (sec. V-B: "a slanted flat surface"),

@@ -44,7 +44,7 @@
           <inertial pos="0 0 -0.269" mass="6.9" diaginertia="0.024 0.024 0.010"/>
           <geom type="capsule" fromto="0 0 -0.12 0 0 -0.30" size="0.03" rgba="0.2 0.4 0.8 1"/>
           <body name="forearm" pos="0 0 -0.30">
-            <joint name="J4" type="hinge" axis="0 -1 0" range="0.0 2.2"/>
+            <joint name="J4" type="hinge" axis="0 -1 0" range="0.0 2.4"/>
             <!-- forearm link, J5 and the handle with its F/T sensor, lumped -->
             <inertial pos="0 0 -0.21" mass="3.4" diaginertia="0.0420 0.0420 0.004"/>
             <geom type="capsule" fromto="0 0 0 0 0 -0.30" size="0.025" rgba="0.2 0.6 0.4 1"/>

@@ -648,6 +648,29 @@ std::vector<KeySpec> build_keys() {
              "the position hold's motor-side stiffness"),
   };
   k.insert(k.end(), ck.begin(), ck.end());
+
+  const std::string TR = "transparency", tp = "exercise.transparency.";
+  std::vector<KeySpec> tk = {
+      axes(tp + "centre_m", TR, kPosition, "m", "the circle's centre (coronal plane x = const)"),
+      number(tp + "diameter_m", TR, Range::positive(1.0), "m", "the circle's diameter"),
+      number(tp + "slow_deg_s", TR, Range::positive(720.0), "deg/s", "the target's slow speed"),
+      number(tp + "fast_deg_s", TR, Range::positive(720.0), "deg/s", "the target's fast speed"),
+      number(tp + "ramp_s", TR, Range::positive(10.0), "s",
+             "the target's speed ramps up this long"),
+      joints(tp + "joint_stiffness_nm_per_rad", TR, Range::non_negative(1e4), "N m/rad",
+             "the strapped person's joint stiffness around the intended posture"),
+      joints(tp + "joint_damping_nms_per_rad", TR, Range::non_negative(1e3), "N m s/rad",
+             "the person's joint damping"),
+      number(tp + "hand_stiffness_n_per_m", TR, Range::positive(1e5), "N/m",
+             "single contact: the hand's stiffness"),
+      number(tp + "hand_damping_ns_per_m", TR, Range::non_negative(1e4), "N s/m",
+             "single contact: the hand's damping"),
+      number(tp + "centre_spread_m", TR, Range::closed(0.0, 0.2), "m",
+             "person-to-person shift of the circle (up and forward, half-width)"),
+      number(tp + "impedance_spread", TR, Range::closed(0.0, 0.9), "-",
+             "person-to-person spread of the impedance (half-width, relative)"),
+  };
+  k.insert(k.end(), tk.begin(), tk.end());
   return k;
 }
 
@@ -691,6 +714,8 @@ std::vector<std::string> feature_docs() {
       "wall: Haptic rendering of a virtual wall, trials T1-T4 (Rehab-Exos sec. V-B): `wall`.",
       "crosstalk_identification: The torque sensors' crosstalk calibration over static poses "
       "(Rehab-Exos sec. II-B): `identify crosstalk`.",
+      "transparency: Zero-torque following of a circle by simulated people (Rehab-Exos sec. "
+      "V-A2): `transparency`.",
   };
 }
 

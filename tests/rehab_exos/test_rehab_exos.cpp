@@ -75,3 +75,41 @@ TEST(RehabExos, CrosstalkCalibrationHalvesTheHeldOutResidual) {
     EXPECT_GT(j["r_test"].get<double>(), 0.9) << seed;
   }
 }
+
+TEST(RehabExos, TransparencyAndWallReportTheContractKeys) {
+  // A short session: one person, one circle; the keys the issue names, units, and every
+  // number finite. (The physics is scored in docs/REHAB_EXOS.md; here: the commands run.)
+  const auto t = cli_json(
+      "transparency --device rehab-exos --controller jtfc1 --speed slow --subjects 1 "
+      "--repetitions 1");
+  EXPECT_EQ(t["subjects"], 1);
+  ASSERT_EQ(t["mean_torque_nm"].size(), 4u);
+  ASSERT_EQ(t["mean_peak_torque_nm"].size(), 4u);
+  EXPECT_TRUE(t["completed"].get<bool>());
+  for (int j = 0; j < 4; ++j) {
+    EXPECT_TRUE(std::isfinite(t["mean_torque_nm"][j].get<double>()));
+    // A peak of |tau| over a circle is at least the circle's mean |tau|.
+    EXPECT_GE(t["mean_peak_torque_nm"][j].get<double>(), t["mean_torque_nm"][j].get<double>());
+  }
+  EXPECT_GT(t["ee_force_mean_n"].get<double>(), 0.0);
+  EXPECT_GT(t["smoothness"].get<double>(), 0.0);
+  std::string out, err;
+  EXPECT_EQ(test::run_cli("transparency --device rehab-exos --controller jtfc9", &out, &err), 2);
+  EXPECT_EQ(test::run_cli("wall --device rehab-exos --stiffness -5", &out, &err), 2);
+  EXPECT_EQ(test::run_cli("transparency --device youbot-planar --subjects 1", &out, &err), 2);
+}
+
+TEST(RehabExos, WallRendersTheSoftWallStably) {
+  // 5 kN/m: the rendered normal force follows eq. (29) to within the contract's 5 N on average
+  // (T1-T4 together) and every trial is stable; the slides press at the aimed-at force.
+  const auto j =
+      cli_json("wall --device rehab-exos --controller jtfc1 --stiffness 5000 --damping 2");
+  EXPECT_TRUE(j["stable"].get<bool>());
+  EXPECT_LE(j["normal_error_n"].get<double>(), 5.0);
+  for (const char* trial : {"T1", "T2", "T3", "T4"}) {
+    EXPECT_TRUE(j["trials"][trial]["stable"].get<bool>()) << trial;
+    EXPECT_GT(j["trials"][trial]["contact_samples"].get<int>(), 100) << trial;
+  }
+  EXPECT_TRUE(test::near(j["trials"]["T1"]["mean_normal_force_n"].get<double>(), 22.0, 0.0, 0.15));
+  EXPECT_TRUE(test::near(j["trials"]["T2"]["mean_normal_force_n"].get<double>(), 55.0, 0.0, 0.15));
+}

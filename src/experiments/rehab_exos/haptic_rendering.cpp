@@ -48,26 +48,6 @@ struct TrialPlan {
   double hold_s = 0.3, out_s = 0.6, pause_s = 0.6;
 };
 
-class PosedHold final : public task::Exercise {
- public:
-  PosedHold(const VecJ& q, const VecT& x, double T) : q_(q), x_(x), T_(T) {}
-  double duration() const override { return T_; }
-  void reference(double, control::Reference& r) const override {
-    r.joint_space = true;
-    r.q = q_;
-    r.qd.setZero(q_.size());
-    r.qdd.setZero(q_.size());
-  }
-  const std::vector<task::Segment>& segments() const override { return seg_; }
-  const VecT& start() const override { return x_; }
-  VecJ start_configuration(model::RobotModel&) const override { return q_; }
-
- private:
-  VecJ q_;
-  VecT x_;
-  double T_;
-  std::vector<task::Segment> seg_;
-};
 
 double mean(const std::vector<double>& v) {
   double s = 0.0;
@@ -192,7 +172,7 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
                                        jtfc_options(dev, law, p.number("controller.jtfc.alpha")));
     ctl.set_task_force(&wall);
     ctl.set_crosstalk(calibration.networks);
-    PosedHold ex(q_start, x_start, plan.duration);
+    PoseHold ex(q_start, x_start, plan.duration);
     runtime::SafetySupervisor safety(cfg);
     task::EpisodeOptions opt;
     opt.velocity_filter_hz = p.positive("controller.velocity_filter_hz");

@@ -7,6 +7,7 @@
 
 #include "rehab/control/controller.hpp"
 #include "rehab/core/error.hpp"
+#include "rehab/experiments/rehab_exos/exos_common.hpp"
 #include "rehab/io/output.hpp"
 #include "rehab/model/device_schema.hpp"
 #include "rehab/model/robot_model.hpp"
@@ -28,27 +29,6 @@ constexpr PaperJoint kTableV[] = {
     {"J1", 0, 0.9639, 19.3930}, {"J2", 1, 1.11, 18.3501}, {"J4", 3, 0.1925, 39.6797}};
 constexpr double kGridStepHz = 0.05;
 
-/// The arm held at a pose (joint space; the rig's controller holds it).
-class PoseHold final : public task::Exercise {
- public:
-  PoseHold(const VecJ& q, int m, double duration) : q_(q), x0_(VecT::Zero(m)), T_(duration) {}
-  double duration() const override { return T_; }
-  void reference(double, control::Reference& r) const override {
-    r.joint_space = true;
-    r.q = q_;
-    r.qd.setZero(q_.size());
-    r.qdd.setZero(q_.size());
-  }
-  const std::vector<task::Segment>& segments() const override { return segments_; }
-  const VecT& start() const override { return x0_; }
-  VecJ start_configuration(model::RobotModel&) const override { return q_; }
-
- private:
-  VecJ q_;
-  VecT x0_;
-  double T_;
-  std::vector<task::Segment> segments_;
-};
 
 /// The rig's controller: gravity from the model, a motor-side PD about the pose (per joint
 /// gains), and a logarithmic chirp of motor torque on one joint.
@@ -164,7 +144,7 @@ NaturalFrequencies run_natural_frequencies(const model::Device& dev, uint64_t se
       if (i != j) plant.clamp_link(i);
     model::RobotModel ctl_model(cfg);
     ChirpRig rig(cfg, ctl_model, kp, kd, j, amplitude, f0, f1, duration);
-    PoseHold hold(pose, static_cast<int>(cfg.task_axes.size()), duration);
+    PoseHold hold(pose, VecT::Zero(static_cast<int>(cfg.task_axes.size())), duration);
     runtime::SafetySupervisor safety(cfg);
     task::EpisodeOptions opt;
     opt.velocity_filter_hz = p.positive("controller.velocity_filter_hz");

@@ -6,12 +6,36 @@
 
 #include "rehab/control/joint_torque.hpp"
 #include "rehab/model/device.hpp"
+#include "rehab/task/exercise.hpp"
 
 namespace rehab::experiments {
 
 /// ConfigError unless `dev` is a four-joint elastic-joint arm with the given features.
 void require_rehab_exos(const model::Device& dev, const std::vector<std::string>& features,
                         const std::string& command);
+
+/// The arm starting at rest at pose q and held there in joint space for `duration` seconds (the
+/// joint-space reference of the rigs and sessions; J3's hold reads it).
+class PoseHold final : public task::Exercise {
+ public:
+  PoseHold(const VecJ& q, const VecT& x, double duration) : q_(q), x_(x), T_(duration) {}
+  double duration() const override { return T_; }
+  void reference(double, control::Reference& r) const override {
+    r.joint_space = true;
+    r.q = q_;
+    r.qd.setZero(q_.size());
+    r.qdd.setZero(q_.size());
+  }
+  const std::vector<task::Segment>& segments() const override { return segments_; }
+  const VecT& start() const override { return x_; }
+  VecJ start_configuration(model::RobotModel&) const override { return q_; }
+
+ private:
+  VecJ q_;
+  VecT x_;
+  double T_;
+  std::vector<task::Segment> segments_;
+};
 
 /// controller.jtfc.* for `law`; alpha from the file unless given.
 control::JointTorqueOptions jtfc_options(const model::Device& dev, control::TorqueLaw law,

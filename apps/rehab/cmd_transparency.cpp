@@ -1,0 +1,76 @@
+// `rehab transparency`: zero-torque following of a circle by simulated people (Rehab-Exos
+// sec. V-A2, Table VI-VII, Fig. 12-14).
+#include <iomanip>
+#include <iostream>
+
+#include "common.hpp"
+#include "rehab/experiments/rehab_exos/transparency.hpp"
+#include "rehab/io/output.hpp"
+
+namespace rehab::cli {
+
+void register_transparency(CLI::App& app) {
+  auto* sub = app.add_subcommand(
+      "transparency",
+      "Transparency of a joint torque controller (Rehab-Exos sec. V-A2): 10 simulated people "
+      "strapped to the arm drive the handle around a 0.3 m circle in the coronal plane, 10 "
+      "times, at 45 deg/s (slow) or 90 deg/s (fast), while the controller keeps the "
+      "interaction torque at zero. JSON: mean_torque_nm and mean_peak_torque_nm per joint "
+      "(J1-J4) [N m], ee_force_mean_n [N], smoothness (mean handle jerk [m/s^3])");
+  auto o = std::make_shared<CommonOptions>();
+  o->device = "rehab-exos";
+  add_common(sub, *o);
+  auto controller = std::make_shared<std::string>("jtfc1");
+  auto speed = std::make_shared<std::string>("slow");
+  auto contact = std::make_shared<std::string>("multi");
+  sub->add_option("--controller", *controller, "jtfc1, jtfc2 or jtfc3")
+      ->check(CLI::IsMember({"jtfc1", "jtfc2", "jtfc3"}));
+  sub->add_option("--speed", *speed, "slow (45 deg/s) or fast (90 deg/s)")
+      ->check(CLI::IsMember({"slow", "fast"}));
+  sub->add_option("--contact", *contact,
+                  "multi (strapped at arm, forearm and handle; Table VI) or single (the handle)")
+      ->check(CLI::IsMember({"multi", "single"}));
+  auto subjects = std::make_shared<std::optional<double>>();
+  auto reps = std::make_shared<std::optional<double>>();
+  add_number(sub, "--subjects", *subjects, "number of simulated people (default 10)", 1, 50);
+  add_number(sub, "--repetitions", *reps, "circles per person (default 10)", 1, 50);
+  sub->callback([o, controller, speed, contact, subjects, reps] {
+    const auto dev = load(*o);
+    const auto out = open_output(*o);
+    experiments::TransparencyOptions to;
+    to.law = control::torque_law_from_name(*controller, "--controller");
+    to.fast = *speed == "fast";
+    to.multi_contact = *contact == "multi";
+    if (*subjects) {
+      if (std::floor(**subjects) != **subjects)
+        throw ConfigError("", "--subjects", "must be a whole number");
+      to.subjects = static_cast<int>(**subjects);
+    }
+    if (*reps) {
+      if (std::floor(**reps) != **reps)
+        throw ConfigError("", "--repetitions", "must be a whole number");
+      to.repetitions = static_cast<int>(**reps);
+    }
+    const auto r = experiments::run_transparency(dev, o->seed, to);
+    const auto j = experiments::transparency_json(r);
+    if (out) {
+      experiments::plot_transparency(r, out->path("transparency.png"), out->dir());
+      write_metadata(out.get(), *o, dev, "transparency", j);
+      out->commit();
+    }
+    if (o->json) {
+      print_json(j);
+      return;
+    }
+    std::cout << std::fixed << std::setprecision(2) << *controller << ", " << *speed << ", "
+              << *contact << " contact, " << r.subjects.size() << " subjects\n"
+              << "                 J1     J2     J3     J4\nmean [N m]    ";
+    for (double v : r.mean_torque_nm) std::cout << std::setw(7) << v;
+    std::cout << "\nmean peak     ";
+    for (double v : r.mean_peak_torque_nm) std::cout << std::setw(7) << v;
+    std::cout << "\nend-effector force " << r.ee_force_mean_n << " N, smoothness " << r.smoothness
+              << " m/s^3\n";
+  });
+}
+
+}  // namespace rehab::cli

@@ -1,0 +1,65 @@
+// Transparency (Rehab-Exos sec. V-A2, Table VI-VII, Fig. 13): the desired interaction torque is
+// zero and simulated people drive the arm around a circle of 0.3 m diameter in the coronal
+// plane at chest height, at 45 deg/s (slow) or 90 deg/s (fast), 10 repetitions each.
+// The people (by seed, 10 of them): the circle's centre moves with their size (+-3 cm up and
+// forward), their arm's joint impedance varies +-30 %. They are strapped to the arm (multi-
+// contact: arm, forearm and handle, the paper's Table VI test): their muscles give the joint
+// torques tau_h = K (q_int - q) + B (q_int' - q') around the posture q_int(t) that puts the hand
+// on the target (inverse kinematics of J1, J2, J4 with the humeral rotation J3 at its
+// reference); with --contact single they hold the handle only (a hand impedance around the
+// target). The person's own arm dynamics are the person's: tau_h is what passes between person
+// and exoskeleton, the pHRI torque the paper reads.
+// Scored over the 10 repetitions (the 1 s start excluded):
+//   mean_torque_nm       mean |tau_h_j| per joint (J1..J4), mean over the subjects
+//   mean_peak_torque_nm  mean over repetitions of max |tau_h_j|, mean over the subjects
+//   ee_force_mean_n      mean |F| at the handle: the hand's force (single contact), or the
+//                        least-squares handle force of tau_h, (J^T)^+ tau_h (multi-contact)
+//   smoothness           mean |x'''| of the handle [m/s^3], the jerk metric (Jarrasse et al.
+//                        2010, eq. 3: the average rate of change of acceleration), from the true
+//                        handle path low-passed at 10 Hz (zero phase)
+// The controller is the chosen JTFC with alpha of controller.jtfc.alpha and the unit's crosstalk
+// calibration (identify_crosstalk), as a session would start.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "rehab/control/joint_torque.hpp"
+#include "rehab/model/device.hpp"
+
+namespace rehab::experiments {
+
+struct TransparencyOptions {
+  control::TorqueLaw law = control::TorqueLaw::kJtfc1;
+  bool fast = false;
+  bool multi_contact = true;
+  int subjects = 10;
+  int repetitions = 10;
+};
+
+struct TransparencySubject {
+  std::vector<double> mean_torque_nm, mean_peak_torque_nm;  ///< per joint
+  double ee_force_mean_n = 0.0, smoothness = 0.0;
+  bool completed = false;
+  std::string stop_reason;
+};
+
+struct TransparencyResult {
+  TransparencyOptions options;
+  std::vector<TransparencySubject> subjects;
+  std::vector<double> mean_torque_nm, mean_peak_torque_nm;  ///< mean over subjects, per joint
+  double ee_force_mean_n = 0.0, smoothness = 0.0;
+  // A representative trace (subject 1): time, handle y and z, target y and z, |tau_h| per joint.
+  std::vector<double> t, y, z, ty, tz;
+  std::vector<std::vector<double>> torque;
+};
+
+TransparencyResult run_transparency(const model::Device& dev, uint64_t seed,
+                                    const TransparencyOptions& o);
+nlohmann::ordered_json transparency_json(const TransparencyResult& r);
+/// Fig. 12 and 14: the handle's path against the circle, and the joint torques over time.
+void plot_transparency(const TransparencyResult& r, const std::string& png,
+                       const std::string& work_dir);
+
+}  // namespace rehab::experiments

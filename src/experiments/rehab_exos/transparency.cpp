@@ -1,0 +1,313 @@
+#include "rehab/experiments/rehab_exos/transparency.hpp"
+
+#include <cmath>
+#include <sstream>
+
+#include "rehab/core/error.hpp"
+#include "rehab/core/random.hpp"
+#include "rehab/estimation/butterworth.hpp"
+#include "rehab/experiments/rehab_exos/crosstalk.hpp"
+#include "rehab/experiments/rehab_exos/exos_common.hpp"
+#include "rehab/human/subject.hpp"
+#include "rehab/io/output.hpp"
+#include "rehab/runtime/safety.hpp"
+#include "rehab/sim/simulated_robot.hpp"
+#include "rehab/task/runner.hpp"
+
+namespace rehab::experiments {
+namespace {
+
+constexpr double kDeg = kPi / 180.0;
+constexpr double kGridDt = 0.001;  ///< [s] the intended posture is tabulated at 1 kHz
+constexpr int kHumeral = 2;        ///< J3, held by the exoskeleton and by the person
+
+
+/// The target's phase: its angular speed ramps from 0 to w over T (minimum jerk), then holds.
+double phase(double t, double w, double T) {
+  if (t >= T) return w * (t - 0.5 * T);
+  const double s = t / T;
+  return w * T * (2.5 * s * s * s * s - 3.0 * std::pow(s, 5) + std::pow(s, 6));
+}
+
+/// A person strapped to the arm: joint impedance around the tabulated posture.
+class StrappedPerson final : public human::Subject {
+ public:
+  StrappedPerson(const std::vector<VecJ>& q_int, VecJ k, VecJ b)
+      : q_int_(q_int), k_(std::move(k)), b_(std::move(b)), tau_(VecJ::Zero(k_.size())) {}
+  void act(double t, sim::SimulatedRobot& plant) override {
+    const double u = std::clamp(t / kGridDt, 0.0, double(q_int_.size() - 2));
+    const size_t i = static_cast<size_t>(u);
+    const double f = u - i;
+    const auto& tr = plant.truth();
+    for (int j = 0; j < k_.size(); ++j) {
+      const double q = (1.0 - f) * q_int_[i][j] + f * q_int_[i + 1][j];
+      const double qd = (q_int_[i + 1][j] - q_int_[i][j]) / kGridDt;
+      tau_[j] = k_[j] * (q - tr.q[j]) + b_[j] * (qd - tr.qd[j]);
+    }
+    plant.set_external_joint_effort(tau_);
+  }
+
+ private:
+  const std::vector<VecJ>& q_int_;
+  VecJ k_, b_, tau_;
+};
+
+/// Inverse kinematics on J1, J2, J4 with J3 fixed (Newton on the 3 x 3 Jacobian).
+VecJ ik3(model::RobotModel& m, const VecT& x, VecJ q) {
+  const int cols[3] = {0, 1, 3};
+  for (int it = 0; it < 50; ++it) {
+    m.update(q, VecJ::Zero(q.size()));
+    const VecT e = x - m.ee_position();
+    if (e.norm() < 1e-10) break;
+    Eigen::Matrix3d J;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) J(r, c) = m.jacobian()(r, cols[c]);
+    const Eigen::Vector3d dq = J.partialPivLu().solve(Eigen::Vector3d(e[0], e[1], e[2]));
+    for (int c = 0; c < 3; ++c) q[cols[c]] += dq[c];
+  }
+  m.update(q, VecJ::Zero(q.size()));
+  if ((x - m.ee_position()).norm() > 1e-6)
+    throw ConfigError("", "exercise.transparency.centre_m", "the circle leaves the arm's reach");
+  return q;
+}
+
+}  // namespace
+
+TransparencyResult run_transparency(const model::Device& dev, uint64_t seed,
+                                    const TransparencyOptions& o) {
+  require_rehab_exos(dev, {"transparency"}, "transparency");
+  if (o.subjects < 1 || o.repetitions < 1)
+    throw ConfigError("", "--subjects", "subjects and repetitions must be >= 1");
+  const auto& cfg = dev.config;
+  const auto& p = dev.params;
+  const int n = cfg.dofs;
+  const std::string b = "exercise.transparency.";
+  const VecT centre0 = to_eigen<VecT>(p.numbers(b + "centre_m", 3));
+  const double radius = 0.5 * p.positive(b + "diameter_m");
+  const double w = (o.fast ? p.positive(b + "fast_deg_s") : p.positive(b + "slow_deg_s")) * kDeg;
+  const double ramp = p.positive(b + "ramp_s");
+  const VecJ k0 = to_eigen<VecJ>(p.numbers(b + "joint_stiffness_nm_per_rad", n));
+  const VecJ b0 = to_eigen<VecJ>(p.numbers(b + "joint_damping_nms_per_rad", n));
+  const double hand_k = p.positive(b + "hand_stiffness_n_per_m");
+  const double hand_b = p.non_negative(b + "hand_damping_ns_per_m");
+  const double centre_spread = p.non_negative(b + "centre_spread_m");
+  const double imp_spread = p.non_negative(b + "impedance_spread");
+  const double period = 2.0 * kPi / w;
+  const double duration = ramp + o.repetitions * period + 0.25;
+  const VecJ ref = [&] {
+    const auto d = p.numbers("controller.jtfc.reference_pose_deg", n);
+    VecJ q(n);
+    for (int j = 0; j < n; ++j) q[j] = d[j] * kDeg;
+    return q;
+  }();
+
+  TransparencyResult res;
+  res.options = o;
+  res.mean_torque_nm.assign(n, 0.0);
+  res.mean_peak_torque_nm.assign(n, 0.0);
+  const sim::PlantTruth unit = sim::draw_unit(dev, seed);
+  const CrosstalkCalibration calibration = identify_crosstalk(dev, seed);
+  model::RobotModel ik(cfg, 1.0);
+  for (int s = 0; s < o.subjects; ++s) {
+    core::RandomStream rng(seed * 1000 + static_cast<uint64_t>(s), core::kStreamExosSubject);
+    VecT centre = centre0;
+    centre[0] += centre_spread * rng.symmetric();
+    centre[2] += centre_spread * rng.symmetric();
+    const double kf = 1.0 + imp_spread * rng.symmetric();
+    auto target = [&](double t, VecT& x, VecT& xd) {
+      const double ph = phase(t, w, ramp);
+      const double rate = t >= ramp ? w : w * [&] {
+        const double u = t / ramp;
+        return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+      }();
+      x = centre;
+      x[1] += radius * std::cos(ph);
+      x[2] += radius * std::sin(ph);
+      xd.setZero(3);
+      xd[1] = -radius * std::sin(ph) * rate;
+      xd[2] = radius * std::cos(ph) * rate;
+    };
+    // The intended posture along the path (J3 at its reference).
+    std::vector<VecJ> q_int;
+    q_int.reserve(static_cast<size_t>(duration / kGridDt) + 3);
+    VecJ q = ref;
+    VecT x(3), xd(3);
+    for (double t = 0.0; t <= duration + 2 * kGridDt; t += kGridDt) {
+      target(t, x, xd);
+      q = ik3(ik, x, q);
+      q_int.push_back(q);
+    }
+    StrappedPerson person(q_int, kf * k0, kf * b0);
+    human::SubjectParams hp;
+    hp.stiffness = VecT::Constant(3, kf * hand_k);
+    hp.damping = VecT::Constant(3, kf * hand_b);
+    human::EndpointSubject hand(hp, [&](double t, VecT& xi, VecT& xdi, VecT& f) {
+      target(t, xi, xdi);
+      f.setZero(3);
+    });
+    human::Subject* subject = o.multi_contact ? static_cast<human::Subject*>(&person) : &hand;
+
+    sim::SimulatedRobot plant(cfg, unit, seed * 7717 + static_cast<uint64_t>(s));
+    model::RobotModel model(cfg);
+    control::JointTorqueController ctl(cfg, model,
+                                       jtfc_options(dev, o.law, p.number("controller.jtfc.alpha")));
+    ctl.set_crosstalk(calibration.networks);
+    PoseHold ex(q_int.front(), VecT::Zero(3), duration);
+    runtime::SafetySupervisor safety(cfg);
+    task::EpisodeOptions opt;
+    opt.velocity_filter_hz = p.positive("controller.velocity_filter_hz");
+    std::vector<double> sum(n, 0.0), peak_sum(n, 0.0), rep_peak(n, 0.0);
+    int samples = 0, reps_done = 0, current_rep = -1;
+    double force_sum = 0.0;
+    int force_samples = 0, tick = 0;
+    std::vector<double> hx, hy, hz;
+    model::RobotModel eval(cfg, 1.0);
+    opt.on_tick = [&](const control::RobotState& st) {
+      const auto& tr = plant.truth();
+      const double t = st.t;
+      ++tick;
+      if (s == 0 && tick % 20 == 0) {
+        VecT xt(3), xdt(3);
+        target(t, xt, xdt);
+        res.t.push_back(t);
+        res.y.push_back(tr.ee_position[1]);
+        res.z.push_back(tr.ee_position[2]);
+        res.ty.push_back(xt[1]);
+        res.tz.push_back(xt[2]);
+        if (res.torque.empty()) res.torque.assign(n, {});
+        for (int j = 0; j < n; ++j) res.torque[j].push_back(tr.external_effort[j]);
+      }
+      if (tick % 2 == 0) {
+        hx.push_back(tr.ee_position[0]);
+        hy.push_back(tr.ee_position[1]);
+        hz.push_back(tr.ee_position[2]);
+      }
+      if (t < ramp) return;
+      const int rep = static_cast<int>((t - ramp) / period);
+      if (rep >= o.repetitions) return;
+      if (rep != current_rep) {
+        if (current_rep >= 0) {
+          for (int j = 0; j < n; ++j) peak_sum[j] += rep_peak[j];
+          ++reps_done;
+        }
+        std::fill(rep_peak.begin(), rep_peak.end(), 0.0);
+        current_rep = rep;
+      }
+      for (int j = 0; j < n; ++j) {
+        const double a = std::abs(tr.external_effort[j]);
+        sum[j] += a;
+        rep_peak[j] = std::max(rep_peak[j], a);
+      }
+      ++samples;
+      if (tick % 10 == 0) {
+        if (!o.multi_contact) {
+          force_sum += tr.ee_external_force.norm();
+        } else {
+          eval.update(tr.q, VecJ::Zero(n));
+          const MatJT Jt = eval.jacobian().transpose();
+          const Eigen::Vector3d F = Jt.completeOrthogonalDecomposition().solve(tr.external_effort);
+          force_sum += F.norm();
+        }
+        ++force_samples;
+      }
+    };
+    const auto ep = task::run_episode(plant, model, ctl, ex, safety, subject, opt);
+    if (current_rep >= 0 && ep.completed) {
+      for (int j = 0; j < n; ++j) peak_sum[j] += rep_peak[j];
+      ++reps_done;
+    }
+    TransparencySubject ts;
+    ts.completed = ep.completed;
+    if (!ep.completed) ts.stop_reason = ep.trip.describe(cfg);
+    for (int j = 0; j < n; ++j) {
+      ts.mean_torque_nm.push_back(samples ? sum[j] / samples : 0.0);
+      ts.mean_peak_torque_nm.push_back(reps_done ? peak_sum[j] / reps_done : 0.0);
+    }
+    ts.ee_force_mean_n = force_samples ? force_sum / force_samples : 0.0;
+    // Smoothness: mean |x'''| of the handle path (1 kHz samples), zero-phase 10 Hz low-pass.
+    const double dt = 2.0 * cfg.control_period_s;
+    if (hx.size() > 64) {
+      const estimation::ButterworthLowPass lp(4, 10.0, dt);
+      const auto fx = estimation::filtfilt(lp, hx), fy = estimation::filtfilt(lp, hy),
+                 fz = estimation::filtfilt(lp, hz);
+      const size_t k0 = static_cast<size_t>(ramp / dt) + 3;
+      double js = 0.0;
+      int nj = 0;
+      for (size_t k = std::max<size_t>(k0, 3); k < fx.size(); ++k) {
+        auto d3 = [&](const std::vector<double>& v) {
+          return (v[k] - 3.0 * v[k - 1] + 3.0 * v[k - 2] - v[k - 3]) / (dt * dt * dt);
+        };
+        js += std::sqrt(d3(fx) * d3(fx) + d3(fy) * d3(fy) + d3(fz) * d3(fz));
+        ++nj;
+      }
+      ts.smoothness = nj ? js / nj : 0.0;
+    }
+    for (int j = 0; j < n; ++j) {
+      res.mean_torque_nm[j] += ts.mean_torque_nm[j] / o.subjects;
+      res.mean_peak_torque_nm[j] += ts.mean_peak_torque_nm[j] / o.subjects;
+    }
+    res.ee_force_mean_n += ts.ee_force_mean_n / o.subjects;
+    res.smoothness += ts.smoothness / o.subjects;
+    res.subjects.push_back(std::move(ts));
+  }
+  return res;
+}
+
+nlohmann::ordered_json transparency_json(const TransparencyResult& r) {
+  nlohmann::ordered_json j;
+  j["subjects"] = static_cast<int>(r.subjects.size());
+  j["controller"] = control::torque_law_name(r.options.law);
+  j["speed"] = r.options.fast ? "fast" : "slow";
+  j["contact"] = r.options.multi_contact ? "multi" : "single";
+  j["repetitions"] = r.options.repetitions;
+  j["mean_torque_nm"] = r.mean_torque_nm;
+  j["mean_peak_torque_nm"] = r.mean_peak_torque_nm;
+  j["ee_force_mean_n"] = r.ee_force_mean_n;
+  j["smoothness"] = r.smoothness;
+  bool all = true;
+  nlohmann::ordered_json per = nlohmann::ordered_json::array();
+  for (const auto& s : r.subjects) {
+    all = all && s.completed;
+    per.push_back({{"completed", s.completed},
+                   {"mean_torque_nm", s.mean_torque_nm},
+                   {"mean_peak_torque_nm", s.mean_peak_torque_nm},
+                   {"ee_force_mean_n", s.ee_force_mean_n},
+                   {"smoothness", s.smoothness},
+                   {"stop_reason", s.stop_reason}});
+  }
+  j["completed"] = all;
+  j["paper_jtfc1_mean_torque_nm"] = r.options.fast ? std::vector<double>{0.58, 0.88, 0.63, 0.44}
+                                                   : std::vector<double>{0.54, 0.77, 0.57, 0.39};
+  j["per_subject"] = per;
+  j["units"] = {{"torque", "N m (J1, J2, J3, J4)"}, {"force", "N"}, {"smoothness", "m/s^3"}};
+  return j;
+}
+
+void plot_transparency(const TransparencyResult& r, const std::string& png,
+                       const std::string& work_dir) {
+  std::ostringstream d;
+  for (size_t k = 0; k < r.t.size(); ++k) {
+    d << r.t[k] << " " << r.y[k] << " " << r.z[k] << " " << r.ty[k] << " " << r.tz[k];
+    for (const auto& tj : r.torque) d << " " << tj[k];
+    d << "\n";
+  }
+  const std::string dat = work_dir + "/transparency.dat";
+  io::write_file_atomic(dat, d.str());
+  std::ostringstream g;
+  g << "set terminal pngcairo size 1200,520 font 'Sans,10'\nset output " << io::gp(png)
+    << "\nset multiplot layout 1,2 title 'Transparency, " << control::torque_law_name(r.options.law)
+    << ", " << (r.options.fast ? "fast (90 deg/s)" : "slow (45 deg/s)")
+    << ", subject 1 (cf. Fig. 12, 14)'\nset grid\nset title 'handle in the coronal plane'\n"
+       "set xlabel 'y [m]'\nset ylabel 'z [m]'\nset size ratio -1\nplot "
+    << io::gp(dat)
+    << " using 4:5 with lines dt 2 lc rgb 'black' title 'target', '' using 2:3 "
+       "with lines lc rgb '#1f77b4' title 'handle'\nset size noratio\nset title 'pHRI "
+       "torque'\nset xlabel 't [s]'\nset ylabel 'torque [N m]'\nplot ";
+  const char* names[] = {"J1", "J2", "J3", "J4"};
+  for (size_t j = 0; j < r.torque.size(); ++j)
+    g << (j ? ", " : "") << "'' using 1:" << 6 + j << " with lines title '" << names[j % 4] << "'";
+  g << "\nunset multiplot\n";
+  io::run_gnuplot(g.str(), work_dir + "/transparency.gp");
+}
+
+}  // namespace rehab::experiments
