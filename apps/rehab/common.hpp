@@ -91,5 +91,6 @@ void register_stability_map(CLI::App& app);        // cmd_stability_map.cpp (For
 void register_natural_frequencies(CLI::App& app);  // Rehab-Exos Table V
 void register_wall(CLI::App& app);                 // Rehab-Exos haptic rendering
 void register_transparency(CLI::App& app);         // Rehab-Exos transparency
+void register_sine_test(CLI::App& app);            // Rehab-Exos dynamics compensation
 
 }  // namespace rehab::cli

@@ -34,6 +34,7 @@ int run(int argc, char** argv) {
   rehab::cli::register_natural_frequencies(app);
   rehab::cli::register_wall(app);
   rehab::cli::register_transparency(app);
+  rehab::cli::register_sine_test(app);
   rehab::cli::register_sweep(app);
   if (argc > 1 && argv[1][0] != '-') {
     const auto names = rehab::cli::subcommand_names(app);

@@ -153,11 +153,20 @@ exercise:
     centre_spread_m: 0.03              # [A] people's size
     impedance_spread: 0.3
 
+  sine_test:                           # [R] sec. V-A1: 10 deg ~ 0.2 rad range at 0.5 Hz
+    range_rad: 0.2
+    frequency_hz: 0.5
+    cycles: 10
+    settle_s: 2.0
+
   wall:
     # A plane slanted 30 deg, pressed down and forward [A] (sec. V-B: "a slanted flat surface"),
     # 5 cm below the transparency circle's centre.
     point_m: [0.40, 0.0, -0.20]
     normal: [0.5, 0.0, -0.866]
+    # [R] sec. V-B names eq. (23), (27), (28) as the inner loops, without eq. (18)'s alpha (which
+    # sec. V-A1 uses for transparency); with alpha 0.7 JTFC1's force error was 86-178 N.
+    alpha: 0.0
     # The experimenter's hand [A]: a firm grasp, 1-3 kN/m and tens of N s/m in pressing tasks.
     hand_stiffness_n_per_m: 1500.0
     hand_damping_ns_per_m: 40.0
@@ -192,9 +201,9 @@ controller:
     # control/joint_torque.hpp): 8 Hz with the motor and link inertia (~0.5 kg m^2), damping 0.7.
     hold_kp_nm_per_rad: [0.0, 0.0, 1200.0, 0.0]
     hold_kd_nms_per_rad: [0.0, 0.0, 35.0, 0.0]
-    # [A] eq. (18)'s 0 < alpha < 1: 0.1. Above ~0.2 the compensation (minus alpha M^ q"^ through
-    # the torque loop, with the observer's lag) destabilizes the arm at rest (docs/REHAB_EXOS.md).
-    alpha: 0.1
+    # [A] eq. (18)'s 0 < alpha < 1, JTFC1 only: 0.7 (transparency, 3 people: alpha 0.5 / 0.7 at
+    # 90 deg/s leave J1 0.65 / 0.37 N m; 0.9 goes unstable at rest).
+    alpha: 0.7
     kalman:
       # [A] the person's torque may change by ~0.5 N m in 5 ms: V_l = 0.5^2 / 0.005 = 50
       link_torque_psd: 50.0
@@ -205,8 +214,13 @@ controller:
       # the encoder's step 7.7e-6 rad: q^2 / 12 = 4.9e-12 rad^2
       encoder_variance: [4.9e-12, 4.9e-12, 4.9e-12, 4.9e-12]
     acceleration:
-      jerk_psd: 1.0e4           # [A] movements of a few rad/s^2 changing within ~0.1 s
-      # eq. (13)'s acceleration: torque noise / J_m plus the friction the catalogue misses
-      # (~1 N m / 3.742 kg m^2): (0.3 rad/s^2)^2
-      model_variance: 0.09
+      # [A] The estimate alpha feeds back must not follow the command: eq. (13)'s model
+      # acceleration (tau_m + tau_s) / J_m does, within the tick, and fed back through
+      # -alpha M^ q''^ it closed an algebraic loop that shook the arm at rest from alpha ~0.2 on
+      # (with a variance of 0.09 (rad/s^2)^2). It keeps a variance that leaves it almost no
+      # weight; the estimate is then the encoder's through the observer's ~6 Hz third-order
+      # bandwidth, (jerk_psd / encoder_variance)^(1/6) = 36 rad/s: well above the 0.1-0.3 Hz
+      # movements, well below the joints' 18-40 Hz modes.
+      jerk_psd: 0.01
+      model_variance: 1.0e6
 

@@ -168,7 +168,9 @@ const Command& JointTorqueController::update(const RobotState& s, const Referenc
     task_->desired_force(x_, xd_, h_des_);
   }
   tau_des_.noalias() = J.transpose() * h_des_;
-  tau_des_ -= o_.alpha * tau_dyn_;
+  // Eq. (18)'s compensation belongs to JTFC1's full model (Fig. 9); JTFC2 and JTFC3 are the
+  // benchmarks without it (sec. IV-C, IV-D).
+  if (o_.law == TorqueLaw::kJtfc1) tau_des_ -= o_.alpha * tau_dyn_;
   for (int j = 0; j < n_; ++j) {
     const auto& kf = kalman_[j];
     const double e = tau_hat_[j] - tau_des_[j];

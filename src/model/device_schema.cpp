@@ -614,6 +614,8 @@ std::vector<KeySpec> build_keys() {
       axes(wa + "point_m", WL, kPosition, "m", "a point of the virtual wall's plane"),
       axes(wa + "normal", WL, Range::closed(-1.0, 1.0), "-",
            "the plane's normal, pointing into the wall (normalized at load)"),
+      number(wa + "alpha", WL, Range::closed(0.0, 1.0), "-",
+             "JTFC1's dynamics compensation during the rendering (eq. 18; the paper: none)"),
       number(wa + "hand_stiffness_n_per_m", WL, Range::positive(1e5), "N/m",
              "the experimenter's hand stiffness"),
       number(wa + "hand_damping_ns_per_m", WL, Range::non_negative(1e4), "N s/m",
@@ -671,6 +673,16 @@ std::vector<KeySpec> build_keys() {
              "person-to-person spread of the impedance (half-width, relative)"),
   };
   k.insert(k.end(), tk.begin(), tk.end());
+
+  const std::string ST = "sine_test", st2 = "exercise.sine_test.";
+  std::vector<KeySpec> sk = {
+      number(st2 + "range_rad", ST, Range::positive(1.0), "rad",
+             "peak-to-peak range of each joint's sine (sec. V-A1: 0.2 rad)"),
+      number(st2 + "frequency_hz", ST, Range::closed(0.05, 5.0), "Hz", "the sines' frequency"),
+      whole(st2 + "cycles", ST, Range::closed(1, 200), "periods scored"),
+      number(st2 + "settle_s", ST, Range::non_negative(60.0), "s", "the sines ramp in this long"),
+  };
+  k.insert(k.end(), sk.begin(), sk.end());
   return k;
 }
 
@@ -716,6 +728,8 @@ std::vector<std::string> feature_docs() {
       "(Rehab-Exos sec. II-B): `identify crosstalk`.",
       "transparency: Zero-torque following of a circle by simulated people (Rehab-Exos sec. "
       "V-A2): `transparency`.",
+      "sine_test: The dynamics-compensation test, joint sines with and without alpha (Rehab-Exos "
+      "sec. V-A1, Fig. 10): `sine-test`.",
   };
 }
 

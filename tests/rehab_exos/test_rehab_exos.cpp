@@ -113,3 +113,17 @@ TEST(RehabExos, WallRendersTheSoftWallStably) {
   EXPECT_TRUE(test::near(j["trials"]["T1"]["mean_normal_force_n"].get<double>(), 22.0, 0.0, 0.15));
   EXPECT_TRUE(test::near(j["trials"]["T2"]["mean_normal_force_n"].get<double>(), 55.0, 0.0, 0.15));
 }
+
+TEST(RehabExos, DynamicsCompensationLowersTheSineTestTorque) {
+  // Eq. (18): with alpha > 0 the person moving the joints in sines pays less of the links'
+  // inertia than with alpha = 0, on every moved joint (J1, J2, J4), for two people.
+  for (const char* seed : {"1", "4"}) {
+    const auto j = cli_json(std::string("sine-test --device rehab-exos --seed ") + seed);
+    ASSERT_TRUE(j["completed"].get<bool>()) << seed;
+    EXPECT_GT(j["alpha"].get<double>(), 0.0);
+    for (int joint : {0, 1, 3})
+      EXPECT_LT(j["mean_torque_nm"][joint].get<double>(),
+                j["mean_torque_alpha0_nm"][joint].get<double>())
+          << "seed " << seed << " joint " << joint;
+  }
+}

@@ -12,7 +12,8 @@
 // desired torque minus the link dynamics the controller compensates (eq. 18, scaled by alpha):
 //   tau^D = J^T h^D - alpha (M^(q^) q''^ + C^(q^, q'^) q'^),   q''^ = the motor acceleration
 //   observer's (eq. 13, 15-17), q'^ its velocity; h^D the force the person should feel (0 for
-//   transparency, the virtual wall's for haptic rendering).
+//   transparency, the virtual wall's for haptic rendering). The alpha term is JTFC1's (its full
+//   model, Fig. 9); JTFC2 and JTFC3 run without it, as the paper's benchmarks.
 // Per joint a six-state Kalman filter (estimation/kalman.hpp, eq. 19-20) estimates tau, tau',
 // theta_m', the link-side load tau_l and the motor disturbance tau_d from (u, tau, theta_m). With
 // e = tau^ - tau^D, 1/I_i = 1/M_bar + 1/I_m (M_bar: the link inertia at the reference pose):

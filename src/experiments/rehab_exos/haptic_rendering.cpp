@@ -48,7 +48,6 @@ struct TrialPlan {
   double hold_s = 0.3, out_s = 0.6, pause_s = 0.6;
 };
 
-
 double mean(const std::vector<double>& v) {
   double s = 0.0;
   for (double x : v) s += x;
@@ -168,8 +167,7 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
     sim::SimulatedRobot plant(cfg, unit, seed * 1009 + i);
     plant.add_ee_mass(mh);
     model::RobotModel model(cfg);
-    control::JointTorqueController ctl(cfg, model,
-                                       jtfc_options(dev, law, p.number("controller.jtfc.alpha")));
+    control::JointTorqueController ctl(cfg, model, jtfc_options(dev, law, p.number(b + "alpha")));
     ctl.set_task_force(&wall);
     ctl.set_crosstalk(calibration.networks);
     PoseHold ex(q_start, x_start, plan.duration);

@@ -29,7 +29,6 @@ constexpr PaperJoint kTableV[] = {
     {"J1", 0, 0.9639, 19.3930}, {"J2", 1, 1.11, 18.3501}, {"J4", 3, 0.1925, 39.6797}};
 constexpr double kGridStepHz = 0.05;
 
-
 /// The rig's controller: gravity from the model, a motor-side PD about the pose (per joint
 /// gains), and a logarithmic chirp of motor torque on one joint.
 class ChirpRig final : public control::Controller {

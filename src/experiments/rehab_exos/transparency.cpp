@@ -21,7 +21,6 @@ constexpr double kDeg = kPi / 180.0;
 constexpr double kGridDt = 0.001;  ///< [s] the intended posture is tabulated at 1 kHz
 constexpr int kHumeral = 2;        ///< J3, held by the exoskeleton and by the person
 
-
 /// The target's phase: its angular speed ramps from 0 to w over T (minimum jerk), then holds.
 double phase(double t, double w, double T) {
   if (t >= T) return w * (t - 0.5 * T);
@@ -308,6 +307,120 @@ void plot_transparency(const TransparencyResult& r, const std::string& png,
     g << (j ? ", " : "") << "'' using 1:" << 6 + j << " with lines title '" << names[j % 4] << "'";
   g << "\nunset multiplot\n";
   io::run_gnuplot(g.str(), work_dir + "/transparency.gp");
+}
+
+SineTestResult run_sine_test(const model::Device& dev, uint64_t seed, double alpha) {
+  require_rehab_exos(dev, {"transparency", "sine_test"}, "sine-test");
+  const auto& cfg = dev.config;
+  const auto& p = dev.params;
+  const int n = cfg.dofs;
+  const std::string b = "exercise.sine_test.";
+  const double range = p.positive(b + "range_rad"), hz = p.positive(b + "frequency_hz");
+  const int cycles = static_cast<int>(p.number(b + "cycles"));
+  const double settle = p.non_negative(b + "settle_s");
+  const VecJ k0 = to_eigen<VecJ>(p.numbers("exercise.transparency.joint_stiffness_nm_per_rad", n));
+  const VecJ b0 = to_eigen<VecJ>(p.numbers("exercise.transparency.joint_damping_nms_per_rad", n));
+  const VecJ ref = [&] {
+    const auto d = p.numbers("controller.jtfc.reference_pose_deg", n);
+    VecJ q(n);
+    for (int j = 0; j < n; ++j) q[j] = d[j] * kDeg;
+    return q;
+  }();
+  const double period = 1.0 / hz, duration = settle + cycles * period;
+  // The intended posture: J1, J2, J4 in phase-shifted sines (J3 held), ramped in over settle.
+  std::vector<VecJ> q_int;
+  for (double t = 0.0; t <= duration + 2 * kGridDt; t += kGridDt) {
+    VecJ q = ref;
+    const double ramp = std::min(1.0, t / std::max(settle, 1e-9));
+    const double phases[] = {0.0, 2.0, 0.0, 4.0};
+    for (int j : {0, 1, 3}) q[j] += ramp * 0.5 * range * std::sin(2.0 * kPi * hz * t + phases[j]);
+    q_int.push_back(q);
+  }
+  SineTestResult res;
+  res.alpha = alpha;
+  res.completed = true;
+  const sim::PlantTruth unit = sim::draw_unit(dev, seed);
+  const CrosstalkCalibration calibration = identify_crosstalk(dev, seed);
+  for (double a : {alpha, 0.0}) {
+    StrappedPerson person(q_int, k0, b0);
+    sim::SimulatedRobot plant(cfg, unit, seed * 6151 + (a == 0.0 ? 1 : 0));
+    model::RobotModel model(cfg);
+    control::JointTorqueController ctl(cfg, model,
+                                       jtfc_options(dev, control::TorqueLaw::kJtfc1, a));
+    ctl.set_crosstalk(calibration.networks);
+    PoseHold ex(q_int.front(), VecT::Zero(3), duration);
+    runtime::SafetySupervisor safety(cfg);
+    task::EpisodeOptions opt;
+    opt.velocity_filter_hz = p.positive("controller.velocity_filter_hz");
+    std::vector<double> sum(n, 0.0), peak(n, 0.0);
+    int samples = 0, tick = 0;
+    const bool first = a == alpha;
+    opt.on_tick = [&](const control::RobotState& st) {
+      const auto& tr = plant.truth();
+      if (++tick % 10 == 0) {
+        if (first) res.t.push_back(st.t);
+        (first ? res.q2 : res.q2_0).push_back(tr.q[1]);
+        (first ? res.qdd2 : res.qdd2_0).push_back(ctl.acceleration()[1]);
+        (first ? res.tau2 : res.tau2_0).push_back(tr.external_effort[1]);
+      }
+      if (st.t < settle) return;
+      for (int j = 0; j < n; ++j) {
+        sum[j] += std::abs(tr.external_effort[j]);
+        peak[j] = std::max(peak[j], std::abs(tr.external_effort[j]));
+      }
+      ++samples;
+    };
+    const auto ep = task::run_episode(plant, model, ctl, ex, safety, &person, opt);
+    res.completed = res.completed && ep.completed;
+    auto& mean = first ? res.mean_torque_nm : res.mean_torque_alpha0_nm;
+    auto& pk = first ? res.mean_peak_torque_nm : res.mean_peak_torque_alpha0_nm;
+    for (int j = 0; j < n; ++j) {
+      mean.push_back(samples ? sum[j] / samples : 0.0);
+      pk.push_back(peak[j]);
+    }
+  }
+  return res;
+}
+
+nlohmann::ordered_json sine_test_json(const SineTestResult& r) {
+  nlohmann::ordered_json j;
+  j["alpha"] = r.alpha;
+  j["completed"] = r.completed;
+  j["mean_torque_nm"] = r.mean_torque_nm;
+  j["mean_torque_alpha0_nm"] = r.mean_torque_alpha0_nm;
+  j["peak_torque_nm"] = r.mean_peak_torque_nm;
+  j["peak_torque_alpha0_nm"] = r.mean_peak_torque_alpha0_nm;
+  std::vector<double> ratio;
+  for (size_t k = 0; k < r.mean_torque_nm.size(); ++k)
+    ratio.push_back(
+        r.mean_torque_alpha0_nm[k] > 0 ? r.mean_torque_nm[k] / r.mean_torque_alpha0_nm[k] : 0.0);
+  j["ratio"] = ratio;
+  j["units"] = {{"torque", "N m (J1, J2, J3, J4)"}, {"ratio", "alpha run / alpha = 0 run"}};
+  return j;
+}
+
+void plot_sine_test(const SineTestResult& r, const std::string& png, const std::string& work_dir) {
+  std::ostringstream d;
+  const size_t m = std::min({r.t.size(), r.q2.size(), r.q2_0.size(), r.tau2.size(), r.tau2_0.size(),
+                             r.qdd2.size(), r.qdd2_0.size()});
+  for (size_t k = 0; k < m; ++k)
+    d << r.t[k] << " " << r.q2[k] << " " << r.qdd2[k] << " " << r.tau2[k] << " " << r.q2_0[k] << " "
+      << r.qdd2_0[k] << " " << r.tau2_0[k] << "\n";
+  const std::string dat = work_dir + "/sine_test.dat";
+  io::write_file_atomic(dat, d.str());
+  std::ostringstream g;
+  g << "set terminal pngcairo size 1100,800 font 'Sans,10'\nset output " << io::gp(png)
+    << "\nset multiplot layout 3,2 title 'Dynamics compensation on J2 (cf. Fig. 10): left alpha = "
+    << r.alpha << ", right alpha = 0'\nset grid\n";
+  const char* what[] = {"position [rad]", "estimated acceleration [rad/s^2]",
+                        "torque the person applies [N m]"};
+  for (int row = 0; row < 3; ++row)
+    for (int side = 0; side < 2; ++side)
+      g << "set ylabel '" << what[row] << "'\nset xlabel 't [s]'\nplot " << io::gp(dat)
+        << " using 1:" << (side == 0 ? 2 + row : 5 + row) << " with lines lc rgb '"
+        << (row == 2 ? "#d62728" : "black") << "' notitle\n";
+  g << "unset multiplot\n";
+  io::run_gnuplot(g.str(), work_dir + "/sine_test.gp");
 }
 
 }  // namespace rehab::experiments

@@ -15,6 +15,10 @@
 //   angle_error_deg      mean angle between F and F^D           (Fig. 16, bottom)
 // F^D is the controller's own desired force (eq. 29 at its estimated handle position), as in the
 // paper; the same indices against F^D at the true handle position are given as *_truth.
+// The controllers run without eq. (18)'s dynamics compensation here (exercise.wall.alpha = 0):
+// the paper names eq. (23), (27), (28) as the inner loops of the rendering (sec. V-B) and uses
+// alpha in the transparency trials (sec. V-A1, Fig. 9); in contact the link's acceleration is the
+// wall's doing, and compensating it (alpha 0.7) took JTFC1's force error to 86-178 N.
 // Stable: every trial completes without a safety stop, the force stays below 400 N, and the
 // contact force's content above 15 Hz (minus its zero-phase 15 Hz low-pass) has an RMS below
 // max(3 N, 10 % of the mean contact force): no chatter or sustained vibration.

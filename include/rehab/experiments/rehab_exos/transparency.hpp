@@ -57,6 +57,22 @@ struct TransparencyResult {
 
 TransparencyResult run_transparency(const model::Device& dev, uint64_t seed,
                                     const TransparencyOptions& o);
+
+/// The dynamics-compensation test (sec. V-A1, Fig. 10): one person (by seed) strapped to the arm
+/// moves J1, J2 and J4 in sines of 0.2 rad range at 0.5 Hz about the reference pose
+/// (exercise.sine_test.*), JTFC1 at zero desired torque, once with `alpha` and once with
+/// alpha = 0; the person's mean |tau_h| per joint over the last `cycles` periods of each.
+struct SineTestResult {
+  double alpha = 0.0;
+  std::vector<double> mean_torque_nm, mean_torque_alpha0_nm;  ///< J1..J4
+  std::vector<double> mean_peak_torque_nm, mean_peak_torque_alpha0_nm;
+  bool completed = false;
+  // Fig. 10: J2's position, estimated acceleration and the person's torque, both runs.
+  std::vector<double> t, q2, qdd2, tau2, q2_0, qdd2_0, tau2_0;
+};
+SineTestResult run_sine_test(const model::Device& dev, uint64_t seed, double alpha);
+nlohmann::ordered_json sine_test_json(const SineTestResult& r);
+void plot_sine_test(const SineTestResult& r, const std::string& png, const std::string& work_dir);
 nlohmann::ordered_json transparency_json(const TransparencyResult& r);
 /// Fig. 12 and 14: the handle's path against the circle, and the joint torques over time.
 void plot_transparency(const TransparencyResult& r, const std::string& png,
