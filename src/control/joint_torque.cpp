@@ -130,15 +130,15 @@ const Command& JointTorqueController::update(const RobotState& s, const Referenc
   // The readings, crosstalk compensated (sec. II-B): r_bar = r + delta^(q^, G^) with the last
   // tick's pose and gravity as the network's inputs.
   for (int j = 0; j < n_; ++j) {
-    double r = m.joint_torque[j];
+    double reading = m.joint_torque[j];
     if (crosstalk_[j]) {
       double in[identification::CrosstalkNetwork::kMaxInputs] = {};
       for (int i = 0; i < n_ && i < 4; ++i) in[i] = started_ ? q_link_[i] : s.q[i];
       in[4] = gravity_prev_[j];
-      r += crosstalk_[j]->predict(in);
+      reading += crosstalk_[j]->predict(in);
     }
-    reading_[j] = r;
-    q_link_[j] = s.q[j] - r / k_[j];  // the spring's deflection
+    reading_[j] = reading;
+    q_link_[j] = s.q[j] - reading / k_[j];  // the spring's deflection
   }
   model_.update(q_link_, started_ ? qd_hat_ : s.qd);
   const VecJ& g = model_.gravity();

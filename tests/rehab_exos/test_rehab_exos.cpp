@@ -10,10 +10,14 @@
 
 #include <cmath>
 
+#include "../alloc_counter.hpp"
 #include "../test_util.hpp"
 #include "rehab/control/joint_torque.hpp"
 #include "rehab/core/error.hpp"
+#include "rehab/experiments/rehab_exos/exos_common.hpp"
 #include "rehab/experiments/rehab_exos/natural_frequencies.hpp"
+#include "rehab/sim/plant_truth.hpp"
+#include "rehab/sim/simulated_robot.hpp"
 
 using namespace rehab;
 using rehab::test::cli_json;
@@ -125,5 +129,51 @@ TEST(RehabExos, DynamicsCompensationLowersTheSineTestTorque) {
       EXPECT_LT(j["mean_torque_nm"][joint].get<double>(),
                 j["mean_torque_alpha0_nm"][joint].get<double>())
           << "seed " << seed << " joint " << joint;
+  }
+}
+
+TEST(RehabExos, JointTorqueControllerAndElasticPlantAllocateNothing) {
+  // The real-time path: the controller's update (Kalman filters, observers, crosstalk networks,
+  // the wall) and the elastic plant's step and read, after the first tick.
+  const auto dev = model::load_device("rehab-exos");
+  const auto& cfg = dev.config;
+  sim::SimulatedRobot plant(cfg, sim::draw_unit(dev, 2), 2);
+  VecJ q(4);
+  q << 0.0, 24.8, 0.0, 89.2;
+  q *= kPi / 180.0;
+  plant.reset(q);
+  model::RobotModel model(cfg);
+  for (auto law :
+       {control::TorqueLaw::kJtfc1, control::TorqueLaw::kJtfc2, control::TorqueLaw::kJtfc3}) {
+    control::JointTorqueController ctl(cfg, model, experiments::jtfc_options(dev, law, 0.7));
+    std::vector<std::optional<identification::CrosstalkNetwork>> nets(4);
+    nets[0] = identification::CrosstalkNetwork();
+    ctl.set_crosstalk(nets);
+    VecT p(3), n(3);
+    p << 0.4, 0.0, -0.2;
+    n << 0.5, 0.0, -0.866;
+    control::VirtualWall wall(p, n, 40000.0, 10.0);
+    ctl.set_task_force(&wall);
+    control::Reference ref;
+    ref.joint_space = true;
+    ref.q = q;
+    ref.qd.setZero(4);
+    ref.qdd.setZero(4);
+    control::RobotState st;
+    auto tick = [&] {
+      const auto& m = plant.read();
+      st.t = m.t;
+      st.q = m.q;
+      st.qd.setZero(4);
+      st.meas = &m;
+      plant.write(ctl.update(st, ref));
+      for (int k = 0; k < plant.substeps(); ++k) plant.step();
+    };
+    tick();
+    EXPECT_EQ(test::count_allocations([&] {
+                for (int k = 0; k < 200; ++k) tick();
+              }),
+              0)
+        << control::torque_law_name(law);
   }
 }
