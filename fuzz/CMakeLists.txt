@@ -37,9 +37,16 @@ if(NOT REHAB_GIT_VERSION)
 endif()
 configure_file(${REHAB_ROOT}/cmake/version.cpp.in ${CMAKE_BINARY_DIR}/generated/version.cpp)
 
-# The same sources as rehab_lib in the main CMakeLists.txt; instrumented for coverage so that
-# libFuzzer is guided by the loaders' branches.
+# The sources of rehab_lib in the main CMakeLists.txt that the targets can reach (the device
+# loader, the calibration readers and what they use), instrumented for coverage so that libFuzzer
+# is guided by the loaders' branches. The experiments no target links (the ball-bouncing rig,
+# the Rehab-Exos, `reproduce`) and the Rehab-Exos-only estimation and control (the Kalman tools
+# are the slowest file to compile) are left out: they only cost CI time under the sanitizers.
 file(GLOB_RECURSE REHAB_SOURCES CONFIGURE_DEPENDS ${REHAB_ROOT}/src/*.cpp)
+list(FILTER REHAB_SOURCES EXCLUDE REGEX "/src/experiments/(fortineau|rehab_exos)/")
+list(FILTER REHAB_SOURCES EXCLUDE REGEX
+  "/src/(estimation/kalman|identification/crosstalk_network|control/joint_torque)\\.cpp$")
+list(FILTER REHAB_SOURCES EXCLUDE REGEX "/src/experiments/reproduce[^/]*\\.cpp$")
 add_library(rehab_fuzz_lib STATIC ${REHAB_SOURCES} ${CMAKE_BINARY_DIR}/generated/version.cpp)
 target_include_directories(rehab_fuzz_lib PUBLIC ${REHAB_ROOT}/include)
 target_link_libraries(rehab_fuzz_lib PUBLIC Eigen3::Eigen mujoco::mujoco

@@ -13,7 +13,8 @@ void register_natural_frequencies(CLI::App& app) {
   auto* sub = app.add_subcommand(
       "natural-frequencies",
       "Natural frequencies of the elastic joints J1, J2, J4 (Rehab-Exos Table V, Fig. 6): at the "
-      "transparency circle's centre, each joint's motor is driven by a 4-90 Hz torque chirp, "
+      "reference pose (the arm forward, the elbow bent), each joint's motor is driven by a 4-90 Hz "
+      "torque chirp, "
       "the other joints braked, and the peak of the measured |tau_s / tau_m| is read; printed "
       "beside Table V and the two-mass closed form sqrt(k_t / I_i). Also the torque sensor's "
       "axial stiffness from its spoke geometry (eq. 1-2, Table I) beside the paper's 30 kN m/rad "

@@ -125,7 +125,8 @@ design:
 
 exercise:
   natural_frequencies:
-    # The transparency circle's centre (0.40, 0, -0.15) m from the shoulder [A], by inverse
+    # The reference pose: the arm forward, the elbow bent, the hand at (0.40, 0, -0.15) m from the
+    # shoulder [A] (in the workspace the experiments use), by inverse
     # kinematics with J1 = J3 = 0: J2 24.8 deg, J4 89.2 deg.
     pose_deg: [0.0, 24.8, 0.0, 89.2]
     chirp_start_hz: 4.0
@@ -161,7 +162,7 @@ exercise:
 
   wall:
     # A plane slanted 30 deg, pressed down and forward [A] (sec. V-B: "a slanted flat surface"),
-    # 5 cm below the transparency circle's centre.
+    # 5 cm below the reference pose's hand.
     point_m: [0.40, 0.0, -0.20]
     normal: [0.5, 0.0, -0.866]
     # [R] sec. V-B names eq. (23), (27), (28) as the inner loops, without eq. (18)'s alpha (which
@@ -196,7 +197,7 @@ controller:
     # [A] w_c = 3 x each joint's natural frequency: the torque loop closes above the joint's own
     # mode (the point of JTFC1's pole placement) with 0.5 ms of latency leaving ~20 deg of phase.
     bandwidth_ratio: 3.0
-    reference_pose_deg: [0.0, 24.8, 0.0, 89.2]   # the transparency circle's centre
+    reference_pose_deg: [0.0, 24.8, 0.0, 89.2]   # the reference pose (exercise.natural_frequencies)
     # J3 held by a motor-side PD in every experiment [R] sec. V-A2 (our reading; see
     # control/joint_torque.hpp): 8 Hz with the motor and link inertia (~0.5 kg m^2), damping 0.7.
     hold_kp_nm_per_rad: [0.0, 0.0, 1200.0, 0.0]

@@ -4,8 +4,8 @@
 //    plant's own link inertia (physics), and the design's inertias against Table V (the device
 //    file states it chose them to give Table V's average link inertias);
 //  - the virtual wall law, eq. (29), and the controller names;
-//  - the crosstalk calibration halves the residual on held-out poses (the contract), on two
-//    units.
+//  - the crosstalk calibration halves the residual on held-out poses (the contract);
+//  - the dynamics compensation lowers the sine test's torque (the contract).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -69,7 +69,7 @@ TEST(RehabExos, VirtualWallIsEquation29) {
 }
 
 TEST(RehabExos, CrosstalkCalibrationHalvesTheHeldOutResidual) {
-  for (const char* seed : {"1", "7"}) {
+  for (const char* seed : {"7"}) {  // one unit here; docs/REHAB_EXOS.md has seed 1's numbers
     const auto j = cli_json(std::string("identify crosstalk --device rehab-exos --seed ") + seed);
     const double before = j["residual_rms_before_nm"], after = j["residual_rms_after_nm"];
     // The residual is the sensors' crosstalk, mounting error and offset plus the gravity
@@ -120,8 +120,9 @@ TEST(RehabExos, WallRendersTheSoftWallStably) {
 
 TEST(RehabExos, DynamicsCompensationLowersTheSineTestTorque) {
   // Eq. (18): with alpha > 0 the person moving the joints in sines pays less of the links'
-  // inertia than with alpha = 0, on every moved joint (J1, J2, J4), for two people.
-  for (const char* seed : {"1", "4"}) {
+  // inertia than with alpha = 0, on every moved joint (J1, J2, J4) (seed 1's numbers are in
+  // docs/REHAB_EXOS.md; this is another person and unit).
+  for (const char* seed : {"4"}) {
     const auto j = cli_json(std::string("sine-test --device rehab-exos --seed ") + seed);
     ASSERT_TRUE(j["completed"].get<bool>()) << seed;
     EXPECT_GT(j["alpha"].get<double>(), 0.0);

@@ -1,8 +1,8 @@
 // The Rehab-Exos joints' natural frequencies (Rehab-Exos sec. III-A1, Table V, Fig. 6) and the
 // torque sensor's stiffness from its spoke geometry (sec. II-B, eq. 1-2, Table I).
 //
-// The test rig, as the paper's: the arm held at a reference pose (the transparency circle's
-// centre), one joint at a time driven by a logarithmic chirp of motor torque while its sensor
+// The test rig, as the paper's: the arm held at a reference pose (the arm forward, the elbow
+// bent), one joint at a time driven by a logarithmic chirp of motor torque while its sensor
 // torque is recorded; the natural frequency is the peak of the measured frequency response
 // |tau_s / tau_m| (the Bode magnitude of Fig. 6). The bench clamps the other joints' links
 // (SimulatedRobot::clamp_link: a single joint on the rig, as the paper measured it) and a
