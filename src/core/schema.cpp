@@ -20,7 +20,9 @@ std::string num(double v) {
 
 std::string show(const nlohmann::ordered_json& v) {
   if (v.is_number()) return num(v.get<double>());
-  std::string s = v.dump();
+  // replace: a value that reached here with bytes that are not UTF-8 (the fuzzer found a path
+  // past the reader's check, crashes-found/crash-aaee824d...) is shown, not thrown from.
+  std::string s = v.dump(-1, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
   if (s.size() > 60) s = s.substr(0, 57) + "...";
   return s;
 }
