@@ -16,6 +16,13 @@ void require_rehab_exos(const model::Device& dev, const std::vector<std::string>
         command + " needs the four-joint Rehab-Exos arm with a 3-D task (rehab-exos)");
 }
 
+VecJ reference_pose(const model::Device& dev) {
+  const auto d = dev.params.numbers("controller.jtfc.reference_pose_deg", dev.config.dofs);
+  VecJ q(dev.config.dofs);
+  for (int j = 0; j < dev.config.dofs; ++j) q[j] = d[j] * kPi / 180.0;
+  return q;
+}
+
 control::JointTorqueOptions jtfc_options(const model::Device& dev, control::TorqueLaw law,
                                          double alpha) {
   return control::JointTorqueOptions::from_params(dev.params, dev.config.dofs, law, alpha);

@@ -106,12 +106,7 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
   res.stable = true;
   const sim::PlantTruth unit = sim::draw_unit(dev, seed);
   model::RobotModel ik_model(cfg);
-  const VecJ guess = [&] {
-    const auto d = p.numbers("controller.jtfc.reference_pose_deg", cfg.dofs);
-    VecJ q(cfg.dofs);
-    for (int j = 0; j < cfg.dofs; ++j) q[j] = d[j] * kPi / 180.0;
-    return q;
-  }();
+  const VecJ guess = reference_pose(dev);
   const VecT x_start = point - kOutside * normal;
   const VecJ q_start = task::inverse_kinematics(ik_model, x_start, guess);
   control::VirtualWall wall(point, normal, stiffness, damping);

@@ -93,12 +93,7 @@ TransparencyResult run_transparency(const model::Device& dev, uint64_t seed,
   const double imp_spread = p.non_negative(b + "impedance_spread");
   const double period = 2.0 * kPi / w;
   const double duration = ramp + o.repetitions * period + 0.25;
-  const VecJ ref = [&] {
-    const auto d = p.numbers("controller.jtfc.reference_pose_deg", n);
-    VecJ q(n);
-    for (int j = 0; j < n; ++j) q[j] = d[j] * kDeg;
-    return q;
-  }();
+  const VecJ ref = reference_pose(dev);
 
   TransparencyResult res;
   res.options = o;
@@ -320,12 +315,7 @@ SineTestResult run_sine_test(const model::Device& dev, uint64_t seed, double alp
   const double settle = p.non_negative(b + "settle_s");
   const VecJ k0 = to_eigen<VecJ>(p.numbers("exercise.transparency.joint_stiffness_nm_per_rad", n));
   const VecJ b0 = to_eigen<VecJ>(p.numbers("exercise.transparency.joint_damping_nms_per_rad", n));
-  const VecJ ref = [&] {
-    const auto d = p.numbers("controller.jtfc.reference_pose_deg", n);
-    VecJ q(n);
-    for (int j = 0; j < n; ++j) q[j] = d[j] * kDeg;
-    return q;
-  }();
+  const VecJ ref = reference_pose(dev);
   const double period = 1.0 / hz, duration = settle + cycles * period;
   // The intended posture: J1, J2, J4 in phase-shifted sines (J3 held), ramped in over settle.
   std::vector<VecJ> q_int;

@@ -37,6 +37,10 @@ class PoseHold final : public task::Exercise {
   std::vector<task::Segment> segments_;
 };
 
+/// controller.jtfc.reference_pose_deg in radians: the pose the gains' link inertias are taken at,
+/// the experiments' start and guess for inverse kinematics.
+VecJ reference_pose(const model::Device& dev);
+
 /// controller.jtfc.* for `law`; alpha from the file unless given.
 control::JointTorqueOptions jtfc_options(const model::Device& dev, control::TorqueLaw law,
                                          double alpha);
