@@ -21,7 +21,7 @@ find_package(Ceres REQUIRED)
 
 # GCC 12 reports known false positives of -Wrestrict/-Warray-bounds inside libstdc++ and Eigen.
 set(REHAB_WARNINGS -Wall -Wextra -Werror -Wno-maybe-uninitialized -Wno-restrict -Wno-array-bounds
-  -Wno-stringop-overflow)
+  -Wno-stringop-overflow -Wno-stringop-overread)
 
 execute_process(COMMAND git describe --always --dirty
   WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} OUTPUT_VARIABLE REHAB_GIT_VERSION
@@ -41,11 +41,19 @@ target_link_libraries(rehab_lib PUBLIC Eigen3::Eigen mujoco::mujoco nlohmann_jso
   yaml-cpp Ceres::ceres)
 target_compile_options(rehab_lib PRIVATE ${REHAB_WARNINGS})
 target_compile_definitions(rehab_lib PUBLIC REHAB_DEVICES_DIR="${CMAKE_SOURCE_DIR}/devices")
+# Precompiled headers: the third-party headers nearly every file parses (Eigen, nlohmann/json,
+# CLI11, GoogleTest) are parsed once per target instead of once per file. CLI11 alone costs each
+# command's file about 10 s; this keeps CI's build inside its time budget. System headers only,
+# so that a change to our own headers does not rebuild the precompiled one.
+set(REHAB_PCH <Eigen/Dense> <nlohmann/json.hpp> <algorithm> <cmath> <functional> <map> <memory>
+  <string> <vector>)
+target_precompile_headers(rehab_lib PRIVATE ${REHAB_PCH})
 
 file(GLOB REHAB_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/rehab/*.cpp)
 add_executable(rehab ${REHAB_APP_SOURCES})
 target_link_libraries(rehab PRIVATE rehab_lib CLI11::CLI11)
 target_compile_options(rehab PRIVATE ${REHAB_WARNINGS})
+target_precompile_headers(rehab PRIVATE ${REHAB_PCH} <CLI/CLI.hpp> <iostream>)
 
 enable_testing()
 include(GoogleTest)
@@ -58,6 +66,7 @@ target_compile_definitions(rehab_tests PRIVATE
   REHAB_TEST_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data"
   REHAB_CLI_PATH="$<TARGET_FILE:rehab>")
 add_dependencies(rehab_tests rehab)
+target_precompile_headers(rehab_tests PRIVATE ${REHAB_PCH} <gtest/gtest.h>)
 gtest_discover_tests(rehab_tests DISCOVERY_TIMEOUT 60)
 
 file(GLOB REHAB_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.cpp)

@@ -54,6 +54,9 @@ target_link_libraries(rehab_fuzz_lib PUBLIC Eigen3::Eigen mujoco::mujoco
 target_compile_options(rehab_fuzz_lib PUBLIC ${REHAB_SANITIZE} PRIVATE -fsanitize=fuzzer-no-link)
 target_link_options(rehab_fuzz_lib PUBLIC -fsanitize=address,undefined)
 target_compile_definitions(rehab_fuzz_lib PUBLIC REHAB_DEVICES_DIR="${REHAB_ROOT}/devices")
+# The third-party headers every file parses, once (as in the main build).
+target_precompile_headers(rehab_fuzz_lib PRIVATE <Eigen/Dense> <nlohmann/json.hpp> <algorithm>
+  <cmath> <functional> <map> <memory> <string> <vector>)
 
 foreach(target fuzz_device fuzz_calibration)
   add_executable(${target} ${CMAKE_CURRENT_SOURCE_DIR}/${target}.cpp)

@@ -26,22 +26,33 @@ std::vector<DampedMode> fit_damped_modes(const std::vector<double>& x, double dt
   Eigen::MatrixXd H(n - L, L + 1);
   for (int i = 0; i < n - L; ++i)
     for (int j = 0; j <= L; ++j) H(i, j) = x[i + j];
-  const Eigen::BDCSVD<Eigen::MatrixXd> svd(H, Eigen::ComputeThinV);
-  const Eigen::MatrixXd Vs = svd.matrixV().leftCols(p);
+  // H's right singular vectors are the eigenvectors of H^T H (ascending eigenvalues, so the p
+  // dominant ones are the last columns). The Gram matrix squares H's condition number, which
+  // harms only the small, noise singular vectors that the truncation discards; it also compiles
+  // in a fraction of the time of Eigen's SVDs (BDCSVD alone cost CI 100 s).
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> gram(H.transpose() * H);
+  const Eigen::MatrixXd Vs = gram.eigenvectors().rightCols(p);
   const Eigen::MatrixXd V1 = Vs.topRows(L), V2 = Vs.bottomRows(L);
-  const Eigen::MatrixXd A = V1.completeOrthogonalDecomposition().solve(V2);
+  const Eigen::MatrixXd A = V1.householderQr().solve(V2);  // V1 has full column rank p
   const Eigen::VectorXcd z = Eigen::EigenSolver<Eigen::MatrixXd>(A, false).eigenvalues();
-  // Amplitudes: x[k] = sum_j c_j z_j^k over the whole window.
-  Eigen::MatrixXcd V(n, p);
+  // Amplitudes: x[k] = sum_j c_j z_j^k over the whole window, the complex least squares written
+  // as a real one on [Re V, -Im V; Im V, Re V] [Re c; Im c] = [x; 0].
+  Eigen::MatrixXd V(2 * n, 2 * p);
   for (int j = 0; j < p; ++j) {
     std::complex<double> zk(1.0, 0.0);
     for (int k = 0; k < n; ++k) {
-      V(k, j) = zk;
+      V(k, j) = zk.real();
+      V(k, p + j) = -zk.imag();
+      V(n + k, j) = zk.imag();
+      V(n + k, p + j) = zk.real();
       zk *= z(j);
     }
   }
-  const Eigen::VectorXcd c = V.colPivHouseholderQr().solve(
-      Eigen::Map<const Eigen::VectorXd>(x.data(), n).cast<std::complex<double>>().eval());
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(2 * n);
+  rhs.head(n) = Eigen::Map<const Eigen::VectorXd>(x.data(), n);
+  const Eigen::VectorXd c_re_im = V.colPivHouseholderQr().solve(rhs);
+  Eigen::VectorXcd c(p);
+  for (int j = 0; j < p; ++j) c(j) = {c_re_im(j), c_re_im(p + j)};
   std::vector<DampedMode> modes;
   constexpr double kImagTol = 1e-9;
   for (int j = 0; j < p; ++j) {

@@ -1,7 +1,9 @@
 #include "rehab/model/ellipses.hpp"
 
-#include <Eigen/SVD>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace rehab::model {
 namespace {
@@ -51,12 +53,19 @@ EllipseAnalysis analyze_ellipses(const MatTJ& J, const MatJ& M, const VecJ& effo
   // Zollo sec. 3.2: E_v = N J^T Lambda with N = diag(1 / tau_bound_i).
   const VecJ N = effort_bound.cwiseInverse();
   e.Ev = N.asDiagonal() * J.transpose() * e.lambda;
-  Eigen::JacobiSVD<MatJT> svd(e.Ev, Eigen::ComputeThinV);
-  const auto s = svd.singularValues();
+  // E_v's singular values and right singular vectors from the eigen-decomposition of the m x m
+  // Gram matrix E_v^T E_v (m <= 3, so squaring the condition number costs nothing that matters;
+  // Eigen's JacobiSVD here took 100 s to compile). Eigenvalues ascend; the SVD's order descends.
+  const Eigen::SelfAdjointEigenSolver<MatT> gram(e.Ev.transpose() * e.Ev);
+  VecT s(m);
+  e.accel_axis_dir.resize(m, m);
+  for (int i = 0; i < m; ++i) {
+    s(i) = std::sqrt(std::max(gram.eigenvalues()(m - 1 - i), 0.0));
+    e.accel_axis_dir.col(i) = gram.eigenvectors().col(m - 1 - i);
+  }
   e.accel_norm = s(0);
-  e.accel_condition = s(0) / s(s.size() - 1);
+  e.accel_condition = s(0) / s(m - 1);
   e.accel_axis_length = s.cwiseInverse();
-  e.accel_axis_dir = svd.matrixV();
 
   // a(u) = 1 / ||E_v u||_inf: the acceleration along u at which the first actuator saturates.
   double amax = 0.0, amin = std::numeric_limits<double>::infinity();
