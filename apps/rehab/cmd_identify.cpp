@@ -104,7 +104,8 @@ void register_identify(CLI::App& app) {
       "Rehab-Exos torque sensors' crosstalk calibration (sec. II-B): 414 static poses, one "
       "network per joint (J1, J2, J4: 4 angles and the gravity torque in, 7 sigmoid units) "
       "trained on 70 %, validated on 20 %, tested on 10 %. JSON: r_test (the smallest test R), "
-      "residual_rms_before_nm and residual_rms_after_nm on the test poses [N m]");
+      "residual_rms_before_nm and residual_rms_after_nm on the test poses [N m]. With --out, "
+      "the networks are kept as crosstalk_calibration.json for the experiments' --calibration");
   auto cto = std::make_shared<CommonOptions>();
   cto->device = "rehab-exos";
   add_common(ct, *cto);
@@ -115,6 +116,7 @@ void register_identify(CLI::App& app) {
     const auto j = experiments::crosstalk_json(c);
     if (out) {
       experiments::plot_crosstalk(c, out->path("crosstalk.png"), out->dir());
+      experiments::write_crosstalk_calibration(c, out->path("crosstalk_calibration.json"));
       write_metadata(out.get(), *cto, dev, "identify crosstalk", j);
       out->commit();
     }

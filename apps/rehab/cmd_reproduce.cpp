@@ -31,11 +31,21 @@ void register_reproduce(CLI::App& app) {
       ->check(CLI::Range(uint64_t{0}, io::kMaxSweepSeeds));
   sub->add_option("--jobs", robust->jobs, "robustness runs at a time (default: the cores)")
       ->check(CLI::Range(1, io::kMaxSweepJobs));
-  sub->callback([o, robust] {
+  auto scale = std::make_shared<experiments::ReproduceScale>();
+  sub->add_option("--transparency-people", scale->exos_people,
+                  "simulated people of the Rehab-Exos transparency tables (the paper's 10; fewer "
+                  "for a quick look; the t-tests need 2)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 50));
+  sub->add_option("--transparency-circles", scale->exos_circles,
+                  "circles per person there (the paper's 10)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 50));
+  sub->callback([o, robust, scale] {
     const auto out = open_output(*o);
     experiments::RobustnessOptions r = *robust;
     if (r.units > 0) r.exe = io::self_executable();
-    const auto summary = experiments::reproduce(out->dir(), o->seed, o->out, r);
+    const auto summary = experiments::reproduce(out->dir(), o->seed, o->out, r, *scale);
     out->commit();
     if (o->json)
       print_json(summary);

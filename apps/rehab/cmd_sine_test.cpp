@@ -21,11 +21,13 @@ void register_sine_test(CLI::App& app) {
   add_common(sub, *o);
   auto alpha = std::make_shared<std::optional<double>>();
   add_number(sub, "--alpha", *alpha, "the compensation's alpha, 0 to 1", 0.0, 1.0);
+  add_crosstalk_calibration(sub, *o);
   sub->callback([o, alpha] {
     const auto dev = load(*o);
     const auto out = open_output(*o);
     const double a = alpha->value_or(dev.params.number("controller.jtfc.alpha"));
-    const auto r = experiments::run_sine_test(dev, o->seed, a);
+    const auto cal = crosstalk_calibration(*o, dev, out.get());
+    const auto r = experiments::run_sine_test(dev, o->seed, a, cal);
     const auto j = experiments::sine_test_json(r);
     if (out) {
       experiments::plot_sine_test(r, out->path("sine_test.png"), out->dir());

@@ -29,12 +29,14 @@ void register_wall(CLI::App& app) {
   auto damping = std::make_shared<std::optional<double>>();
   add_number(sub, "--stiffness", *stiffness, "wall stiffness K [N/m] (default 40000)", 1.0, 1e6);
   add_number(sub, "--damping", *damping, "wall damping D [N s/m] (default 10)", 0.0, 1e4);
+  add_crosstalk_calibration(sub, *o);
   sub->callback([o, controller, stiffness, damping] {
     const auto dev = load(*o);
     const auto out = open_output(*o);
     const auto law = control::torque_law_from_name(*controller, "--controller");
+    const auto cal = crosstalk_calibration(*o, dev, out.get());
     const auto r = experiments::run_wall(dev, o->seed, law, stiffness->value_or(40000.0),
-                                         damping->value_or(10.0));
+                                         damping->value_or(10.0), cal);
     const auto j = experiments::wall_json(r);
     if (out) {
       experiments::plot_wall(r, out->path("wall.png"), out->dir());
@@ -49,12 +51,13 @@ void register_wall(CLI::App& app) {
               << " kN/m, D " << r.damping << " N s/m: " << (r.stable ? "stable" : "NOT stable")
               << "\n"
               << "trial  force error [N]  normal error [N]  angle [deg]  mean normal [N]  peak "
-                 "[N]  peak slope [N/s]\n";
+                 "[N]  peak slope [N/s]  mean slope [N/s]\n";
     for (const auto& t : r.trials)
       std::cout << std::setw(5) << t.name << std::setw(17) << t.force_error_norm_n << std::setw(18)
                 << t.normal_error_n << std::setw(13) << t.angle_error_deg << std::setw(17)
                 << t.mean_normal_force_n << std::setw(10) << t.peak_normal_force_n << std::setw(18)
-                << t.peak_slope_n_per_s << (t.stable ? "" : "  unstable: " + t.stop_reason) << "\n";
+                << t.peak_slope_n_per_s << std::setw(18) << t.mean_slope_n_per_s
+                << (t.stable ? "" : "  unstable: " + t.stop_reason) << "\n";
     std::cout << "  all" << std::setw(17) << r.force_error_norm_n << std::setw(18)
               << r.normal_error_n << std::setw(13) << r.angle_error_deg << "\n";
   });

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "rehab/core/error.hpp"
+#include "rehab/experiments/rehab_exos/crosstalk.hpp"
 #include "rehab/io/output.hpp"
 
 namespace rehab::cli {
@@ -118,6 +119,22 @@ std::vector<std::string> subcommand_names(const CLI::App& app) {
   for (const auto* sub : app.get_subcommands([](const CLI::App*) { return true; }))
     names.push_back(sub->get_name());
   return names;
+}
+
+void add_crosstalk_calibration(CLI::App* app, CommonOptions& o) {
+  app->add_option("--calibration", o.calibration,
+                  "torque-sensor crosstalk record (crosstalk_calibration.json from `rehab identify "
+                  "crosstalk --out DIR`); without it the power-on calibration (414 poses, about "
+                  "10 s) runs first");
+}
+
+experiments::CrosstalkCalibration crosstalk_calibration(const CommonOptions& o,
+                                                        const model::Device& dev,
+                                                        io::OutputFolder* out) {
+  auto c = experiments::obtain_crosstalk(dev, o.seed, o.calibration);
+  if (out && o.calibration.empty())
+    experiments::write_crosstalk_calibration(c, out->path("crosstalk_calibration.json"));
+  return c;
 }
 
 }  // namespace rehab::cli

@@ -15,6 +15,10 @@
 #include "rehab/model/device.hpp"
 #include "rehab/model/device_schema.hpp"
 
+namespace rehab::experiments {
+struct CrosstalkCalibration;
+}
+
 namespace rehab::cli {
 
 /// Thrown by `rehab check` after it has printed its problems itself: exit 2, nothing more.
@@ -66,6 +70,14 @@ auto record_stop(io::OutputFolder* out, const CommonOptions& o, const model::Dev
     throw;
   }
 }
+/// --calibration FILE of the Rehab-Exos experiments: a torque-sensor crosstalk record
+/// (crosstalk_calibration.json from `rehab identify crosstalk --out DIR`).
+void add_crosstalk_calibration(CLI::App* app, CommonOptions& o);
+/// The record of --calibration, or without it the power-on calibration of the unit --seed
+/// draws, kept as crosstalk_calibration.json in the --out folder (if any).
+experiments::CrosstalkCalibration crosstalk_calibration(const CommonOptions& o,
+                                                        const model::Device& dev,
+                                                        io::OutputFolder* out);
 /// "[a, a]" for a scalar applied to every task axis.
 std::string repeat_list(double v, int n);
 /// Names of every registered subcommand (for the unknown-subcommand message).

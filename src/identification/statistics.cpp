@@ -92,6 +92,32 @@ double student_t_quantile(double p, double dof) {
   return 0.5 * (lo + hi);
 }
 
+PairedTTest paired_t_test(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() != b.size()) throw std::invalid_argument("paired_t_test: unequal sample counts");
+  if (a.size() < 2) throw std::invalid_argument("paired_t_test: need at least 2 pairs");
+  std::vector<double> d(a.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (!std::isfinite(a[i]) || !std::isfinite(b[i]))
+      throw std::invalid_argument("paired_t_test: non-finite sample");
+    d[i] = a[i] - b[i];
+  }
+  PairedTTest r;
+  const int n = static_cast<int>(d.size());
+  r.dof = n - 1;
+  r.mean_difference = mean_of(d);
+  double ss = 0.0;
+  for (double v : d) ss += (v - r.mean_difference) * (v - r.mean_difference);
+  const double se = std::sqrt(ss / (n - 1)) / std::sqrt(static_cast<double>(n));
+  if (!(se > 0.0)) {
+    r.t = r.mean_difference == 0.0 ? 0.0 : std::copysign(INFINITY, r.mean_difference);
+    r.p_value = r.mean_difference == 0.0 ? 1.0 : 0.0;
+    return r;
+  }
+  r.t = r.mean_difference / se;
+  r.p_value = 2.0 * student_t_cdf(-std::abs(r.t), r.dof);
+  return r;
+}
+
 MeanInterval t_interval(const std::vector<double>& x, double confidence) {
   if (x.size() < 2) throw std::invalid_argument("t_interval: need at least 2 samples");
   if (!(confidence > 0.0 && confidence < 1.0))

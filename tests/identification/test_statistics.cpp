@@ -37,6 +37,49 @@ TEST(StudentT, CdfIsTheInverseAndSymmetric) {
   EXPECT_TRUE(near(id::student_t_cdf(2.0, 1.0), 0.5 + std::atan(2.0) / rehab::kPi, 1e-13));
 }
 
+TEST(PairedTTest, MatchesAHandComputedCase) {
+  // d = a - b = {1, 2, 3}: mean 2, s_d = 1, t = 2 / (1 / sqrt 3) = 2 sqrt 3 with 2 degrees of
+  // freedom, whose CDF is 1/2 + t / (2 sqrt(2 + t^2)): p = 1 - t / sqrt(2 + t^2).
+  const auto r = id::paired_t_test({4.0, 6.0, 8.0}, {3.0, 4.0, 5.0});
+  const double t = 2.0 * std::sqrt(3.0);
+  EXPECT_TRUE(near(r.mean_difference, 2.0, 1e-14));
+  EXPECT_TRUE(near(r.t, t, 1e-12));
+  EXPECT_EQ(r.dof, 2);
+  EXPECT_TRUE(near(r.p_value, 1.0 - t / std::sqrt(2.0 + t * t), 1e-12));
+  // Swapping the conditions flips t, not p.
+  const auto s = id::paired_t_test({3.0, 4.0, 5.0}, {4.0, 6.0, 8.0});
+  EXPECT_TRUE(near(s.t, -t, 1e-12));
+  EXPECT_TRUE(near(s.p_value, r.p_value, 1e-14));
+  // Equal differences: no spread, the difference is certain; none at all: p 1.
+  EXPECT_EQ(id::paired_t_test({2.0, 3.0}, {1.0, 2.0}).p_value, 0.0);
+  EXPECT_EQ(id::paired_t_test({2.0, 3.0}, {2.0, 3.0}).p_value, 1.0);
+  EXPECT_THROW(id::paired_t_test({1.0}, {2.0}), std::invalid_argument);
+  EXPECT_THROW(id::paired_t_test({1.0, 2.0}, {2.0}), std::invalid_argument);
+  EXPECT_THROW(id::paired_t_test({1.0, NAN}, {2.0, 1.0}), std::invalid_argument);
+}
+
+TEST(PairedTTest, RejectsATrueNullAtTheStatedRate) {
+  // Ten subjects whose two conditions differ by noise only, between-subject spread large: p < 0.05
+  // in about 5 % of 4000 experiments (binomial sd 0.34 %), while a shift of one noise sd is
+  // found nearly always (power for n = 10, d = 1: 0.80).
+  rehab::core::RandomStream rng(7, 0);
+  int false_rejections = 0, detections = 0;
+  const int experiments = 4000;
+  for (int e = 0; e < experiments; ++e) {
+    std::vector<double> a(10), b(10), c(10);
+    for (int i = 0; i < 10; ++i) {
+      const double subject = 5.0 * rng.normal();
+      a[i] = subject + rng.normal();
+      b[i] = subject + rng.normal();
+      c[i] = b[i] + std::sqrt(2.0);  // a shift of one sd of the difference a - b
+    }
+    false_rejections += id::paired_t_test(a, b).p_value < 0.05;
+    detections += id::paired_t_test(c, a).p_value < 0.05;
+  }
+  EXPECT_NEAR(static_cast<double>(false_rejections) / experiments, 0.05, 0.012);
+  EXPECT_NEAR(static_cast<double>(detections) / experiments, 0.80, 0.03);
+}
+
 TEST(StudentT, IntervalCoversTheTruthAtTheStatedRate) {
   // N = 10 normal samples (mean 2.43, sd 0.3) per experiment, 4000 experiments: the 95 % interval
   // of eq. (10) must cover the true mean in 95 % of them (binomial sd 0.34 %).

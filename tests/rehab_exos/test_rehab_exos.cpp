@@ -4,16 +4,24 @@
 //    plant's own link inertia (physics), and the design's inertias against Table V (the device
 //    file states it chose them to give Table V's average link inertias);
 //  - the virtual wall law, eq. (29), and the controller names;
-//  - the crosstalk calibration halves the residual on held-out poses (the contract);
+//  - the crosstalk calibration halves the residual on held-out poses (the contract), and its
+//    record reads back to networks that predict bit for bit what the written ones did;
 //  - the dynamics compensation lowers the sine test's torque (the contract).
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <nlohmann/json.hpp>
 
 #include "../alloc_counter.hpp"
 #include "../test_util.hpp"
 #include "rehab/control/joint_torque.hpp"
 #include "rehab/core/error.hpp"
+#include "rehab/core/random.hpp"
+#include "rehab/experiments/rehab_exos/crosstalk.hpp"
 #include "rehab/experiments/rehab_exos/exos_common.hpp"
 #include "rehab/experiments/rehab_exos/natural_frequencies.hpp"
 #include "rehab/sim/plant_truth.hpp"
@@ -80,6 +88,88 @@ TEST(RehabExos, CrosstalkCalibrationHalvesTheHeldOutResidual) {
   }
 }
 
+namespace {
+/// A calibration with random networks on J1, J2, J4 (no identification: the record's format).
+experiments::CrosstalkCalibration random_calibration(uint64_t seed) {
+  core::RandomStream rng(seed, 0);
+  experiments::CrosstalkCalibration c;
+  c.device = "rehab-exos";
+  c.seed = seed;
+  c.poses = 414;
+  c.networks.resize(4);
+  const char* names[] = {"J1", "J2", "J3", "J4"};
+  for (int j : {0, 1, 3}) {
+    identification::CrosstalkNetwork net(5, 7);
+    std::vector<double> p(net.num_parameters()), mean(5), sd(5);
+    for (double& v : p) v = rng.normal();
+    for (int i = 0; i < 5; ++i) mean[i] = rng.normal(), sd[i] = 0.5 + rng.uniform();
+    net.set_parameters(p);
+    net.set_standardization(mean, sd, 0.1 * rng.normal(), 0.7);
+    c.networks[j] = net;
+    experiments::CrosstalkJoint cj;
+    cj.name = names[j];
+    cj.joint = j;
+    cj.report.r_test = 0.99;
+    c.joints.push_back(cj);
+  }
+  return c;
+}
+}  // namespace
+
+TEST(RehabExos, CrosstalkRecordReadsBackBitForBit) {
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("rehab_xtalk_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "crosstalk_calibration.json").string();
+  const auto c = random_calibration(3);
+  experiments::write_crosstalk_calibration(c, path);
+  const auto dev = model::load_device("rehab-exos");
+  const auto r = experiments::read_crosstalk_calibration(path, dev);
+  EXPECT_EQ(r.seed, 3u);
+  EXPECT_EQ(r.source, path);
+  ASSERT_EQ(r.networks.size(), 4u);
+  EXPECT_FALSE(r.networks[2].has_value());  // J3: no spoke sensor
+  core::RandomStream rng(11, 0);
+  for (int j : {0, 1, 3}) {
+    ASSERT_TRUE(r.networks[j].has_value());
+    for (int k = 0; k < 50; ++k) {
+      double in[identification::CrosstalkNetwork::kMaxInputs] = {};
+      for (int i = 0; i < 5; ++i) in[i] = 2.0 * rng.normal();
+      EXPECT_EQ(r.networks[j]->predict(in), c.networks[j]->predict(in)) << j;
+    }
+  }
+  // Refused, naming the key: another format, another device, a short weight list, a zero
+  // scale, a text where a weight goes.
+  auto refused = [&](const std::function<void(nlohmann::json&)>& edit, const std::string& key) {
+    std::ifstream f(path);
+    auto j = nlohmann::json::parse(f);
+    edit(j);
+    const std::string bad = (dir / "bad.json").string();
+    std::ofstream(bad) << j.dump();
+    try {
+      experiments::read_crosstalk_calibration(bad, dev);
+      ADD_FAILURE() << key << " accepted";
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  };
+  refused([](nlohmann::json& j) { j["format"] = "rehab-calibration-1"; }, "format");
+  refused([](nlohmann::json& j) { j["device"] = "cbm-motus"; }, "device");
+  refused([](nlohmann::json& j) { j["networks"]["J2"]["parameters"].erase(0); },
+          "networks.J2.parameters");
+  refused([](nlohmann::json& j) { j["networks"]["J4"]["input_std"][1] = 0.0; },
+          "networks.J4.input_std");
+  refused([](nlohmann::json& j) { j["networks"]["J1"]["parameters"][3] = "x"; },
+          "networks.J1.parameters");
+  refused([](nlohmann::json& j) { j["networks"].erase("J4"); }, "networks.J4");
+  // The command line: a missing record is bad input (exit 2) before anything runs.
+  std::string out, err;
+  EXPECT_EQ(test::run_cli("wall --device rehab-exos --calibration " + (dir / "none.json").string(),
+                          &out, &err),
+            2);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(RehabExos, TransparencyAndWallReportTheContractKeys) {
   // A short session: one person, one circle; the keys the issue names, units, and every
   // number finite. (The physics is scored in docs/REHAB_EXOS.md; here: the commands run.)
@@ -97,6 +187,17 @@ TEST(RehabExos, TransparencyAndWallReportTheContractKeys) {
   }
   EXPECT_GT(t["ee_force_mean_n"].get<double>(), 0.0);
   EXPECT_GT(t["smoothness"].get<double>(), 0.0);
+  // The three controllers on the same two people: paired t-tests for every pair and joint.
+  const auto all = cli_json(
+      "transparency --device rehab-exos --controller all --speed fast --subjects 2 "
+      "--repetitions 1");
+  EXPECT_EQ(all["controllers"].size(), 3u);
+  ASSERT_EQ(all["t_tests"].size(), 12u);
+  for (const auto& tt : all["t_tests"]) {
+    EXPECT_EQ(tt["dof"], 1);
+    const double p = tt["p"];
+    EXPECT_TRUE(p >= 0.0 && p <= 1.0) << tt;
+  }
   std::string out, err;
   EXPECT_EQ(test::run_cli("transparency --device rehab-exos --controller jtfc9", &out, &err), 2);
   EXPECT_EQ(test::run_cli("wall --device rehab-exos --stiffness -5", &out, &err), 2);

@@ -20,6 +20,8 @@ struct ReproduceContext {
   int sweep_jobs = 1;               ///< child processes at a time for it
   std::string exe;                  ///< the rehab binary the robustness runs start
   std::string nominal_calibration;  ///< the nominal unit's calibration.json (clock section)
+  int exos_people = 10;             ///< Rehab-Exos transparency: simulated people (Table VI: 10)
+  int exos_circles = 10;            ///< ... and circles each (10)
   std::ostringstream md;            ///< RESULTS.md text
   nlohmann::ordered_json summary;   ///< headline figures (reproduce --json)
 };
@@ -33,6 +35,9 @@ void reproduce_zollo_calibration(ReproduceContext& ctx);
 void reproduce_ugurlu(ReproduceContext& ctx);
 // Fortineau 2020 (ball bouncing): Table I, sec. V-B, Fig. 4a-7 (fortineau/reproduce_fortineau.cpp)
 void reproduce_fortineau(ReproduceContext& ctx);
+// Rehab-Exos: Table V, sec. II-B, Fig. 10, Table VI-VIII, Fig. 13, 16
+// (rehab_exos/reproduce_rehab_exos.cpp)
+void reproduce_rehab_exos(ReproduceContext& ctx);
 // Every headline over ctx.sweep_seeds drawn units, as `rehab sweep` runs them
 // (reproduce_robustness.cpp)
 void reproduce_robustness(ReproduceContext& ctx);
@@ -44,12 +49,19 @@ struct RobustnessOptions {
   std::string exe;      ///< the rehab binary (io::self_executable() from the CLI)
 };
 
+/// The size of the slowest section (Rehab-Exos transparency, about 2.5 min at 10 x 10).
+struct ReproduceScale {
+  int exos_people = 10;
+  int exos_circles = 10;
+};
+
 /// Writes OUT/RESULTS.md and OUT/fig/*.png; returns the headline figures as JSON.
 /// `shown_out` is the folder name printed in RESULTS.md (the files go to `out_dir`, a staging
 /// folder); empty: `out_dir`.
 nlohmann::ordered_json reproduce(const std::string& out_dir, uint64_t seed,
                                  const std::string& shown_out = "",
-                                 const RobustnessOptions& robustness = {0, 1, ""});
+                                 const RobustnessOptions& robustness = {0, 1, ""},
+                                 const ReproduceScale& scale = {});
 
 /// Fixed-point number for tables.
 std::string fixed(double v, int precision = 4);

@@ -1,8 +1,8 @@
 // Small statistics for calibration procedures (Zollo 2011 sec. 4 and 6.1): Student's t
 // distribution (CDF through the regularized incomplete beta function, quantile by bisection on
-// it), the t confidence interval of a mean (eq. 10), the Pearson correlation coefficient and
-// straight-line fits (eq. 22, 23). Analysis code, not real-time. Used by
-// experiments/zollo/calibration.
+// it), the t confidence interval of a mean (eq. 10), the paired t-test (Rehab-Exos sec. V-A2),
+// the Pearson correlation coefficient and straight-line fits (eq. 22, 23). Analysis code, not
+// real-time. Used by experiments/zollo/calibration and experiments/rehab_exos/transparency.
 #pragma once
 
 #include <vector>
@@ -26,6 +26,18 @@ struct MeanInterval {
 };
 /// Needs n >= 2 finite samples; throws std::invalid_argument otherwise.
 MeanInterval t_interval(const std::vector<double>& x, double confidence = 0.95);
+
+/// Paired two-sided t-test of the mean difference a - b (the same subjects under two conditions):
+/// t = mean(d) / (s_d / sqrt(n)) with n - 1 degrees of freedom, p = P(|T| >= |t|). All
+/// differences equal: t is +-inf (p 0) unless they are all zero (t 0, p 1). Needs n >= 2 finite
+/// pairs of equal count; throws std::invalid_argument otherwise.
+struct PairedTTest {
+  double mean_difference = 0.0;  ///< mean(a - b)
+  double t = 0.0;
+  int dof = 0;
+  double p_value = 1.0;  ///< two-sided
+};
+PairedTTest paired_t_test(const std::vector<double>& a, const std::vector<double>& b);
 
 /// Pearson correlation coefficient of paired samples (n >= 2, neither constant).
 double pearson_r(const std::vector<double>& x, const std::vector<double>& y);

@@ -7,6 +7,7 @@
 #include "rehab/control/controller.hpp"
 #include "rehab/core/error.hpp"
 #include "rehab/experiments/rehab_exos/exos_common.hpp"
+#include "rehab/io/json_record.hpp"
 #include "rehab/io/output.hpp"
 #include "rehab/model/robot_model.hpp"
 #include "rehab/runtime/safety.hpp"
@@ -177,6 +178,8 @@ CrosstalkCalibration identify_crosstalk(const model::Device& dev, uint64_t seed)
   if (!ep.completed) throw RunFailure(ep.trip.describe(cfg) + " (identify crosstalk aborted)");
 
   CrosstalkCalibration c;
+  c.device = cfg.name;
+  c.seed = seed;
   c.poses = count;
   c.networks.resize(n);
   // Inputs (q^, G^_j) and targets G^_j(q^) - r_j at each pose.
@@ -249,6 +252,104 @@ nlohmann::ordered_json crosstalk_json(const CrosstalkCalibration& c) {
       "residual = G^_j(q^) - reading at a static pose (crosstalk, mounting error, offset and the "
       "gravity model's error); r_test = the smallest test-set R over J1, J2, J4";
   return j;
+}
+
+namespace {
+constexpr const char* kCrosstalkFormat = "rehab-crosstalk-calibration-1";
+
+std::vector<double> number_list(const io::JsonRecord& r, const std::string& key, size_t n) {
+  const auto& v = r.at(key);
+  if (!v.is_array() || v.size() != n)
+    r.fail(key, "expected a list of " + std::to_string(n) + " numbers");
+  std::vector<double> out(n);
+  for (size_t i = 0; i < n; ++i) {
+    if (!v[i].is_number()) r.fail(key, "entry " + std::to_string(i) + " is not a number");
+    out[i] = v[i].get<double>();
+    if (!std::isfinite(out[i])) r.fail(key, "entry " + std::to_string(i) + " must be finite");
+  }
+  return out;
+}
+}  // namespace
+
+void write_crosstalk_calibration(const CrosstalkCalibration& c, const std::string& path) {
+  nlohmann::ordered_json j;
+  j["format"] = kCrosstalkFormat;
+  j["device"] = c.device;
+  j["seed"] = c.seed;
+  j["poses"] = c.poses;
+  j["r_test"] = c.r_test;
+  j["residual_rms_before_nm"] = c.residual_rms_before_nm;
+  j["residual_rms_after_nm"] = c.residual_rms_after_nm;
+  nlohmann::ordered_json nets = nlohmann::ordered_json::object();
+  for (const auto& cj : c.joints) {
+    const auto& net = *c.networks[cj.joint];
+    nets[cj.name] = {{"joint", cj.joint},
+                     {"inputs", net.inputs()},
+                     {"hidden", net.hidden()},
+                     {"r_test", cj.report.r_test},
+                     {"residual_rms_before_nm", cj.report.rms_before_test},
+                     {"residual_rms_after_nm", cj.report.rms_after_test},
+                     {"input_mean", net.input_mean()},
+                     {"input_std", net.input_std()},
+                     {"output_mean", net.output_mean()},
+                     {"output_std", net.output_std()},
+                     {"parameters", net.parameters()}};
+  }
+  j["networks"] = nets;
+  j["units"] = {{"residual", "N m"},
+                {"inputs", "q1..q4 [rad] (motor side, minus the deflection), G^_j [N m]"}};
+  io::write_file_atomic(path, j.dump(2) + "\n");
+}
+
+CrosstalkCalibration read_crosstalk_calibration(const std::string& path, const model::Device& dev) {
+  const io::JsonRecord r = io::JsonRecord::read(path);
+  if (r.text("format") != kCrosstalkFormat)
+    r.fail("format", std::string("expected '") + kCrosstalkFormat + "'");
+  const auto& cfg = dev.config;
+  CrosstalkCalibration c;
+  c.source = path;
+  c.device = r.text("device");
+  if (c.device != cfg.name)
+    r.fail("device", "the record is for '" + c.device + "', not '" + cfg.name + "'");
+  const auto& seed = r.at("seed");
+  if (!seed.is_number_unsigned()) r.fail("seed", "expected a whole number >= 0");
+  c.seed = seed.get<uint64_t>();
+  c.poses = static_cast<int>(r.count("poses", 1, 1000000));
+  c.r_test = r.number("r_test");
+  c.residual_rms_before_nm = r.number("residual_rms_before_nm");
+  c.residual_rms_after_nm = r.number("residual_rms_after_nm");
+  c.networks.resize(cfg.dofs);
+  for (int j : kCompensated) {
+    const std::string b = std::string("networks.") + kNames[j] + ".";
+    if (r.count(b + "joint", 0, cfg.dofs - 1) != j)
+      r.fail(b + "joint", "expected " + std::to_string(j));
+    using Net = identification::CrosstalkNetwork;
+    const int inputs = static_cast<int>(r.count(b + "inputs", 5, 5));  // q1..q4 and G^_j
+    const int hidden = static_cast<int>(r.count(b + "hidden", 1, Net::kMaxHidden));
+    Net net(inputs, hidden);
+    const auto params = number_list(r, b + "parameters", Net::parameter_count(inputs, hidden));
+    const auto mean = number_list(r, b + "input_mean", inputs);
+    const auto sd = number_list(r, b + "input_std", inputs);
+    for (double v : sd)
+      if (!(v > 0.0)) r.fail(b + "input_std", "entries must be > 0");
+    const double out_sd = r.positive(b + "output_std");
+    net.set_parameters(params);
+    net.set_standardization(mean, sd, r.number(b + "output_mean"), out_sd);
+    CrosstalkJoint cj;
+    cj.name = kNames[j];
+    cj.joint = j;
+    cj.report.r_test = r.number(b + "r_test");
+    cj.report.rms_before_test = r.number(b + "residual_rms_before_nm");
+    cj.report.rms_after_test = r.number(b + "residual_rms_after_nm");
+    c.networks[j] = net;
+    c.joints.push_back(cj);
+  }
+  return c;
+}
+
+CrosstalkCalibration obtain_crosstalk(const model::Device& dev, uint64_t seed,
+                                      const std::string& path) {
+  return path.empty() ? identify_crosstalk(dev, seed) : read_crosstalk_calibration(path, dev);
 }
 
 void plot_crosstalk(const CrosstalkCalibration& c, const std::string& png,

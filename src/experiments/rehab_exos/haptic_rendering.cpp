@@ -1,5 +1,6 @@
 #include "rehab/experiments/rehab_exos/haptic_rendering.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -57,7 +58,7 @@ double mean(const std::vector<double>& v) {
 }  // namespace
 
 WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw law,
-                    double stiffness, double damping) {
+                    double stiffness, double damping, const CrosstalkCalibration& calibration) {
   require_rehab_exos(dev, {"wall"}, "wall");
   const auto& cfg = dev.config;
   const auto& p = dev.params;
@@ -97,8 +98,6 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
     k.duration = 0.5 + k.strikes * (k.rise_s + k.hold_s + k.out_s + k.pause_s);
   }
 
-  // The power-on calibration first: the torque sensors' crosstalk networks of this unit.
-  const CrosstalkCalibration calibration = identify_crosstalk(dev, seed);
   WallResult res;
   res.law = law;
   res.stiffness = stiffness;
@@ -109,8 +108,9 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
   const VecJ guess = reference_pose(dev);
   const VecT x_start = point - kOutside * normal;
   const VecJ q_start = task::inverse_kinematics(ik_model, x_start, guess);
+  // The law holds no state: one object renders (through the controller's estimate) and scores
+  // (at the true handle).
   control::VirtualWall wall(point, normal, stiffness, damping);
-  control::VirtualWall truth_wall(point, normal, stiffness, damping);
   double sum_norm = 0.0, sum_normal = 0.0, sum_angle = 0.0, sum_norm_t = 0.0, sum_normal_t = 0.0;
   int samples = 0;
   for (size_t i = 0; i < plans.size(); ++i) {
@@ -182,7 +182,7 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
       // weight and inertia (the hand's mass rides on the handle in the plant).
       F = truth.ee_external_force - mh * (truth.ee_acceleration + cfg.gravity_task());
       const VecT& FD = ctl.desired_force();
-      truth_wall.desired_force(truth.ee_position, truth.ee_velocity, h_truth);
+      wall.desired_force(truth.ee_position, truth.ee_velocity, h_truth);
       fd_t.push_back(s.t);
       fd_n.push_back(FD.dot(normal));
       f_n.push_back(F.dot(normal));
@@ -233,6 +233,35 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
     for (size_t k = w; k < f_n.size(); ++k)
       tr.peak_slope_n_per_s =
           std::max(tr.peak_slope_n_per_s, (f_n[k] - f_n[k - w]) / (fd_t[k] - fd_t[k - w]));
+    // Mean loading slope (Table VIII's "average slope"): per press, from the rendered normal
+    // force's rise through the contact threshold to its peak, (F_peak - F_0) / (t_peak - t_0);
+    // a press ends when the force falls back below half its peak. Mean over the presses.
+    {
+      double slope_sum = 0.0;
+      int presses = 0;
+      bool in = false;
+      size_t k0 = 0, kmax = 0;
+      auto close = [&] {
+        if (kmax > k0 && fd_t[kmax] > fd_t[k0]) {
+          slope_sum += (f_n[kmax] - f_n[k0]) / (fd_t[kmax] - fd_t[k0]);
+          ++presses;
+        }
+      };
+      for (size_t k = 1; k < f_n.size(); ++k) {
+        if (!in && f_n[k] > kContactForce && f_n[k - 1] <= kContactForce) {
+          in = true;
+          k0 = kmax = k;
+        } else if (in) {
+          if (f_n[k] > f_n[kmax]) kmax = k;
+          if (f_n[k] < 0.5 * f_n[kmax]) {
+            close();
+            in = false;
+          }
+        }
+      }
+      if (in) close();
+      tr.mean_slope_n_per_s = presses ? slope_sum / presses : 0.0;
+    }
     tr.stable = tr.completed && std::isfinite(tr.force_error_norm_n) &&
                 tr.max_force_n < kMaxForce &&
                 tr.vibration_rms_n < std::max(kVibrationFloor, 0.1 * tr.mean_normal_force_n);
@@ -290,6 +319,7 @@ nlohmann::ordered_json wall_json(const WallResult& r) {
                       {"mean_normal_force_n", t.mean_normal_force_n},
                       {"peak_normal_force_n", t.peak_normal_force_n},
                       {"peak_slope_n_per_s", t.peak_slope_n_per_s},
+                      {"mean_slope_n_per_s", t.mean_slope_n_per_s},
                       {"vibration_rms_n", t.vibration_rms_n},
                       {"max_force_n", t.max_force_n},
                       {"contact_samples", t.contact_samples},
@@ -322,6 +352,61 @@ void plot_wall(const WallResult& r, const std::string& png, const std::string& w
       << " using 1:4 with lines lw 1 lc rgb '#e377c2' title 'tangential'\n";
   g << "unset multiplot\n";
   io::run_gnuplot(g.str(), work_dir + "/wall.gp");
+}
+
+void plot_wall_comparison(const std::vector<WallResult>& results, const std::string& png,
+                          const std::string& work_dir) {
+  std::vector<double> walls;
+  for (const auto& r : results)
+    if (std::find(walls.begin(), walls.end(), r.stiffness) == walls.end())
+      walls.push_back(r.stiffness);
+  std::sort(walls.begin(), walls.end());
+  const control::TorqueLaw laws[] = {control::TorqueLaw::kJtfc1, control::TorqueLaw::kJtfc2,
+                                     control::TorqueLaw::kJtfc3};
+  // Rows: walls; per controller three columns (norm, normal, angle); NaN where not run.
+  std::ostringstream d;
+  for (double k : walls) {
+    d << "\"" << k / 1000.0 << " kN/m\"";  // gnuplot quotes a column with a space in ""
+    for (auto law : laws) {
+      const WallResult* found = nullptr;
+      for (const auto& r : results)
+        if (r.stiffness == k && r.law == law) found = &r;
+      if (found)
+        d << " " << found->force_error_norm_n << " " << found->normal_error_n << " "
+          << found->angle_error_deg;
+      else
+        d << " NaN NaN NaN";
+    }
+    d << "\n";
+  }
+  const std::string dat = work_dir + "/wall_comparison.dat";
+  io::write_file_atomic(dat, d.str());
+  std::ostringstream g;
+  g << "set terminal pngcairo size 1350,460 font 'Sans,10'\nset output " << io::gp(png)
+    << "\nset multiplot layout 1,3 title 'Virtual wall: rendering indices by controller and "
+       "stiffness (cf. Fig. 16)'\nset grid ytics\nset style data histogram\nset style histogram "
+       "clustered gap 1\nset style fill solid 0.7 border -1\nset key top left\nset yrange "
+       "[0:*]\nset offsets 0, 0, graph 0.12, 0\n";
+  const char* colours[] = {"#1f77b4", "#d62728", "#2ca02c"};
+  const char* titles[] = {"mean |F - F^D| [N]", "mean normal-component error [N]",
+                          "mean angle between F and F^D [deg]"};
+  const double paper[] = {10.0, 5.0, -1.0};
+  for (int m = 0; m < 3; ++m) {
+    g << "set title '" << titles[m] << "'\n";
+    if (paper[m] > 0)
+      g << "set arrow 1 from graph 0, first " << paper[m] << " to graph 1, first " << paper[m]
+        << " nohead dt 2 lc rgb 'black'\nset label 1 'paper JTFC1 ~" << paper[m]
+        << "' at graph 0.98, first " << paper[m] << " right offset 0,0.6\n";
+    else
+      g << "unset arrow 1\nunset label 1\n";
+    g << "plot ";
+    for (int l = 0; l < 3; ++l)
+      g << (l ? ", ''" : io::gp(dat)) << " using " << 2 + 3 * l + m << ":xtic(1) lc rgb '"
+        << colours[l] << "' title '" << control::torque_law_name(laws[l]) << "'";
+    g << "\n";
+  }
+  g << "unset multiplot\n";
+  io::run_gnuplot(g.str(), work_dir + "/wall_comparison.gp");
 }
 
 }  // namespace rehab::experiments

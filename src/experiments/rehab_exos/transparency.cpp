@@ -73,7 +73,8 @@ VecJ ik3(model::RobotModel& m, const VecT& x, VecJ q) {
 }  // namespace
 
 TransparencyResult run_transparency(const model::Device& dev, uint64_t seed,
-                                    const TransparencyOptions& o) {
+                                    const TransparencyOptions& o,
+                                    const CrosstalkCalibration& calibration) {
   require_rehab_exos(dev, {"transparency"}, "transparency");
   if (o.subjects < 1 || o.repetitions < 1)
     throw ConfigError("", "--subjects", "subjects and repetitions must be >= 1");
@@ -100,7 +101,6 @@ TransparencyResult run_transparency(const model::Device& dev, uint64_t seed,
   res.mean_torque_nm.assign(n, 0.0);
   res.mean_peak_torque_nm.assign(n, 0.0);
   const sim::PlantTruth unit = sim::draw_unit(dev, seed);
-  const CrosstalkCalibration calibration = identify_crosstalk(dev, seed);
   model::RobotModel ik(cfg, 1.0);
   for (int s = 0; s < o.subjects; ++s) {
     core::RandomStream rng(seed * 1000 + static_cast<uint64_t>(s), core::kStreamExosSubject);
@@ -272,9 +272,120 @@ nlohmann::ordered_json transparency_json(const TransparencyResult& r) {
   j["completed"] = all;
   j["paper_jtfc1_mean_torque_nm"] = r.options.fast ? std::vector<double>{0.58, 0.88, 0.63, 0.44}
                                                    : std::vector<double>{0.54, 0.77, 0.57, 0.39};
+  j["paper_jtfc1_mean_peak_torque_nm"] = r.options.fast
+                                             ? std::vector<double>{1.36, 2.36, 1.24, 1.06}
+                                             : std::vector<double>{1.35, 2.05, 1.07, 0.93};
   j["per_subject"] = per;
   j["units"] = {{"torque", "N m (J1, J2, J3, J4)"}, {"force", "N"}, {"smoothness", "m/s^3"}};
   return j;
+}
+
+std::vector<TransparencyTTest> transparency_t_tests(const std::vector<TransparencyResult>& runs) {
+  std::vector<TransparencyTTest> out;
+  for (size_t i = 0; i < runs.size(); ++i)
+    for (size_t k = i + 1; k < runs.size(); ++k) {
+      const auto& ra = runs[i];
+      const auto& rb = runs[k];
+      if (ra.subjects.size() != rb.subjects.size())
+        throw std::invalid_argument("transparency_t_tests: the runs have different subjects");
+      const size_t joints = ra.mean_torque_nm.size();
+      for (size_t j = 0; j < joints; ++j) {
+        std::vector<double> a, b;
+        for (size_t s = 0; s < ra.subjects.size(); ++s) {
+          a.push_back(ra.subjects[s].mean_torque_nm[j]);
+          b.push_back(rb.subjects[s].mean_torque_nm[j]);
+        }
+        TransparencyTTest t;
+        t.a = control::torque_law_name(ra.options.law);
+        t.b = control::torque_law_name(rb.options.law);
+        t.joint = static_cast<int>(j);
+        t.test = identification::paired_t_test(a, b);
+        out.push_back(t);
+      }
+    }
+  return out;
+}
+
+nlohmann::ordered_json transparency_comparison_json(const std::vector<TransparencyResult>& runs) {
+  nlohmann::ordered_json j;
+  if (!runs.empty()) {
+    j["speed"] = runs[0].options.fast ? "fast" : "slow";
+    j["contact"] = runs[0].options.multi_contact ? "multi" : "single";
+    j["subjects"] = static_cast<int>(runs[0].subjects.size());
+  }
+  nlohmann::ordered_json ctl = nlohmann::ordered_json::object();
+  for (const auto& r : runs) ctl[control::torque_law_name(r.options.law)] = transparency_json(r);
+  j["controllers"] = ctl;
+  j["t_tests"] = nlohmann::ordered_json::array();
+  const char* names[] = {"J1", "J2", "J3", "J4"};
+  if (runs.size() >= 2 && runs[0].subjects.size() >= 2)
+    for (const auto& t : transparency_t_tests(runs))
+      j["t_tests"].push_back({{"joint", t.joint < 4 ? names[t.joint] : std::to_string(t.joint + 1)},
+                              {"a", t.a},
+                              {"b", t.b},
+                              {"mean_difference_nm", t.test.mean_difference},
+                              {"t", t.test.t},
+                              {"dof", t.test.dof},
+                              {"p", t.test.p_value}});
+  j["note"] =
+      "paired t-tests across the subjects of each joint's mean |tau_h|, a - b; two-sided p "
+      "(the paper: alpha = 0.05, JTFC1 against JTFC2 and JTFC3)";
+  return j;
+}
+
+void plot_transparency_comparison(const std::vector<TransparencyResult>& runs,
+                                  const std::string& png, const std::string& work_dir) {
+  if (runs.empty()) return;
+  const bool fast = runs[0].options.fast;
+  const std::vector<double> paper = fast ? std::vector<double>{0.58, 0.88, 0.63, 0.44}
+                                         : std::vector<double>{0.54, 0.77, 0.57, 0.39};
+  const std::vector<double> paper_peak = fast ? std::vector<double>{1.36, 2.36, 1.24, 1.06}
+                                              : std::vector<double>{1.35, 2.05, 1.07, 0.93};
+  // Rows: joints; columns per controller: mean, sd of the mean, mean peak, sd; then the paper's.
+  std::ostringstream d;
+  const char* names[] = {"J1", "J2", "J3", "J4"};
+  const size_t joints = runs[0].mean_torque_nm.size();
+  for (size_t j = 0; j < joints; ++j) {
+    d << names[j % 4];
+    for (const auto& r : runs) {
+      for (bool peak : {false, true}) {
+        double m = 0.0, ss = 0.0;
+        const size_t n = r.subjects.size();
+        for (const auto& s : r.subjects) m += peak ? s.mean_peak_torque_nm[j] : s.mean_torque_nm[j];
+        m /= static_cast<double>(std::max<size_t>(n, 1));
+        for (const auto& s : r.subjects) {
+          const double v = peak ? s.mean_peak_torque_nm[j] : s.mean_torque_nm[j];
+          ss += (v - m) * (v - m);
+        }
+        d << " " << m << " " << (n > 1 ? std::sqrt(ss / static_cast<double>(n - 1)) : 0.0);
+      }
+    }
+    d << " " << paper[j % 4] << " " << paper_peak[j % 4] << "\n";
+  }
+  const std::string dat = work_dir + "/transparency_comparison.dat";
+  io::write_file_atomic(dat, d.str());
+  const size_t pc = 2 + 4 * runs.size();  // the paper's mean column
+  std::ostringstream g;
+  g << "set terminal pngcairo size 1200,520 font 'Sans,10'\nset output " << io::gp(png)
+    << "\nset multiplot layout 1,2 title 'Transparency by controller, "
+    << (fast ? "fast (90 deg/s)" : "slow (45 deg/s)") << ", " << runs[0].subjects.size()
+    << " simulated people (cf. Fig. 13, Table VI)'\nset grid ytics\nset style data "
+       "histogram\nset style histogram errorbars gap 1 lw 1\nset style fill solid 0.7 border "
+       "-1\nset key top right\nset yrange [0:*]\nset ylabel 'torque [N m]'\n";
+  const char* colours[] = {"#1f77b4", "#d62728", "#2ca02c"};
+  for (bool peak : {false, true}) {
+    g << "set title '" << (peak ? "mean peak |tau_h|" : "mean |tau_h|") << "'\nplot ";
+    for (size_t i = 0; i < runs.size(); ++i) {
+      const size_t c = 2 + 4 * i + (peak ? 2 : 0);
+      g << (i ? ", " : "") << (i ? "''" : io::gp(dat)) << " using " << c << ":" << c + 1
+        << ":xtic(1) lc rgb '" << colours[i % 3] << "' title '"
+        << control::torque_law_name(runs[i].options.law) << "'";
+    }
+    g << ", '' using " << pc + (peak ? 1 : 0)
+      << ":(0) lc rgb '#999999' title 'paper JTFC1 (Table VI)'\n";
+  }
+  g << "unset multiplot\n";
+  io::run_gnuplot(g.str(), work_dir + "/transparency_comparison.gp");
 }
 
 void plot_transparency(const TransparencyResult& r, const std::string& png,
@@ -304,7 +415,8 @@ void plot_transparency(const TransparencyResult& r, const std::string& png,
   io::run_gnuplot(g.str(), work_dir + "/transparency.gp");
 }
 
-SineTestResult run_sine_test(const model::Device& dev, uint64_t seed, double alpha) {
+SineTestResult run_sine_test(const model::Device& dev, uint64_t seed, double alpha,
+                             const CrosstalkCalibration& calibration) {
   require_rehab_exos(dev, {"transparency", "sine_test"}, "sine-test");
   const auto& cfg = dev.config;
   const auto& p = dev.params;
@@ -330,7 +442,6 @@ SineTestResult run_sine_test(const model::Device& dev, uint64_t seed, double alp
   res.alpha = alpha;
   res.completed = true;
   const sim::PlantTruth unit = sim::draw_unit(dev, seed);
-  const CrosstalkCalibration calibration = identify_crosstalk(dev, seed);
   for (double a : {alpha, 0.0}) {
     StrappedPerson person(q_int, k0, b0);
     sim::SimulatedRobot plant(cfg, unit, seed * 6151 + (a == 0.0 ? 1 : 0));

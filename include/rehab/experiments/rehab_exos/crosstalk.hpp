@@ -28,6 +28,9 @@ struct CrosstalkJoint {
 };
 
 struct CrosstalkCalibration {
+  std::string device;  ///< the device it was made on
+  uint64_t seed = 0;   ///< the unit (seed) it was made on
+  std::string source;  ///< the record file it was read from; empty: identified in this run
   int poses = 0;
   std::vector<CrosstalkJoint> joints;  ///< the joints with a compensated sensor (J1, J2, J4)
   /// One network per joint (empty where none was trained), for JointTorqueController.
@@ -42,6 +45,17 @@ struct CrosstalkCalibration {
 /// Visits the poses on the unit `seed` draws and trains the networks (deterministic).
 CrosstalkCalibration identify_crosstalk(const model::Device& dev, uint64_t seed);
 nlohmann::ordered_json crosstalk_json(const CrosstalkCalibration& c);
+/// The calibration record (format rehab-crosstalk-calibration-1): the unit, the scores and each
+/// joint's network (weights and standardization). The test poses' points of the figure are not
+/// kept. Written atomically.
+void write_crosstalk_calibration(const CrosstalkCalibration& c, const std::string& path);
+/// Reads a record written by write_crosstalk_calibration (`rehab identify crosstalk --out`) for
+/// `dev`; a wrong format, device, network size or non-finite weight is a ConfigError (file, key).
+CrosstalkCalibration read_crosstalk_calibration(const std::string& path, const model::Device& dev);
+/// The record at `path`, or without one (empty), the power-on calibration of the unit `seed`.
+CrosstalkCalibration obtain_crosstalk(const model::Device& dev, uint64_t seed,
+                                      const std::string& path);
+
 /// Network output against target on the test poses, per joint.
 void plot_crosstalk(const CrosstalkCalibration& c, const std::string& png,
                     const std::string& work_dir);

@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "rehab/control/joint_torque.hpp"
+#include "rehab/experiments/rehab_exos/crosstalk.hpp"
 #include "rehab/model/device.hpp"
 
 namespace rehab::experiments {
@@ -39,6 +40,7 @@ struct WallTrial {
   double force_error_norm_n = 0.0, normal_error_n = 0.0, angle_error_deg = 0.0;
   double force_error_norm_truth_n = 0.0, normal_error_truth_n = 0.0;
   double mean_normal_force_n = 0.0, peak_normal_force_n = 0.0, peak_slope_n_per_s = 0.0;
+  double mean_slope_n_per_s = 0.0;  ///< loading rate per press, contact to peak (Table VIII)
   double vibration_rms_n = 0.0, max_force_n = 0.0;
   int contact_samples = 0;
   std::string stop_reason;
@@ -58,9 +60,13 @@ struct WallResult {
 /// The four trials on the unit and experimenter that `seed` draws. stiffness [N/m], damping
 /// [N s/m]. ConfigError on a device without the blocks.
 WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw law,
-                    double stiffness, double damping);
+                    double stiffness, double damping, const CrosstalkCalibration& calibration);
 nlohmann::ordered_json wall_json(const WallResult& r);
 /// Fig. 15: the desired and rendered normal force of each trial.
 void plot_wall(const WallResult& r, const std::string& png, const std::string& work_dir);
+/// Fig. 16: the three rendering indices (bars) of each controller at each wall (the results in
+/// any order; grouped by stiffness), the paper's JTFC1 levels (about 10 N and 5 N) as lines.
+void plot_wall_comparison(const std::vector<WallResult>& results, const std::string& png,
+                          const std::string& work_dir);
 
 }  // namespace rehab::experiments

@@ -18,7 +18,7 @@
 //                        2010, eq. 3: the average rate of change of acceleration), from the true
 //                        handle path low-passed at 10 Hz (zero phase)
 // The controller is the chosen JTFC with alpha of controller.jtfc.alpha and the unit's crosstalk
-// calibration (identify_crosstalk), as a session would start.
+// calibration (obtain_crosstalk: the power-on identification or a record of it).
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -26,6 +26,8 @@
 #include <vector>
 
 #include "rehab/control/joint_torque.hpp"
+#include "rehab/experiments/rehab_exos/crosstalk.hpp"
+#include "rehab/identification/statistics.hpp"
 #include "rehab/model/device.hpp"
 
 namespace rehab::experiments {
@@ -56,7 +58,8 @@ struct TransparencyResult {
 };
 
 TransparencyResult run_transparency(const model::Device& dev, uint64_t seed,
-                                    const TransparencyOptions& o);
+                                    const TransparencyOptions& o,
+                                    const CrosstalkCalibration& calibration);
 
 /// The dynamics-compensation test (sec. V-A1, Fig. 10): one person (by seed) strapped to the arm
 /// moves J1, J2 and J4 in sines of 0.2 rad range at 0.5 Hz about the reference pose
@@ -70,10 +73,28 @@ struct SineTestResult {
   // Fig. 10: J2's position, estimated acceleration and the person's torque, both runs.
   std::vector<double> t, q2, qdd2, tau2, q2_0, qdd2_0, tau2_0;
 };
-SineTestResult run_sine_test(const model::Device& dev, uint64_t seed, double alpha);
+SineTestResult run_sine_test(const model::Device& dev, uint64_t seed, double alpha,
+                             const CrosstalkCalibration& calibration);
 nlohmann::ordered_json sine_test_json(const SineTestResult& r);
 void plot_sine_test(const SineTestResult& r, const std::string& png, const std::string& work_dir);
 nlohmann::ordered_json transparency_json(const TransparencyResult& r);
+
+/// Sec. V-A2's statistics: paired t-tests across the subjects (the same simulated people, by
+/// seed, under each controller) of each joint's mean |tau_h|, for every pair of the runs given
+/// (the paper tests JTFC1 against JTFC2 and against JTFC3). The paper removed outliers first
+/// (Thompson tau); the simulated people have none to remove, so all are kept.
+struct TransparencyTTest {
+  std::string a, b;  ///< controller names: the difference is a - b
+  int joint = 0;     ///< 0-based (J1 = 0)
+  identification::PairedTTest test;
+};
+std::vector<TransparencyTTest> transparency_t_tests(const std::vector<TransparencyResult>& runs);
+/// The runs (one speed, several controllers) side by side with their t-tests.
+nlohmann::ordered_json transparency_comparison_json(const std::vector<TransparencyResult>& runs);
+/// Fig. 13: mean and mean peak |tau_h| per joint for each controller (bars: mean over subjects,
+/// whiskers: their standard deviation), the paper's JTFC1 values (Table VI) beside them.
+void plot_transparency_comparison(const std::vector<TransparencyResult>& runs,
+                                  const std::string& png, const std::string& work_dir);
 /// Fig. 12 and 14: the handle's path against the circle, and the joint torques over time.
 void plot_transparency(const TransparencyResult& r, const std::string& png,
                        const std::string& work_dir);
