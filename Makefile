@@ -28,8 +28,8 @@ fuzz: deps
 	cmake --build build-fuzz -j $(JOBS)
 	./fuzz/run build-fuzz $(FUZZ_SECONDS)
 
-# The figures and tables of RESULTS.md with a 10-unit robustness table (about a minute);
-# `make results` runs the 50-unit one that docs/RESULTS.md holds (about 5 minutes on 2 cores).
+# The figures and tables of RESULTS.md with a 10-unit robustness table (a few minutes);
+# `make results` runs the 50-unit one that docs/RESULTS.md holds (about 10 minutes on 2 cores).
 demo: build
 	$(BUILD)/bin/rehab reproduce --out $(OUT) --units 10
 

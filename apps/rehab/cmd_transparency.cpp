@@ -1,5 +1,6 @@
 // `rehab transparency`: zero-torque following of a circle by simulated people (Rehab-Exos
 // sec. V-A2, Table VI-VII, Fig. 12-14).
+#include <functional>
 #include <iomanip>
 #include <iostream>
 
@@ -8,6 +9,38 @@
 #include "rehab/io/output.hpp"
 
 namespace rehab::cli {
+namespace {
+
+/// `--controller all` as text: the three side by side, then the paired t-tests.
+void print_comparison(const std::vector<experiments::TransparencyResult>& runs,
+                      const std::string& speed, const std::string& contact) {
+  std::cout << std::fixed << std::setprecision(3) << speed << ", " << contact << " contact, "
+            << runs[0].subjects.size()
+            << " subjects\nmean |tau_h| [N m]   J1     J2     J3     J4    e.e. force [N]  "
+               "smoothness [m/s^3]\n";
+  for (const auto& r : runs) {
+    std::cout << "  " << control::torque_law_name(r.options.law) << "         ";
+    for (double v : r.mean_torque_nm) std::cout << std::setw(7) << v;
+    std::cout << std::setw(12) << r.ee_force_mean_n << std::setw(14) << r.smoothness << "\n";
+  }
+  if (runs[0].subjects.size() < 2) {
+    std::cout << "(paired t-tests need 2 or more subjects)\n";
+    return;
+  }
+  std::cout << "paired t-tests across the people (mean |tau_h|, a - b):\n";
+  const char* names[] = {"J1", "J2", "J3", "J4"};
+  for (const auto& t : experiments::transparency_t_tests(runs)) {
+    std::cout << "  " << names[t.joint % 4] << "  " << t.a << " - " << t.b << " = " << std::setw(7)
+              << t.test.mean_difference << " N m   t(" << t.test.dof << ") = " << std::setw(8)
+              << t.test.t << "   p ";
+    if (t.test.p_value < 1e-4)
+      std::cout << "< 1e-4\n";
+    else
+      std::cout << "= " << std::setprecision(4) << t.test.p_value << std::setprecision(3) << "\n";
+  }
+}
+
+}  // namespace
 
 void register_transparency(CLI::App& app) {
   auto* sub = app.add_subcommand(
@@ -55,6 +88,16 @@ void register_transparency(CLI::App& app) {
       to.repetitions = static_cast<int>(**reps);
     }
     const auto cal = crosstalk_calibration(*o, dev, out.get());
+    // The folder and the JSON alike for one controller or the three; true: JSON printed.
+    auto finish = [&](const nlohmann::ordered_json& j, const std::function<void()>& plot) {
+      if (out) {
+        plot();
+        write_metadata(out.get(), *o, dev, "transparency", j);
+        out->commit();
+      }
+      if (o->json) print_json(j);
+      return o->json;
+    };
     if (*controller == "all") {
       std::vector<experiments::TransparencyResult> runs;
       for (auto law :
@@ -62,51 +105,19 @@ void register_transparency(CLI::App& app) {
         to.law = law;
         runs.push_back(experiments::run_transparency(dev, o->seed, to, cal));
       }
-      const auto j = experiments::transparency_comparison_json(runs);
-      if (out) {
-        experiments::plot_transparency_comparison(runs, out->path("transparency_comparison.png"),
-                                                  out->dir());
-        write_metadata(out.get(), *o, dev, "transparency", j);
-        out->commit();
-      }
-      if (o->json) {
-        print_json(j);
-        return;
-      }
-      std::cout << std::fixed << std::setprecision(3) << *speed << ", " << *contact << " contact, "
-                << runs[0].subjects.size()
-                << " subjects\nmean |tau_h| [N m]   J1     J2     J3     J4    e.e. force [N]  "
-                   "smoothness [m/s^3]\n";
-      for (const auto& r : runs) {
-        std::cout << "  " << control::torque_law_name(r.options.law) << "         ";
-        for (double v : r.mean_torque_nm) std::cout << std::setw(7) << v;
-        std::cout << std::setw(12) << r.ee_force_mean_n << std::setw(14) << r.smoothness << "\n";
-      }
-      if (runs[0].subjects.size() < 2) {
-        std::cout << "(paired t-tests need 2 or more subjects)\n";
-        return;
-      }
-      std::cout << "paired t-tests across the people (mean |tau_h|, a - b):\n";
-      const char* names[] = {"J1", "J2", "J3", "J4"};
-      for (const auto& t : experiments::transparency_t_tests(runs))
-        std::cout << "  " << names[t.joint % 4] << "  " << t.a << " - " << t.b << " = "
-                  << std::setw(7) << t.test.mean_difference << " N m   t(" << t.test.dof
-                  << ") = " << std::setw(8) << t.test.t << "   p = " << std::setprecision(4)
-                  << t.test.p_value << std::setprecision(3) << "\n";
+      if (!finish(experiments::transparency_comparison_json(runs), [&] {
+            experiments::plot_transparency_comparison(
+                runs, out->path("transparency_comparison.png"), out->dir());
+          }))
+        print_comparison(runs, *speed, *contact);
       return;
     }
     to.law = control::torque_law_from_name(*controller, "--controller");
     const auto r = experiments::run_transparency(dev, o->seed, to, cal);
-    const auto j = experiments::transparency_json(r);
-    if (out) {
-      experiments::plot_transparency(r, out->path("transparency.png"), out->dir());
-      write_metadata(out.get(), *o, dev, "transparency", j);
-      out->commit();
-    }
-    if (o->json) {
-      print_json(j);
+    if (finish(experiments::transparency_json(r), [&] {
+          experiments::plot_transparency(r, out->path("transparency.png"), out->dir());
+        }))
       return;
-    }
     std::cout << std::fixed << std::setprecision(2) << *controller << ", " << *speed << ", "
               << *contact << " contact, " << r.subjects.size() << " subjects\n"
               << "                 J1     J2     J3     J4\nmean [N m]    ";

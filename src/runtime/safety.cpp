@@ -43,8 +43,11 @@ const Command& SafetySupervisor::filter(const Measurements& meas, const VecJ& qd
     const double t = meas.t;
     const bool mode_ok = cmd.mode == mode_ || (mode_ == Command::Mode::kJointVelocity &&
                                                cmd.mode == Command::Mode::kCurrent);
-    if (meas.q.size() != n || qd_est.size() != n || cmd.value.size() != n || !mode_ok)
+    if (meas.q.size() != n || qd_est.size() != n || cmd.value.size() != n || !mode_ok ||
+        (meas.has_current && meas.current.size() != n) ||
+        (meas.has_joint_torque && meas.joint_torque.size() != n))
       trip(TripCause::kBadCommand, -1, 0.0, 0.0, t);
+    if (!std::isfinite(t) && !tripped()) trip(TripCause::kNonFiniteMeasurement, -2, t, 0.0, 0.0);
     if (meas.has_wrench && !tripped()) {
       const double f = meas.wrench.force.norm();
       if (!std::isfinite(f) || !std::isfinite(meas.wrench.torque.norm()))
@@ -58,6 +61,8 @@ const Command& SafetySupervisor::filter(const Measurements& meas, const VecJ& qd
         trip(TripCause::kNonFiniteMeasurement, j, q, 0.0, t);
       else if (meas.has_current && !std::isfinite(meas.current[j]))
         trip(TripCause::kNonFiniteMeasurement, j, meas.current[j], 0.0, t);
+      else if (meas.has_joint_torque && !std::isfinite(meas.joint_torque[j]))
+        trip(TripCause::kNonFiniteMeasurement, j, meas.joint_torque[j], 0.0, t);
       else if (!std::isfinite(qd_est[j]))
         trip(TripCause::kNonFiniteEstimate, j, qd_est[j], 0.0, t);
       else if (!std::isfinite(cmd.value[j]))
@@ -96,7 +101,9 @@ std::string TripRecord::describe(const model::DeviceConfig& cfg) const {
     case TripCause::kNone:
       return "no safety stop";
     case TripCause::kNonFiniteMeasurement:
-      if (joint < 0)
+      if (joint == -2)
+        s << "non-finite measurement time stamp";
+      else if (joint < 0)
         s << "non-finite force/torque sensor reading";
       else
         s << "non-finite measurement on joint " << jn;
@@ -115,7 +122,7 @@ std::string TripRecord::describe(const model::DeviceConfig& cfg) const {
       s << "non-finite command on joint " << jn;
       break;
     case TripCause::kBadCommand:
-      s << "command of the wrong size or mode";
+      s << "command of the wrong size or mode, or a measurement of the wrong size";
       break;
     case TripCause::kJointPosition:
       s << "joint " << jn << " position " << value << (prismatic ? " m" : " rad")

@@ -51,6 +51,42 @@ TEST(Safety, NaNAnywhereTripsInTheSameTick) {
   }
 }
 
+TEST(Safety, NonFiniteJointTorqueReadingOrTimeTrips) {
+  // The elastic-joint arm's torque sensors are measurements like the encoders: a NaN reading
+  // or a NaN time stamp stops it in that tick, a finite one passes.
+  const auto dev = model::load_device("rehab-exos");
+  for (int which = 0; which < 4; ++which) {
+    runtime::SafetySupervisor safety(dev.config);
+    Measurements meas;
+    meas.q = VecJ::Constant(4, 0.5);  // within every joint's range
+    meas.has_joint_torque = true;
+    meas.joint_torque = VecJ::Constant(4, 2.0);
+    Command cmd;
+    cmd.mode = Command::Mode::kJointTorque;
+    cmd.value = VecJ::Constant(4, 1.0);
+    if (which == 1) meas.joint_torque[3] = kNaN;
+    if (which == 2) meas.joint_torque[0] = -std::numeric_limits<double>::infinity();
+    if (which == 3) meas.t = kNaN;
+    const Command& out = safety.filter(meas, VecJ::Zero(4), cmd);
+    EXPECT_EQ(safety.tripped(), which != 0) << which;
+    if (which != 0) {
+      EXPECT_EQ(safety.record().cause, runtime::TripCause::kNonFiniteMeasurement) << which;
+      EXPECT_TRUE(test::all_near(out.value, VecJ::Zero(4), 0.0));
+    }
+  }
+  // A reading of the wrong length is refused as well.
+  runtime::SafetySupervisor safety(dev.config);
+  Measurements meas;
+  meas.q = VecJ::Constant(4, 0.5);
+  meas.has_joint_torque = true;
+  meas.joint_torque = VecJ::Zero(3);
+  Command cmd;
+  cmd.mode = Command::Mode::kJointTorque;
+  cmd.value = VecJ::Zero(4);
+  safety.filter(meas, VecJ::Zero(4), cmd);
+  EXPECT_EQ(safety.record().cause, runtime::TripCause::kBadCommand);
+}
+
 TEST(Safety, InfinityAndLimitsTrip) {
   Fixture a;
   a.meas.q[0] = std::numeric_limits<double>::infinity();

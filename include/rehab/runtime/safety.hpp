@@ -7,7 +7,8 @@
 // instead: its own loop brakes the arm and holds it against gravity (the device's safe state;
 // torque off would let the arm fall). It also takes current commands (a brief perturbation),
 // which are judged by the effort they ask for; velocity commands by the joint velocity limit.
-// An F/T sensor's reading must be finite and its force within safety.max_interaction_force_n.
+// An F/T sensor's reading must be finite and its force within safety.max_interaction_force_n;
+// joint torque sensors' readings (elastic joints) and the time stamp must be finite.
 #pragma once
 
 #include <string>

@@ -82,31 +82,6 @@ class PoseSequence final : public task::Exercise {
 };
 
 /// A stiff motor-side PD with the model's gravity (the calibration's position hold).
-class MotorPd final : public control::Controller {
- public:
-  MotorPd(const model::DeviceConfig& cfg, model::RobotModel& model, VecJ kp, VecJ kd)
-      : model_(model), map_(cfg), kp_(std::move(kp)), kd_(std::move(kd)) {
-    reset();
-  }
-  void reset() override {
-    tau_.setZero(kp_.size());
-    cmd_.value.setZero(kp_.size());
-  }
-  const Command& update(const control::RobotState& s, const control::Reference& r) override {
-    model_.update(s.q, VecJ::Zero(s.q.size()));
-    tau_ = model_.gravity() + kp_.cwiseProduct(r.q - s.q) - kd_.cwiseProduct(s.qd);
-    map_.to_command(tau_, cmd_);
-    return cmd_;
-  }
-  const VecJ& effort() const override { return tau_; }
-
- private:
-  model::RobotModel& model_;
-  control::ActuatorMap map_;
-  VecJ kp_, kd_, tau_;
-  Command cmd_;
-};
-
 double rms(const std::vector<double>& v) {
   double s = 0.0;
   for (double x : v) s += x * x;

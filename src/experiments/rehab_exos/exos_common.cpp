@@ -1,5 +1,7 @@
 #include "rehab/experiments/rehab_exos/exos_common.hpp"
 
+#include <stdexcept>
+
 #include "rehab/core/error.hpp"
 #include "rehab/model/device_schema.hpp"
 
@@ -14,6 +16,31 @@ void require_rehab_exos(const model::Device& dev, const std::vector<std::string>
     throw ConfigError(
         dev.config.yaml_path, "--device",
         command + " needs the four-joint Rehab-Exos arm with a 3-D task (rehab-exos)");
+}
+
+MotorPd::MotorPd(const model::DeviceConfig& cfg, model::RobotModel& model, VecJ kp, VecJ kd)
+    : model_(model), map_(cfg), kp_(std::move(kp)), kd_(std::move(kd)) {
+  zero_.setZero(kp_.size());
+  reset();
+}
+
+void MotorPd::set_excitation(int joint, std::function<double(double)> torque) {
+  if (joint < 0 || joint >= kp_.size()) throw std::invalid_argument("MotorPd: no such joint");
+  joint_ = joint;
+  excitation_ = std::move(torque);
+}
+
+void MotorPd::reset() {
+  tau_.setZero(kp_.size());
+  cmd_.value.setZero(kp_.size());
+}
+
+const Command& MotorPd::update(const control::RobotState& s, const control::Reference& r) {
+  model_.update(s.q, zero_);  // gravity only: no velocity terms needed
+  tau_ = model_.gravity() + kp_.cwiseProduct(r.q - s.q) - kd_.cwiseProduct(s.qd);
+  if (excitation_) tau_[joint_] += excitation_(s.t);
+  map_.to_command(tau_, cmd_);
+  return cmd_;
 }
 
 VecJ reference_pose(const model::Device& dev) {

@@ -29,47 +29,13 @@ constexpr PaperJoint kTableV[] = {
     {"J1", 0, 0.9639, 19.3930}, {"J2", 1, 1.11, 18.3501}, {"J4", 3, 0.1925, 39.6797}};
 constexpr double kGridStepHz = 0.05;
 
-/// The rig's controller: gravity from the model, a motor-side PD about the pose (per joint
-/// gains), and a logarithmic chirp of motor torque on one joint.
-class ChirpRig final : public control::Controller {
- public:
-  ChirpRig(const model::DeviceConfig& cfg, model::RobotModel& model, VecJ kp, VecJ kd, int joint,
-           double amplitude, double f0, double f1, double duration)
-      : model_(model),
-        map_(cfg),
-        kp_(std::move(kp)),
-        kd_(std::move(kd)),
-        joint_(joint),
-        a_(amplitude),
-        f0_(f0),
-        rate_(std::log(f1 / f0) / duration) {
-    reset();
+/// The rig's logarithmic chirp of motor torque: A sin(2 pi f0 (exp(rate t) - 1) / rate), rate =
+/// ln(f1 / f0) / T, sweeping f0 to f1 in T.
+struct Chirp {
+  double a, f0, rate;
+  double operator()(double t) const {
+    return a * std::sin(2.0 * kPi * f0 * (std::exp(rate * t) - 1.0) / rate);
   }
-  void reset() override {
-    tau_.setZero(kp_.size());
-    cmd_.value.setZero(kp_.size());
-  }
-  /// The chirp's torque at t: A sin(2 pi f0 (exp(rate t) - 1) / rate).
-  double chirp(double t) const {
-    return a_ * std::sin(2.0 * kPi * f0_ * (std::exp(rate_ * t) - 1.0) / rate_);
-  }
-  const Command& update(const control::RobotState& s, const control::Reference& r) override {
-    model_.update(s.q, s.qd);
-    tau_ = model_.gravity() + kp_.cwiseProduct(r.q - s.q) - kd_.cwiseProduct(s.qd);
-    tau_[joint_] += chirp(s.t);
-    map_.to_command(tau_, cmd_);
-    return cmd_;
-  }
-  const VecJ& effort() const override { return tau_; }
-
- private:
-  model::RobotModel& model_;
-  control::ActuatorMap map_;
-  VecJ kp_, kd_;
-  int joint_;
-  double a_, f0_, rate_;
-  VecJ tau_;
-  Command cmd_;
 };
 
 }  // namespace
@@ -142,7 +108,11 @@ NaturalFrequencies run_natural_frequencies(const model::Device& dev, uint64_t se
     for (int i = 0; i < cfg.dofs; ++i)
       if (i != j) plant.clamp_link(i);
     model::RobotModel ctl_model(cfg);
-    ChirpRig rig(cfg, ctl_model, kp, kd, j, amplitude, f0, f1, duration);
+    // The rig's controller: gravity from the model, a motor-side PD about the pose (per joint
+    // gains), the chirp on this joint.
+    const Chirp chirp{amplitude, f0, std::log(f1 / f0) / duration};
+    MotorPd rig(cfg, ctl_model, kp, kd);
+    rig.set_excitation(j, chirp);
     PoseHold hold(pose, VecT::Zero(static_cast<int>(cfg.task_axes.size())), duration);
     runtime::SafetySupervisor safety(cfg);
     task::EpisodeOptions opt;
@@ -170,7 +140,7 @@ NaturalFrequencies run_natural_frequencies(const model::Device& dev, uint64_t se
       for (size_t k = 0; k < t.size(); ++k) {
         const std::complex<double> e = std::polar(1.0, -w * t[k]);
         Y += (y[k] - mean) * e;
-        U += rig.chirp(t[k]) * e;
+        U += chirp(t[k]) * e;
       }
       jf.f_hz.push_back(f);
       jf.gain.push_back(std::abs(Y) / std::max(std::abs(U), 1e-12));

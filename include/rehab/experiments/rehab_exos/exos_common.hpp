@@ -2,6 +2,7 @@
 // device.yaml, and the per-tick record of what the experiments score.
 #pragma once
 
+#include <functional>
 #include <string>
 
 #include "rehab/control/joint_torque.hpp"
@@ -35,6 +36,28 @@ class PoseHold final : public task::Exercise {
   VecT x_;
   double T_;
   std::vector<task::Segment> segments_;
+};
+
+/// The rigs' motor-side PD about the joint-space reference with the model's gravity at the
+/// encoder angles as feed-forward: tau = G^(theta_m) + K_p (q_ref - theta_m) - K_d theta_m' (the
+/// crosstalk poses' hold; the natural-frequency rig's brake), plus an optional excitation torque
+/// on one joint (the rig's chirp). Real-time safe.
+class MotorPd final : public control::Controller {
+ public:
+  MotorPd(const model::DeviceConfig& cfg, model::RobotModel& model, VecJ kp, VecJ kd);
+  /// Adds torque(t) [N m] to `joint` every tick. Not real-time (set before the run).
+  void set_excitation(int joint, std::function<double(double)> torque);
+  void reset() override;
+  const Command& update(const control::RobotState& s, const control::Reference& r) override;
+  const VecJ& effort() const override { return tau_; }
+
+ private:
+  model::RobotModel& model_;
+  control::ActuatorMap map_;
+  VecJ kp_, kd_, tau_, zero_;
+  int joint_ = -1;
+  std::function<double(double)> excitation_;
+  Command cmd_;
 };
 
 /// controller.jtfc.reference_pose_deg in radians: the pose the gains' link inertias are taken at,
