@@ -34,7 +34,7 @@ TEST(Reproduce, WritesEverySectionAndARobustnessTableWithoutFailures) {
         "### Ramp friction identification", "### Patient-passive task", "### Patient-active task",
         "### Power assistance", "### Five participants", "### Natural frequencies (Table V)",
         "### Torque-sensor crosstalk network", "### Dynamics compensation", "### Transparency",
-        "#### Fast, 90 deg/s", "Paired t-tests", "### Haptic rendering",
+        "#### Fast, 90 deg/s", "Paired t-tests", "#### Single contact", "### Haptic rendering",
         "## Robustness over drawn units"})
     EXPECT_NE(text.find(section), std::string::npos) << section;
   const auto& rows = summary["robustness"]["rows"];

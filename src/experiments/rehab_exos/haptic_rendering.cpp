@@ -392,13 +392,16 @@ void plot_wall_comparison(const std::vector<WallResult>& results, const std::str
                           "mean angle between F and F^D [deg]"};
   const double paper[] = {10.0, 5.0, -1.0};
   for (int m = 0; m < 3; ++m) {
-    g << "set title '" << titles[m] << "'\n";
+    // The paper's level as a dashed line, named in the title (a label would sit on the bars);
+    // a double-quoted gnuplot string, so that \n breaks the line.
+    g << "set title \"" << titles[m];
     if (paper[m] > 0)
-      g << "set arrow 1 from graph 0, first " << paper[m] << " to graph 1, first " << paper[m]
-        << " nohead dt 2 lc rgb 'black'\nset label 1 'paper JTFC1 ~" << paper[m]
-        << "' at graph 0.98, first " << paper[m] << " right offset 0,0.6\n";
+      g << "\\n(dashed: the paper's JTFC1, about " << paper[m]
+        << " N)\"\nset arrow 1 from graph 0, "
+        << "first " << paper[m] << " to graph 1, first " << paper[m]
+        << " nohead dt 2 lc rgb 'black'\n";
     else
-      g << "unset arrow 1\nunset label 1\n";
+      g << "\"\nunset arrow 1\n";
     g << "plot ";
     for (int l = 0; l < 3; ++l)
       g << (l ? ", ''" : io::gp(dat)) << " using " << 2 + 3 * l + m << ":xtic(1) lc rgb '"

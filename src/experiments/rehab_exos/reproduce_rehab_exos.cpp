@@ -20,13 +20,12 @@ std::string p_text(double p) {
   return p < 1e-4 ? "< 1e-4" : fixed(p, 4);
 }
 
-/// Table VI-VII and Fig. 13 at one speed: the three controllers on the same people and unit.
-void transparency_section(ReproduceContext& ctx, const model::Device& dev,
-                          const CrosstalkCalibration& cal, bool fast,
-                          nlohmann::ordered_json& summary) {
-  auto& md = ctx.md;
+/// The three controllers on the same people and unit.
+std::vector<TransparencyResult> run_three(const ReproduceContext& ctx, const model::Device& dev,
+                                          const CrosstalkCalibration& cal, bool fast, bool multi) {
   TransparencyOptions to;
   to.fast = fast;
+  to.multi_contact = multi;
   to.subjects = ctx.exos_people;
   to.repetitions = ctx.exos_circles;
   std::vector<TransparencyResult> runs;
@@ -35,6 +34,15 @@ void transparency_section(ReproduceContext& ctx, const model::Device& dev,
     to.law = law;
     runs.push_back(run_transparency(dev, ctx.seed, to, cal));
   }
+  return runs;
+}
+
+/// Table VI-VII and Fig. 13 at one speed (multi-contact).
+void transparency_section(ReproduceContext& ctx, const model::Device& dev,
+                          const CrosstalkCalibration& cal, bool fast,
+                          nlohmann::ordered_json& summary) {
+  auto& md = ctx.md;
+  const auto runs = run_three(ctx, dev, cal, fast, true);
   const std::string speed = fast ? "fast" : "slow";
   const std::string png = "rehab_exos_fig13_transparency_" + speed + ".png";
   plot_transparency_comparison(runs, ctx.fig + "/" + png, ctx.work);
@@ -82,7 +90,36 @@ void transparency_section(ReproduceContext& ctx, const model::Device& dev,
     md << "\n";
   }
   md << "![transparency " << speed << "](fig/" << png << ")\n\n";
+  if (!fast) {
+    plot_transparency_paths(runs, ctx.fig + "/rehab_exos_fig12_paths.png", ctx.work);
+    md << "![paths](fig/rehab_exos_fig12_paths.png)\n\n";
+  }
   summary[speed] = transparency_comparison_json(runs);
+}
+
+/// The single-contact test (the person holds the handle only): the end-effector force is the
+/// quantitative index there (sec. V-A2), Fig. 14's quantity.
+void single_contact_section(ReproduceContext& ctx, const model::Device& dev,
+                            const CrosstalkCalibration& cal, nlohmann::ordered_json& summary) {
+  auto& md = ctx.md;
+  md << "#### Single contact (the handle only)\n\n"
+     << "The same people holding the handle only (a hand impedance around the target; "
+        "`--contact single`). The paper reports this test's end-effector forces qualitatively "
+        "(Fig. 14), with no table.\n\n"
+     << "| speed | controller | e.e. force [N] | mean torque J1 / J2 / J3 / J4 [N m] |\n"
+     << "|---|---|---|---|\n";
+  for (bool fast : {false, true}) {
+    const auto runs = run_three(ctx, dev, cal, fast, false);
+    for (const auto& r : runs) {
+      md << "| " << (fast ? "fast" : "slow") << " | " << control::torque_law_name(r.options.law)
+         << " | " << fixed(r.ee_force_mean_n, 2) << " | ";
+      for (size_t j = 0; j < r.mean_torque_nm.size(); ++j)
+        md << (j ? " / " : "") << fixed(r.mean_torque_nm[j], 3);
+      md << " |\n";
+    }
+    summary[fast ? "single_fast" : "single_slow"] = transparency_comparison_json(runs);
+  }
+  md << "\n";
 }
 
 }  // namespace
@@ -157,6 +194,7 @@ void reproduce_rehab_exos(ReproduceContext& ctx) {
   nlohmann::ordered_json tr;
   transparency_section(ctx, dev, cal, false, tr);
   transparency_section(ctx, dev, cal, true, tr);
+  single_contact_section(ctx, dev, cal, tr);
   summary["transparency"] = tr;
 
   // Table VIII, Fig. 16.

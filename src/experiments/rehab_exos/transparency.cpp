@@ -388,6 +388,32 @@ void plot_transparency_comparison(const std::vector<TransparencyResult>& runs,
   io::run_gnuplot(g.str(), work_dir + "/transparency_comparison.gp");
 }
 
+void plot_transparency_paths(const std::vector<TransparencyResult>& runs, const std::string& png,
+                             const std::string& work_dir) {
+  if (runs.empty()) return;
+  std::ostringstream d;
+  for (const auto& r : runs) {  // one block per controller: handle y z, target y z
+    for (size_t k = 0; k < r.t.size(); ++k)
+      d << r.y[k] << " " << r.z[k] << " " << r.ty[k] << " " << r.tz[k] << "\n";
+    d << "\n\n";
+  }
+  const std::string dat = work_dir + "/transparency_paths.dat";
+  io::write_file_atomic(dat, d.str());
+  std::ostringstream g;
+  g << "set terminal pngcairo size 1350,480 font 'Sans,10'\nset output " << io::gp(png)
+    << "\nset multiplot layout 1," << runs.size() << " title 'Handle paths of the first person, "
+    << (runs[0].options.fast ? "fast (90 deg/s)" : "slow (45 deg/s)") << ", "
+    << (runs[0].options.multi_contact ? "multi" : "single")
+    << " contact (cf. Fig. 12)'\nset grid\nset xlabel 'y [m]'\nset ylabel 'z [m]'\nset size "
+       "ratio -1\nset key bottom right\n";
+  for (size_t i = 0; i < runs.size(); ++i)
+    g << "set title '" << control::torque_law_name(runs[i].options.law) << "'\nplot " << io::gp(dat)
+      << " index " << i << " using 3:4 with lines dt 2 lc rgb 'black' title 'target', '' index "
+      << i << " using 1:2 with lines lc rgb '#1f77b4' title 'handle'\n";
+  g << "unset multiplot\n";
+  io::run_gnuplot(g.str(), work_dir + "/transparency_paths.gp");
+}
+
 void plot_transparency(const TransparencyResult& r, const std::string& png,
                        const std::string& work_dir) {
   std::ostringstream d;

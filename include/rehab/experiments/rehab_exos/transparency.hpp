@@ -95,6 +95,10 @@ nlohmann::ordered_json transparency_comparison_json(const std::vector<Transparen
 /// whiskers: their standard deviation), the paper's JTFC1 values (Table VI) beside them.
 void plot_transparency_comparison(const std::vector<TransparencyResult>& runs,
                                   const std::string& png, const std::string& work_dir);
+/// Fig. 12: the first person's handle path in the coronal plane under each controller, against
+/// the target circle.
+void plot_transparency_paths(const std::vector<TransparencyResult>& runs, const std::string& png,
+                             const std::string& work_dir);
 /// Fig. 12 and 14: the handle's path against the circle, and the joint torques over time.
 void plot_transparency(const TransparencyResult& r, const std::string& png,
                        const std::string& work_dir);
