@@ -11,6 +11,9 @@ bool within(double v, double lo, double hi) {
   return v >= lo && v <= hi;
 }
 
+// TripRecord::joint for a cause that is no joint's: the F/T sensor (-1), the time stamp.
+constexpr int kTimeStamp = -2;
+
 }  // namespace
 
 SafetySupervisor::SafetySupervisor(const model::DeviceConfig& cfg) : lim_(cfg.safety) {
@@ -47,7 +50,8 @@ const Command& SafetySupervisor::filter(const Measurements& meas, const VecJ& qd
         (meas.has_current && meas.current.size() != n) ||
         (meas.has_joint_torque && meas.joint_torque.size() != n))
       trip(TripCause::kBadCommand, -1, 0.0, 0.0, t);
-    if (!std::isfinite(t) && !tripped()) trip(TripCause::kNonFiniteMeasurement, -2, t, 0.0, 0.0);
+    if (!std::isfinite(t) && !tripped())
+      trip(TripCause::kNonFiniteMeasurement, kTimeStamp, t, 0.0, 0.0);
     if (meas.has_wrench && !tripped()) {
       const double f = meas.wrench.force.norm();
       if (!std::isfinite(f) || !std::isfinite(meas.wrench.torque.norm()))
@@ -101,7 +105,7 @@ std::string TripRecord::describe(const model::DeviceConfig& cfg) const {
     case TripCause::kNone:
       return "no safety stop";
     case TripCause::kNonFiniteMeasurement:
-      if (joint == -2)
+      if (joint == kTimeStamp)
         s << "non-finite measurement time stamp";
       else if (joint < 0)
         s << "non-finite force/torque sensor reading";
