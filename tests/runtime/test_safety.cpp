@@ -1,6 +1,7 @@
 // The safety supervisor fails closed and latches (Zollo 2011 sec. 6.2).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <limits>
 
 #include "../test_util.hpp"
@@ -154,4 +155,90 @@ TEST(Safety, NaNInjectedIntoAMeasurementStopsTheEpisodeInThatTick) {
   EXPECT_EQ(res.log.at(last, res.log.find("i_cmd_y")), 0.0);
   EXPECT_EQ(res.log.at(last, res.log.find("safety_ok")), 0.0);
   EXPECT_EQ(res.log.at(last - 1, res.log.find("safety_ok")), 1.0);
+}
+
+namespace {
+
+/// A tick that passes every check on `cfg`: mid-range positions, at rest, zero command.
+struct Tick {
+  Measurements meas;
+  VecJ qd;
+  Command cmd;
+  explicit Tick(const model::DeviceConfig& cfg) {
+    const int n = cfg.dofs;
+    meas.q = 0.5 * (cfg.safety.joint_position_min + cfg.safety.joint_position_max);
+    meas.has_current = true;
+    meas.current = VecJ::Zero(n);
+    meas.has_joint_torque = true;
+    meas.joint_torque = VecJ::Zero(n);
+    meas.has_wrench = true;
+    meas.wrench.force.setZero();
+    meas.wrench.torque.setZero();
+    qd = VecJ::Zero(n);
+    cmd.mode = cfg.native_command_mode();
+    cmd.value = VecJ::Zero(n);
+  }
+};
+
+/// Whether one tick with `edit` applied trips a fresh supervisor of `cfg`.
+template <typename Edit>
+bool trips(const model::DeviceConfig& cfg, Edit&& edit) {
+  runtime::SafetySupervisor safety(cfg);
+  Tick t(cfg);
+  edit(t);
+  safety.filter(t.meas, t.qd, t.cmd);
+  return safety.tripped();
+}
+
+}  // namespace
+
+TEST(Safety, EveryLimitTripsJustAboveItAndNotAtIt) {
+  // Each limit of each built-in device at limit - e, limit and limit + e (e relative, 1e-9): the
+  // supervisor passes the first two and trips on the third, in that tick.
+  for (const char* name : {"cbm-motus", "tti-exo", "youbot-planar", "rehab-exos"}) {
+    const auto dev = model::load_device(name);
+    const auto& cfg = dev.config;
+    const auto& lim = cfg.safety;
+    auto at = [](double limit, int side) {  // side -1, 0, +1
+      return limit + side * 1e-9 * std::max(1.0, std::abs(limit));
+    };
+    for (int side : {-1, 0, 1}) {
+      const bool expect = side > 0;
+      for (int j = 0; j < cfg.dofs; ++j) {
+        EXPECT_EQ(trips(cfg, [&](Tick& t) { t.meas.q[j] = at(lim.joint_position_max[j], side); }),
+                  expect)
+            << name << " q_max joint " << j << " side " << side;
+        EXPECT_EQ(trips(cfg, [&](Tick& t) { t.meas.q[j] = -at(-lim.joint_position_min[j], side); }),
+                  expect)
+            << name << " q_min joint " << j << " side " << side;
+        EXPECT_EQ(trips(cfg, [&](Tick& t) { t.qd[j] = -at(lim.max_joint_velocity[j], side); }),
+                  expect)
+            << name << " velocity joint " << j << " side " << side;
+        if (cfg.native_command_mode() == Command::Mode::kJointVelocity) {
+          EXPECT_EQ(
+              trips(cfg, [&](Tick& t) { t.cmd.value[j] = at(lim.max_joint_velocity[j], side); }),
+              expect)
+              << name << " velocity command joint " << j << " side " << side;
+        } else {
+          // The command that asks for exactly the effort limit: a current for current drives.
+          const double per = cfg.native_command_mode() == Command::Mode::kJointTorque
+                                 ? 1.0
+                                 : cfg.torque_constant[j] * cfg.transmission_ratio[j];
+          double limit = cfg.effort_trip_level()[j] / per;
+          // "At the limit" within rounding: the largest command whose effort is not above it.
+          while (limit * per > cfg.effort_trip_level()[j]) limit = std::nextafter(limit, 0.0);
+          EXPECT_EQ(trips(cfg, [&](Tick& t) { t.cmd.value[j] = at(limit, side); }), expect)
+              << name << " effort joint " << j << " side " << side;
+        }
+      }
+      if (lim.max_interaction_force_n > 0.0) {
+        EXPECT_EQ(trips(cfg,
+                        [&](Tick& t) {
+                          t.meas.wrench.force << 0.0, 0.0, at(lim.max_interaction_force_n, side);
+                        }),
+                  expect)
+            << name << " interaction force side " << side;
+      }
+    }
+  }
 }
