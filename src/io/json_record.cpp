@@ -79,17 +79,22 @@ std::string JsonRecord::text(const std::string& key) const {
   return v.get<std::string>();
 }
 
-VecJ JsonRecord::vec(const std::string& key, int n) const {
+std::vector<double> JsonRecord::numbers(const std::string& key, size_t n) const {
   const auto& v = at(key);
-  if (!v.is_array() || static_cast<int>(v.size()) != n)
+  if (!v.is_array() || v.size() != n)
     fail(key, "expected a list of " + std::to_string(n) + " numbers");
-  VecJ out(n);
-  for (int i = 0; i < n; ++i) {
+  std::vector<double> out(n);
+  for (size_t i = 0; i < n; ++i) {
     if (!v[i].is_number()) fail(key, "entry " + std::to_string(i) + " is not a number");
     out[i] = v[i].get<double>();
     if (!std::isfinite(out[i])) fail(key, "entry " + std::to_string(i) + " must be finite");
   }
   return out;
+}
+
+VecJ JsonRecord::vec(const std::string& key, int n) const {
+  const auto v = numbers(key, static_cast<size_t>(n));
+  return Eigen::Map<const VecJ>(v.data(), n);
 }
 
 VecJ JsonRecord::non_negative_vec(const std::string& key, int n) const {

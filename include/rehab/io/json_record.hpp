@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "rehab/core/types.hpp"
 
@@ -26,6 +27,8 @@ class JsonRecord {
   /// A whole number in [lo, hi].
   long count(const std::string& key, long lo, long hi) const;
   std::string text(const std::string& key) const;
+  /// A list of exactly n finite numbers (any length; vec() for joint vectors).
+  std::vector<double> numbers(const std::string& key, size_t n) const;
   VecJ vec(const std::string& key, int n) const;
   VecJ non_negative_vec(const std::string& key, int n) const;
   const std::string& file() const { return file_; }

@@ -20,6 +20,7 @@ namespace {
 constexpr double kDeg = kPi / 180.0;
 constexpr int kCompensated[] = {0, 1, 3};  // J1, J2, J4 carry the spoke sensors
 constexpr const char* kNames[] = {"J1", "J2", "J3", "J4"};
+constexpr const char* kCrosstalkFormat = "rehab-crosstalk-calibration-1";
 
 /// The radical inverse of i in base b (Halton sequence).
 double halton(int i, int b) {
@@ -229,23 +230,6 @@ nlohmann::ordered_json crosstalk_json(const CrosstalkCalibration& c) {
   return j;
 }
 
-namespace {
-constexpr const char* kCrosstalkFormat = "rehab-crosstalk-calibration-1";
-
-std::vector<double> number_list(const io::JsonRecord& r, const std::string& key, size_t n) {
-  const auto& v = r.at(key);
-  if (!v.is_array() || v.size() != n)
-    r.fail(key, "expected a list of " + std::to_string(n) + " numbers");
-  std::vector<double> out(n);
-  for (size_t i = 0; i < n; ++i) {
-    if (!v[i].is_number()) r.fail(key, "entry " + std::to_string(i) + " is not a number");
-    out[i] = v[i].get<double>();
-    if (!std::isfinite(out[i])) r.fail(key, "entry " + std::to_string(i) + " must be finite");
-  }
-  return out;
-}
-}  // namespace
-
 void write_crosstalk_calibration(const CrosstalkCalibration& c, const std::string& path) {
   nlohmann::ordered_json j;
   j["format"] = kCrosstalkFormat;
@@ -302,9 +286,9 @@ CrosstalkCalibration read_crosstalk_calibration(const std::string& path, const m
     const int inputs = static_cast<int>(r.count(b + "inputs", 5, 5));  // q1..q4 and G^_j
     const int hidden = static_cast<int>(r.count(b + "hidden", 1, Net::kMaxHidden));
     Net net(inputs, hidden);
-    const auto params = number_list(r, b + "parameters", Net::parameter_count(inputs, hidden));
-    const auto mean = number_list(r, b + "input_mean", inputs);
-    const auto sd = number_list(r, b + "input_std", inputs);
+    const auto params = r.numbers(b + "parameters", Net::parameter_count(inputs, hidden));
+    const auto mean = r.numbers(b + "input_mean", inputs);
+    const auto sd = r.numbers(b + "input_std", inputs);
     for (double v : sd)
       if (!(v > 0.0)) r.fail(b + "input_std", "entries must be > 0");
     const double out_sd = r.positive(b + "output_std");

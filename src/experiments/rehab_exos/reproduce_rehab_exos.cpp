@@ -46,10 +46,8 @@ void transparency_section(ReproduceContext& ctx, const model::Device& dev,
   const std::string speed = fast ? "fast" : "slow";
   const std::string png = "rehab_exos_fig13_transparency_" + speed + ".png";
   plot_transparency_comparison(runs, ctx.fig + "/" + png, ctx.work);
-  const auto paper = fast ? std::vector<double>{0.58, 0.88, 0.63, 0.44}
-                          : std::vector<double>{0.54, 0.77, 0.57, 0.39};
-  const auto paper_peak = fast ? std::vector<double>{1.36, 2.36, 1.24, 1.06}
-                               : std::vector<double>{1.35, 2.05, 1.07, 0.93};
+  const auto paper = table_vi_mean_torque_nm(fast);
+  const auto paper_peak = table_vi_mean_peak_torque_nm(fast);
   const double paper_smooth[2][3] = {{80.87, 47.10, 47.80}, {107.46, 85.48, 119.08}};
   md << "#### " << (fast ? "Fast, 90 deg/s" : "Slow, 45 deg/s") << "\n\n"
      << "| | J1 | J2 | J3 | J4 | e.e. force [N] | smoothness [m/s^3] (Table VII: unit not stated) "

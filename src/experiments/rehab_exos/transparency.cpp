@@ -72,6 +72,16 @@ VecJ ik3(model::RobotModel& m, const VecT& x, VecJ q) {
 
 }  // namespace
 
+std::vector<double> table_vi_mean_torque_nm(bool fast) {
+  return fast ? std::vector<double>{0.58, 0.88, 0.63, 0.44}
+              : std::vector<double>{0.54, 0.77, 0.57, 0.39};
+}
+
+std::vector<double> table_vi_mean_peak_torque_nm(bool fast) {
+  return fast ? std::vector<double>{1.36, 2.36, 1.24, 1.06}
+              : std::vector<double>{1.35, 2.05, 1.07, 0.93};
+}
+
 TransparencyResult run_transparency(const model::Device& dev, uint64_t seed,
                                     const TransparencyOptions& o,
                                     const CrosstalkCalibration& calibration) {
@@ -270,11 +280,8 @@ nlohmann::ordered_json transparency_json(const TransparencyResult& r) {
                    {"stop_reason", s.stop_reason}});
   }
   j["completed"] = all;
-  j["paper_jtfc1_mean_torque_nm"] = r.options.fast ? std::vector<double>{0.58, 0.88, 0.63, 0.44}
-                                                   : std::vector<double>{0.54, 0.77, 0.57, 0.39};
-  j["paper_jtfc1_mean_peak_torque_nm"] = r.options.fast
-                                             ? std::vector<double>{1.36, 2.36, 1.24, 1.06}
-                                             : std::vector<double>{1.35, 2.05, 1.07, 0.93};
+  j["paper_jtfc1_mean_torque_nm"] = table_vi_mean_torque_nm(r.options.fast);
+  j["paper_jtfc1_mean_peak_torque_nm"] = table_vi_mean_peak_torque_nm(r.options.fast);
   j["per_subject"] = per;
   j["units"] = {{"torque", "N m (J1, J2, J3, J4)"}, {"force", "N"}, {"smoothness", "m/s^3"}};
   return j;
@@ -337,10 +344,8 @@ void plot_transparency_comparison(const std::vector<TransparencyResult>& runs,
                                   const std::string& png, const std::string& work_dir) {
   if (runs.empty()) return;
   const bool fast = runs[0].options.fast;
-  const std::vector<double> paper = fast ? std::vector<double>{0.58, 0.88, 0.63, 0.44}
-                                         : std::vector<double>{0.54, 0.77, 0.57, 0.39};
-  const std::vector<double> paper_peak = fast ? std::vector<double>{1.36, 2.36, 1.24, 1.06}
-                                              : std::vector<double>{1.35, 2.05, 1.07, 0.93};
+  const auto paper = table_vi_mean_torque_nm(fast);
+  const auto paper_peak = table_vi_mean_peak_torque_nm(fast);
   // Rows: joints; columns per controller: mean, sd of the mean, mean peak, sd; then the paper's.
   std::ostringstream d;
   const char* names[] = {"J1", "J2", "J3", "J4"};

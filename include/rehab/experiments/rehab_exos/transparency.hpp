@@ -57,6 +57,10 @@ struct TransparencyResult {
   std::vector<std::vector<double>> torque;
 };
 
+/// Table VI: JTFC1's mean and mean peak |tau_h| per joint (J1..J4) [N m], slow or fast.
+std::vector<double> table_vi_mean_torque_nm(bool fast);
+std::vector<double> table_vi_mean_peak_torque_nm(bool fast);
+
 TransparencyResult run_transparency(const model::Device& dev, uint64_t seed,
                                     const TransparencyOptions& o,
                                     const CrosstalkCalibration& calibration);
