@@ -25,6 +25,7 @@ find_package(mujoco REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(Ceres REQUIRED)
+find_package(SQLite3 REQUIRED)
 
 set(REHAB_SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=undefined
   -fno-omit-frame-pointer -g -O1)
@@ -49,7 +50,7 @@ list(FILTER REHAB_SOURCES EXCLUDE REGEX
 list(FILTER REHAB_SOURCES EXCLUDE REGEX "/src/experiments/reproduce[^/]*\\.cpp$")
 add_library(rehab_fuzz_lib STATIC ${REHAB_SOURCES} ${CMAKE_BINARY_DIR}/generated/version.cpp)
 target_include_directories(rehab_fuzz_lib PUBLIC ${REHAB_ROOT}/include)
-target_link_libraries(rehab_fuzz_lib PUBLIC Eigen3::Eigen mujoco::mujoco
+target_link_libraries(rehab_fuzz_lib PUBLIC Eigen3::Eigen mujoco::mujoco SQLite::SQLite3
   nlohmann_json::nlohmann_json yaml-cpp Ceres::ceres)
 target_compile_options(rehab_fuzz_lib PUBLIC ${REHAB_SANITIZE} PRIVATE -fsanitize=fuzzer-no-link)
 target_link_options(rehab_fuzz_lib PUBLIC -fsanitize=address,undefined)

@@ -43,6 +43,7 @@ void register_active(CLI::App& app) {
       return experiments::run_active(dev, o->seed, stiff, calibration);
     });
     const auto j = experiments::active_json(run);
+    note_result(j);
     if (out) {
       const auto other = experiments::run_active(dev, o->seed, !stiff, calibration);
       std::ostringstream csv;

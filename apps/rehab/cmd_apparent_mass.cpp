@@ -58,6 +58,7 @@ void register_apparent_mass(CLI::App& app) {
     if (*scan) {
       const auto s = experiments::scan_desired_mass(dev, o->seed, rec, kind);
       const auto j = experiments::mass_scan_json(s);
+      note_result(j);
       if (out) {
         if (o->calibration.empty())
           experiments::write_calibration(rec, out->path("calibration.json"));
@@ -83,6 +84,7 @@ void register_apparent_mass(CLI::App& app) {
     // it is reported as stable = false with its cause.
     auto j = experiments::apparent_mass_json(r);
     if (!r.completed) j["safety_stop"] = r.episode.trip.describe(dev.config);
+    note_result(j);
     if (out) {
       io::write_csv(r.episode.log, out->path("apparent_mass.csv"));
       if (r.completed)

@@ -51,6 +51,7 @@ void register_assist(CLI::App& app) {
       return experiments::run_assist(dev, o->seed, m, load, *estimate, calibration);
     });
     const auto j = experiments::assist_json(run);
+    note_result(j);
     if (out) {
       std::vector<experiments::AssistRun> runs;
       for (auto mm : {experiments::AssistMode::kNoExo, experiments::AssistMode::kGravity,

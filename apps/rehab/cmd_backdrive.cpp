@@ -36,6 +36,7 @@ void register_backdrive(CLI::App& app) {
     });
     const auto r = experiments::run_backdrive(dev, o->seed, rec.friction_model(), !*no_comp);
     const auto j = experiments::backdrive_json(r);
+    note_result(j);
     if (out) {
       for (size_t i = 0; i < r.drags.size(); ++i)
         io::write_csv(r.drags[i].log, out->path("backdrive_" + std::to_string(i) + ".csv"));

@@ -36,6 +36,7 @@ void register_bounce(CLI::App& app) {
     const auto r = experiments::run_bounce(dev, o->seed, duration->value_or(120.0), *co);
     auto j = experiments::bounce_json(r);
     if (!r.session.completed) j["safety_stop"] = r.session.episode.trip.describe(dev.config);
+    note_result(j);
     if (out) {
       io::write_csv(r.session.episode.log, out->path("bounce.csv"));
       if (r.session.completed) experiments::plot_bounce(r, out->dir(), out->dir());

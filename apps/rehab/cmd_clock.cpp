@@ -18,6 +18,7 @@ void register_clock(CLI::App& app) {
       "control (Zollo 2011 eq. 18-20); reports the mean and max position error per target");
   auto o = std::make_shared<CommonOptions>();
   add_common(sub, *o);
+  add_robot(sub, *o);
   auto no_comp = std::make_shared<bool>(false);
   auto kp = std::make_shared<std::optional<double>>();
   auto kd = std::make_shared<std::optional<double>>();
@@ -41,21 +42,34 @@ void register_clock(CLI::App& app) {
     if (*no_comp) extra.push_back({"controller.friction_compensation=false", "--no-friction-comp"});
     const auto dev = load(*o, extra);
     model::require_features(dev, {"velocity_estimate", "impedance", "clock"}, "clock");
-    if (o->calibration.empty()) model::require_features(dev, {"zollo_calibration"}, "clock");
+    // Across the transport the power-on calibration (which runs in process) would calibrate a
+    // different robot than the one driven: a record of that robot is needed.
+    const bool remote_uncalibrated = !o->robot.empty() && o->calibration.empty();
+    if (remote_uncalibrated && !*no_comp)
+      throw ConfigError("--robot", "",
+                        "friction compensation on a robot across the transport needs its "
+                        "calibration record: --calibration FILE (from `rehab identify` on that "
+                        "unit) or --calibration latest, or --no-friction-comp");
+    if (o->calibration.empty() && !remote_uncalibrated)
+      model::require_features(dev, {"zollo_calibration"}, "clock");
     const auto out = open_output(*o);
     // Friction compensation with the identified friction, as the robot does after power-on.
-    const auto rec = record_stop(out.get(), *o, dev, "clock (calibration)", [&] {
-      return experiments::obtain_calibration(dev, o->seed, o->calibration, false);
-    });
-    const auto friction = rec.friction_model();
-    const auto run = experiments::run_clock(dev, o->seed, &friction);
+    const auto rec =
+        remote_uncalibrated
+            ? experiments::CalibrationRecord{}
+            : record_stop(out.get(), *o, dev, "clock (calibration)", [&] {
+                return experiments::obtain_calibration(dev, o->seed, o->calibration, false);
+              });
+    const auto friction = remote_uncalibrated ? dev.config.model_friction : rec.friction_model();
+    const auto run = experiments::run_clock(dev, o->seed, &friction, o->robot);
     const auto j = experiments::clock_json(run);
+    note_result(j, &run.episode.log);  // the episode log is kept as the trial's time series
     if (out) {
       io::write_csv(run.episode.log, out->path("clock.csv"));
       experiments::plot_clock(
           run, dev, out->path("clock.png"), out->dir(),
           std::string("Clock exercise, friction compensation ") + (*no_comp ? "off" : "on"));
-      if (o->calibration.empty())
+      if (o->calibration.empty() && !remote_uncalibrated)
         experiments::write_calibration(rec, out->path("calibration.json"));
       write_metadata(out.get(), *o, dev, "clock", j, run.episode.completed);
       out->commit();

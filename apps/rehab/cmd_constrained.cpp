@@ -44,6 +44,7 @@ void register_constrained(CLI::App& app) {
     });
     const auto r = experiments::run_constrained(dev, o->seed, rec, *mass, *kp, *kd);
     const auto j = experiments::constrained_json(r);
+    note_result(j);
     if (out) {
       io::write_csv(r.episode.log, out->path("constrained.csv"));
       experiments::plot_constrained(r, dev, out->path("fig10_constrained.png"), out->dir());

@@ -21,6 +21,7 @@ void register_ellipses(CLI::App& app) {
     const auto out = open_output(*o);
     const auto pts = experiments::ellipses_at_clock_points(dev);
     const auto j = experiments::ellipses_json(pts);
+    note_result(j);
     if (out) {
       experiments::plot_ellipses(pts, out->path("ellipses.png"), out->dir());
       write_metadata(out.get(), *o, dev, "ellipses", j);

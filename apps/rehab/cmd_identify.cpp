@@ -53,6 +53,8 @@ void register_identify(CLI::App& app) {
       const auto out = open_output(*fo);
       const auto r = experiments::identify_exo_friction(dev, fo->seed);
       const auto j = experiments::exo_friction_json(r, dev);
+      note_calibration(dev, "exo-friction", experiments::exo_calibration_json(r, dev, fo->seed));
+      note_result(j);
       if (out) {
         io::write_file_atomic(out->path("friction_samples.csv"),
                               experiments::exo_friction_samples_csv(r, dev));
@@ -73,6 +75,8 @@ void register_identify(CLI::App& app) {
     const auto out = open_output(*fo);
     const auto rec = experiments::run_calibration(dev, fo->seed, false);
     const auto j = experiments::identify_friction_json(rec, dev);
+    note_calibration(dev, "friction", experiments::calibration_json(rec));
+    note_result(j);
     if (out) {
       experiments::write_calibration(rec, out->path("calibration.json"));
       write_metadata(out.get(), *fo, dev, "identify friction", j);
@@ -114,6 +118,8 @@ void register_identify(CLI::App& app) {
     const auto out = open_output(*cto);
     const auto c = experiments::identify_crosstalk(dev, cto->seed);
     const auto j = experiments::crosstalk_json(c);
+    note_calibration(dev, c);
+    note_result(j);
     if (out) {
       experiments::plot_crosstalk(c, out->path("crosstalk.png"), out->dir());
       experiments::write_crosstalk_calibration(c, out->path("crosstalk_calibration.json"));
@@ -150,6 +156,8 @@ void register_identify(CLI::App& app) {
     const auto out = open_output(*co);
     const auto rec = experiments::run_calibration(dev, co->seed, true);
     const auto j = experiments::identify_force_current_json(rec);
+    note_calibration(dev, "force-current", experiments::calibration_json(rec));
+    note_result(j);
     if (out) {
       experiments::write_calibration(rec, out->path("calibration.json"));
       experiments::plot_force_current(rec, out->path("fig7_regressions.png"),

@@ -27,6 +27,7 @@ void register_natural_frequencies(CLI::App& app) {
     const auto out = open_output(*o);
     const auto r = experiments::run_natural_frequencies(dev, o->seed);
     const auto j = experiments::natural_frequencies_json(r);
+    note_result(j);
     if (out) {
       experiments::plot_natural_frequencies(r, out->path("natural_frequencies.png"), out->dir());
       write_metadata(out.get(), *o, dev, "natural-frequencies", j);

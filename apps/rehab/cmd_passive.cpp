@@ -44,6 +44,7 @@ void register_passive(CLI::App& app) {
       return experiments::run_passive(dev, o->seed, *ctl == "proposed", calibration);
     });
     const auto j = experiments::passive_json(run);
+    note_result(j);
     if (out) {
       const auto other = experiments::run_passive(dev, o->seed, *ctl != "proposed", calibration);
       const auto& pid = *ctl == "pid" ? run : other;

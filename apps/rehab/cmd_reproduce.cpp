@@ -1,4 +1,5 @@
 // `rehab reproduce`: every implemented experiment of the reference papers, RESULTS.md + plots.
+#include <cstdlib>
 #include <iostream>
 #include <thread>
 
@@ -42,6 +43,7 @@ void register_reproduce(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::Range(1, 50));
   sub->callback([o, robust, scale] {
+    ::setenv("REHAB_NO_DB", "1", 1);  // its child runs test the software: no session records
     const auto out = open_output(*o);
     experiments::RobustnessOptions r = *robust;
     if (r.units > 0) r.exe = io::self_executable();

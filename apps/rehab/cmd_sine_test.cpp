@@ -29,6 +29,7 @@ void register_sine_test(CLI::App& app) {
     const auto cal = crosstalk_calibration(*o, dev, out.get());
     const auto r = experiments::run_sine_test(dev, o->seed, a, cal);
     const auto j = experiments::sine_test_json(r);
+    note_result(j);
     if (out) {
       experiments::plot_sine_test(r, out->path("sine_test.png"), out->dir());
       write_metadata(out.get(), *o, dev, "sine-test", j);

@@ -25,6 +25,7 @@ void register_stability_map(CLI::App& app) {
     const auto out = open_output(*o);
     const auto m = experiments::run_stability_map(dev, o->seed);
     const auto j = experiments::stability_map_json(m);
+    note_result(j);
     if (out) {
       experiments::plot_stability_map(m, out->path("stability_map.png"), out->dir());
       write_metadata(out.get(), *o, dev, "stability-map", j);

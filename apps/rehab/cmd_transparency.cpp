@@ -90,6 +90,7 @@ void register_transparency(CLI::App& app) {
     const auto cal = crosstalk_calibration(*o, dev, out.get());
     // The folder and the JSON alike for one controller or the three; true: JSON printed.
     auto finish = [&](const nlohmann::ordered_json& j, const std::function<void()>& plot) {
+      note_result(j);
       if (out) {
         plot();
         write_metadata(out.get(), *o, dev, "transparency", j);

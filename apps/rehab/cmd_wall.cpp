@@ -38,6 +38,7 @@ void register_wall(CLI::App& app) {
     const auto r = experiments::run_wall(dev, o->seed, law, stiffness->value_or(40000.0),
                                          damping->value_or(10.0), cal);
     const auto j = experiments::wall_json(r);
+    note_result(j);
     if (out) {
       experiments::plot_wall(r, out->path("wall.png"), out->dir());
       write_metadata(out.get(), *o, dev, "wall", j);

@@ -3,18 +3,176 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <map>
 #include <sstream>
 
 #include "rehab/core/error.hpp"
 #include "rehab/experiments/rehab_exos/crosstalk.hpp"
 #include "rehab/io/output.hpp"
+#include "rehab/io/session_store.hpp"
 
 namespace rehab::cli {
 namespace {
 
 std::string shown(const std::string& s) {
   return s.size() <= 60 ? "'" + s + "'" : "'" + s.substr(0, 40) + "...'";
+}
+
+/// The session record of this process's run. A process runs one subcommand, so it holds at most
+/// one trial; it is process-wide because main.cpp ends what a subcommand's callback began.
+struct TrialRecord {
+  nlohmann::ordered_json argv = nlohmann::ordered_json::array();
+  std::string device;  ///< the device load() returned last (the one the run uses)
+  nlohmann::ordered_json parameters;
+  bool torque_device = false;
+  std::unique_ptr<io::SessionStore> store;
+  int64_t trial_id = 0;  ///< 0: no trial
+  nlohmann::ordered_json result;
+  std::vector<std::string> safety_causes;
+  std::vector<io::CalibrationToStore> calibrations;
+  std::string temp_dir;  ///< private copies of stored records (--calibration latest)
+
+  ~TrialRecord() {
+    std::error_code ec;
+    if (!temp_dir.empty()) std::filesystem::remove_all(temp_dir, ec);
+  }
+};
+
+TrialRecord& record() {
+  static TrialRecord r;
+  return r;
+}
+
+/// `rehab reproduce` sets REHAB_NO_DB=1 for its robustness runs: they measure the software, not
+/// a subject. It only changes the default; an explicit --db still records.
+bool default_db_off() {
+  const char* v = std::getenv("REHAB_NO_DB");
+  return v && *v && std::string(v) != "0";
+}
+
+/// Whether this run records a trial.
+bool recording(const CommonOptions& o) {
+  return !o.command.empty() && !o.no_db && !(o.db.empty() && default_db_off());
+}
+
+std::string db_path(const CommonOptions& o) {
+  return o.db.empty() ? io::default_session_db_path() : o.db;
+}
+
+/// A private folder (0700) for the copies of stored records, removed at exit.
+const std::string& temp_dir() {
+  auto& r = record();
+  if (r.temp_dir.empty()) {
+    const char* t = std::getenv("TMPDIR");
+    std::string tmpl = std::string(t && *t ? t : "/tmp") + "/rehab-session-XXXXXX";
+    if (!::mkdtemp(tmpl.data()))
+      throw RunFailure("cannot create a temporary folder: " + plain_errno_reason(errno));
+    r.temp_dir = tmpl;
+  }
+  return r.temp_dir;
+}
+
+/// The control law of an experiment: a --controller option's value, else the law it always uses.
+std::string controller_of(const CommonOptions& o) {
+  if (o.app)
+    if (const auto* opt = o.app->get_option_no_throw("--controller")) {
+      const auto& given = opt->results();
+      if (!given.empty()) return given.back();
+      if (!opt->get_default_str().empty()) return opt->get_default_str();
+    }
+  static const std::map<std::string, std::string> kLaw = {
+      {"clock", "inverse-dynamics impedance"},
+      {"backdrive", "inverse-dynamics impedance, K_P = K_D = 0"},
+      {"apparent-mass", "inverse-dynamics impedance"},
+      {"constrained", "current-based impedance"},
+      {"identify friction", "calibration"},
+      {"identify force-current", "calibration"},
+      {"identify crosstalk", "calibration"},
+      {"active", "DOB virtual spring-damper"},
+      {"assist", "power assistance"},
+      {"bounce", "admittance"},
+      {"stability-map", "admittance"},
+      {"sine-test", "JTFC1"},
+      {"natural-frequencies", "open loop (torque chirp)"}};
+  const auto it = kLaw.find(o.command);
+  return it == kLaw.end() ? "" : it->second;
+}
+
+std::string session_error(const std::exception& e) {
+  return std::string("session record: ") + e.what();
+}
+
+/// `--calibration latest`: the newest stored record of the kind this command reads, for the
+/// device just loaded, copied to a private file whose path replaces the word.
+int64_t resolve_latest_calibration(CommonOptions& o) {
+  auto& r = record();
+  std::vector<std::string> kinds;
+  std::string how;
+  if (o.calibration_kind == "crosstalk") {
+    kinds = {"crosstalk"};
+    how = "rehab identify crosstalk";
+  } else if (r.torque_device) {
+    kinds = {"exo-friction"};
+    how = "rehab identify friction --device " + r.device;
+  } else if (o.command == "constrained") {
+    kinds = {"force-current"};
+    how = "rehab identify force-current";
+  } else {
+    kinds = {"friction", "force-current"};
+    how = "rehab identify friction";
+  }
+  const std::string path = db_path(o);
+  std::unique_ptr<io::SessionStore> reader;
+  io::SessionStore* store = r.store.get();
+  if (!store) {
+    // Without a trial to record (--no-db) the file is only read, and must exist.
+    const bool records = recording(o);
+    reader = io::SessionStore::open(
+        path, records ? io::SessionStore::Mode::kCreate : io::SessionStore::Mode::kExisting);
+    store = reader.get();
+    if (records) r.store = std::move(reader);
+  }
+  std::optional<io::StoredCalibration> c;
+  try {
+    c = store->latest_calibration(r.device, kinds);
+  } catch (const RunFailure& e) {
+    throw ConfigError(path, "", e.what());
+  }
+  std::string list;
+  for (const auto& k : kinds) list += (list.empty() ? "" : " or ") + k;
+  if (!c)
+    throw ConfigError("--calibration", "",
+                      "latest: no " + list + " calibration of device '" + r.device +
+                          "' is stored in " + path + " (`" + how + "` stores one)");
+  const std::string file =
+      temp_dir() + "/latest-" + c->kind + "-calibration-" + std::to_string(c->id) + ".json";
+  io::write_file_atomic(file, c->record + "\n");
+  o.calibration = file;
+  return c->id;
+}
+
+void begin_trial(const CommonOptions& o, std::optional<int64_t> calibration_id) {
+  auto& r = record();
+  if (!recording(o) || r.trial_id != 0) return;
+  if (!r.store) r.store = io::SessionStore::open(db_path(o));
+  io::TrialInfo t;
+  t.subject = o.subject;
+  t.experiment = o.command;
+  t.device = r.device;
+  t.controller = controller_of(o);
+  t.parameters = r.parameters;
+  t.command_line = r.argv;
+  t.seed = o.seed;
+  t.software_version = io::version();
+  t.calibration_id = calibration_id;
+  try {
+    r.trial_id = r.store->begin_trial(t);
+  } catch (const RunFailure& e) {
+    throw RunFailure(session_error(e));
+  }
 }
 
 }  // namespace
@@ -76,18 +234,54 @@ void add_common(CLI::App* app, CommonOptions& o) {
   app->add_flag("--keep-plot-data", o.keep_plot_data,
                 "keep gnuplot's scripts and data (.gp, .dat) in --out");
   app->add_flag("--json", o.json, "print exactly one JSON object on stdout");
+  // Session records (docs/SESSIONS.md).
+  o.app = app;
+  o.command = app->get_name();
+  if (app->get_parent() && app->get_parent()->get_parent())
+    o.command = app->get_parent()->get_name() + " " + o.command;
+  auto* db = app->add_option("--db", o.db,
+                             "session database (SQLite) that records this run as a trial; "
+                             "default $XDG_DATA_HOME/rehab/sessions.db, else "
+                             "~/.local/share/rehab/sessions.db (docs/SESSIONS.md)")
+                 ->type_name("PATH");
+  auto* no_db = app->add_flag("--no-db", o.no_db, "record nothing in the session database");
+  db->excludes(no_db);
+  app->add_option_function<std::string>(
+         "--subject",
+         [&o](const std::string& s) {
+           if (!io::valid_subject_code(s))
+             throw CLI::ValidationError("--subject",
+                                        "expected a pseudonymous code of 1-32 characters "
+                                        "A-Z a-z 0-9 _ - (never a name), got " +
+                                            shown(s));
+           o.subject = s;
+         },
+         "pseudonymous code of the subject the trial is recorded under (default sim)")
+      ->type_name("CODE");
 }
 
 model::Device load(const CommonOptions& o, const std::vector<model::Override>& extra) {
   std::vector<model::Override> all;
   for (const auto& s : o.sets) all.push_back({s, ""});
   all.insert(all.end(), extra.begin(), extra.end());
-  return model::load_device_with(o.device, all);
+  auto dev = model::load_device_with(o.device, all);
+  if (!o.command.empty()) {
+    auto& r = record();
+    r.device = dev.config.name;
+    r.parameters = dev.full_params();
+    r.torque_device = dev.config.command == model::CommandInterface::kJointTorque;
+  }
+  return dev;
 }
 
-std::unique_ptr<io::OutputFolder> open_output(const CommonOptions& o) {
-  if (o.out.empty()) return nullptr;
-  return io::OutputFolder::open(o.out, o.keep_plot_data);
+std::unique_ptr<io::OutputFolder> open_output(CommonOptions& o) {
+  std::unique_ptr<io::OutputFolder> out;
+  if (!o.out.empty()) out = io::OutputFolder::open(o.out, o.keep_plot_data);
+  std::optional<int64_t> calibration_id;
+  if (!o.command.empty() && o.calibration == "latest")
+    calibration_id = resolve_latest_calibration(o);
+  begin_trial(o, calibration_id);
+  return out;
 }
 
 void print_json(const nlohmann::ordered_json& j) {
@@ -122,10 +316,12 @@ std::vector<std::string> subcommand_names(const CLI::App& app) {
 }
 
 void add_crosstalk_calibration(CLI::App* app, CommonOptions& o) {
+  o.calibration_kind = "crosstalk";
   app->add_option("--calibration", o.calibration,
                   "torque-sensor crosstalk record (crosstalk_calibration.json from `rehab identify "
-                  "crosstalk --out DIR`); without it the power-on calibration (414 poses, about "
-                  "10 s) runs first");
+                  "crosstalk --out DIR`, or `latest`: the newest one stored in the session "
+                  "database); without it the power-on calibration (414 poses, about 10 s) runs "
+                  "first");
 }
 
 experiments::CrosstalkCalibration crosstalk_calibration(const CommonOptions& o,
@@ -135,6 +331,93 @@ experiments::CrosstalkCalibration crosstalk_calibration(const CommonOptions& o,
   if (out && o.calibration.empty())
     experiments::write_crosstalk_calibration(c, out->path("crosstalk_calibration.json"));
   return c;
+}
+
+void set_command_line(int argc, char** argv) {
+  auto& r = record();
+  r.argv = nlohmann::ordered_json::array();
+  for (int i = 0; i < argc; ++i) r.argv.push_back(argv[i]);
+}
+
+void note_result(const nlohmann::ordered_json& result, const core::TrialLog* log) {
+  auto& r = record();
+  r.result = result;
+  if (result.is_object() && result.contains("safety_stop") && result["safety_stop"].is_string())
+    r.safety_causes.push_back(result["safety_stop"].get<std::string>());
+  if (!log || r.trial_id == 0) return;
+  try {
+    r.store->append_samples(r.trial_id, *log);
+  } catch (const RunFailure& e) {
+    throw RunFailure(session_error(e));
+  }
+}
+
+void note_calibration(const model::Device& dev, const std::string& kind,
+                      const nlohmann::ordered_json& record_json) {
+  auto& r = record();
+  if (r.trial_id == 0) return;
+  r.calibrations.push_back({dev.config.name, kind, record_json});
+}
+
+void note_calibration(const model::Device& dev, const experiments::CrosstalkCalibration& c) {
+  if (record().trial_id == 0) return;
+  // The record's only writer writes a file; read it back rather than copy its format here.
+  const std::string file = temp_dir() + "/crosstalk_calibration.json";
+  experiments::write_crosstalk_calibration(c, file);
+  std::ifstream in(file);
+  auto j = nlohmann::ordered_json::parse(in, nullptr, false);
+  in.close();
+  std::error_code ec;
+  std::filesystem::remove(file, ec);
+  if (j.is_discarded()) throw RunFailure("session record: cannot read back " + file);
+  note_calibration(dev, "crosstalk", j);
+}
+
+void end_trial_complete() {
+  auto& r = record();
+  if (r.trial_id == 0) return;
+  io::TrialEnd end;
+  end.status = r.safety_causes.empty() ? io::TrialStatus::kComplete : io::TrialStatus::kSafetyStop;
+  end.metrics = r.result;
+  end.safety_causes = r.safety_causes;
+  // A calibration the supervisor cut short is not one to reuse.
+  if (r.safety_causes.empty()) end.calibrations = r.calibrations;
+  const int64_t id = r.trial_id;
+  r.trial_id = 0;
+  try {
+    r.store->finish_trial(id, end);
+  } catch (const std::exception& e) {
+    throw RunFailure(session_error(e));
+  }
+}
+
+void end_trial_safety_stop(const std::string& cause) {
+  auto& r = record();
+  if (r.trial_id == 0) return;
+  io::TrialEnd end;
+  end.status = io::TrialStatus::kSafetyStop;
+  end.metrics = r.result;
+  end.safety_causes = r.safety_causes;
+  end.safety_causes.push_back(cause);
+  const int64_t id = r.trial_id;
+  r.trial_id = 0;
+  try {
+    r.store->finish_trial(id, end);
+  } catch (const std::exception& e) {
+    throw RunFailure(session_error(e));
+  }
+}
+
+void end_trial_refused() {
+  auto& r = record();
+  if (r.trial_id == 0) return;
+  const int64_t id = r.trial_id;
+  r.trial_id = 0;
+  try {
+    r.store->delete_trial(id);
+  } catch (const std::exception& e) {
+    throw RunFailure(session_error(e));
+  }
 }
 
 }  // namespace rehab::cli

@@ -1,6 +1,7 @@
 // Shared command-line plumbing of the `rehab` subcommands: the common options (--device, --set,
-// --seed, --out, --json, --keep-plot-data), strict number options (finite, in range, absent when
-// not given), device loading with overrides, the staged output folder and output helpers.
+// --seed, --out, --json, --keep-plot-data, --db, --no-db, --subject), strict number options
+// (finite, in range, absent when not given), device loading with overrides, the staged output
+// folder, output helpers and the session record of the run (docs/SESSIONS.md).
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -11,6 +12,7 @@
 #include <vector>
 
 #include "rehab/core/error.hpp"
+#include "rehab/core/trial_log.hpp"
 #include "rehab/io/output_folder.hpp"
 #include "rehab/model/device.hpp"
 #include "rehab/model/device_schema.hpp"
@@ -31,10 +33,26 @@ struct CommonOptions {
   std::string out;
   bool json = false;
   bool keep_plot_data = false;
-  std::string calibration;  ///< --calibration FILE (experiments that use identified values)
+  std::string calibration;  ///< --calibration FILE|latest (experiments that use identified values)
+  // Session records (docs/SESSIONS.md).
+  std::string db;               ///< --db PATH; empty: the default file in the user's data folder
+  bool no_db = false;           ///< --no-db: record nothing
+  std::string subject = "sim";  ///< --subject CODE (pseudonymous)
+  /// The experiment's subcommand ("clock", "identify friction"), set by add_common: only
+  /// commands with it record a trial.
+  std::string command;
+  const CLI::App* app = nullptr;  ///< its subcommand (for the value of a --controller option)
+  /// "crosstalk" when --calibration takes a crosstalk record (add_crosstalk_calibration).
+  std::string calibration_kind;
+  std::string robot;  ///< --robot udp://HOST:PORT (add_robot); empty: the in-process plant
 };
 
-/// Adds --device, --set, --seed, --out, --keep-plot-data, --json to a subcommand.
+/// --robot udp://127.0.0.1:PORT: run against a `rehab sim-server` instead of in process
+/// (robot_option.cpp; the URL is checked when given).
+void add_robot(CLI::App* app, CommonOptions& o);
+
+/// Adds --device, --set, --seed, --out, --keep-plot-data, --json, and the session-record options
+/// --db, --no-db, --subject to an experiment's subcommand.
 void add_common(CLI::App* app, CommonOptions& o);
 /// Adds --seed alone (whole number 0 .. 2^64-1, digits only).
 void add_seed(CLI::App* app, uint64_t& seed);
@@ -45,8 +63,11 @@ CLI::Option* add_number(CLI::App* app, const std::string& name, std::optional<do
 /// Loads the device with the --set overrides, then `extra` (overrides made from other options,
 /// each naming its option in errors).
 model::Device load(const CommonOptions& o, const std::vector<model::Override>& extra = {});
-/// The run's staged --out folder (checked now, before the run), or null without --out.
-std::unique_ptr<io::OutputFolder> open_output(const CommonOptions& o);
+/// The run's staged --out folder (checked now, before the run), or null without --out. This is
+/// where an experiment starts running, so it also turns `--calibration latest` into the path of
+/// a private copy of the newest stored record (exit 2 if there is none), and begins the run's
+/// trial in the session database (status "incomplete"; main.cpp ends it).
+std::unique_ptr<io::OutputFolder> open_output(CommonOptions& o);
 /// Prints exactly one JSON object on stdout; throws RunFailure if stdout cannot be written.
 void print_json(const nlohmann::ordered_json& j);
 /// Writes metadata.json into the output folder (if any): device, parameters, seed, version,
@@ -78,6 +99,30 @@ void add_crosstalk_calibration(CLI::App* app, CommonOptions& o);
 experiments::CrosstalkCalibration crosstalk_calibration(const CommonOptions& o,
                                                         const model::Device& dev,
                                                         io::OutputFolder* out);
+
+// --- Session records (docs/SESSIONS.md) ---------------------------------------------------------
+// One trial per process: open_output() begins it, the command notes its result, main.cpp ends
+// it. Commands that never call open_output() with add_common's options record nothing.
+
+/// Remembers argv, stored with the trial (main.cpp, before parsing).
+void set_command_line(int argc, char** argv);
+/// Notes the experiment's result (stored as the trial's metrics when it ends) and stores `log`,
+/// if given, as the trial's time series now, in chunks. A top-level "safety_stop" text in the
+/// result (a run the supervisor stopped that still reports) becomes a safety event.
+void note_result(const nlohmann::ordered_json& result, const core::TrialLog* log = nullptr);
+/// Notes a calibration record of `rehab identify` (kind: friction, force-current, exo-friction),
+/// stored with the trial when it completes; `--calibration latest` reads it back.
+void note_calibration(const model::Device& dev, const std::string& kind,
+                      const nlohmann::ordered_json& record);
+/// The same for a crosstalk record (kind crosstalk).
+void note_calibration(const model::Device& dev, const experiments::CrosstalkCalibration& c);
+/// Ends the trial of this process, if one began: complete (normal return), safety-stop (a
+/// RunFailure, whose text is stored as a safety event), or removed (a ConfigError: the run was
+/// refused, not run). Throws RunFailure if the database cannot be written.
+void end_trial_complete();
+void end_trial_safety_stop(const std::string& cause);
+void end_trial_refused();
+
 /// "[a, a]" for a scalar applied to every task axis.
 std::string repeat_list(double v, int n);
 /// Names of every registered subcommand (for the unknown-subcommand message).
@@ -104,5 +149,9 @@ void register_natural_frequencies(CLI::App& app);  // Rehab-Exos Table V
 void register_wall(CLI::App& app);                 // Rehab-Exos haptic rendering
 void register_transparency(CLI::App& app);         // Rehab-Exos transparency
 void register_sine_test(CLI::App& app);            // Rehab-Exos dynamics compensation
+void register_sessions(CLI::App& app);             // cmd_sessions.cpp (session records)
+void register_rt_loop(CLI::App& app);              // cmd_rt_loop.cpp (the real-time loop)
+void register_sim_server(CLI::App& app);           // cmd_sim_server.cpp (UDP device server)
+void register_faults(CLI::App& app);               // cmd_faults.cpp (fault-injection campaign)
 
 }  // namespace rehab::cli

@@ -12,6 +12,19 @@
 
 namespace {
 
+/// Ends the session record's trial (if any) with `end`; a failure to write it is reported and
+/// turns exit code 0 into 1 (the run's own error, if any, stays the exit code).
+template <typename End>
+int end_trial(int rc, End&& end) {
+  try {
+    end();
+  } catch (const std::exception& e) {
+    std::cerr << "rehab: " << e.what() << std::endl;
+    return rc == 0 ? 1 : rc;
+  }
+  return rc;
+}
+
 int run(int argc, char** argv) {
   CLI::App app{"rehab: simulated and real upper-limb rehabilitation robots (pHRI)"};
   app.set_version_flag("--version", rehab::io::version());
@@ -36,6 +49,10 @@ int run(int argc, char** argv) {
   rehab::cli::register_transparency(app);
   rehab::cli::register_sine_test(app);
   rehab::cli::register_sweep(app);
+  rehab::cli::register_sessions(app);
+  rehab::cli::register_rt_loop(app);
+  rehab::cli::register_sim_server(app);
+  rehab::cli::register_faults(app);
   if (argc > 1 && argv[1][0] != '-') {
     const auto names = rehab::cli::subcommand_names(app);
     bool known = false;
@@ -53,6 +70,7 @@ int run(int argc, char** argv) {
     }
   }
   rehab::model::install_mujoco_handlers();
+  rehab::cli::set_command_line(argc, argv);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -68,18 +86,22 @@ int run(int argc, char** argv) {
     return 2;
   } catch (const rehab::ConfigError& e) {
     std::cerr << "rehab: configuration error: " << e.what() << std::endl;
+    end_trial(2, [] { rehab::cli::end_trial_refused(); });
     return 2;
   } catch (const rehab::RunFailure& e) {
     std::cerr << "rehab: " << e.what() << std::endl;
+    const std::string cause = e.what();
+    end_trial(1, [&cause] { rehab::cli::end_trial_safety_stop(cause); });
     return 1;
   } catch (const std::bad_alloc&) {
+    // The trial stays "incomplete": it neither completed nor was stopped by the supervisor.
     std::cerr << "rehab: out of memory" << std::endl;
     return 1;
   } catch (const std::exception& e) {
     std::cerr << "rehab: error: " << e.what() << std::endl;
     return 1;
   }
-  return 0;
+  return end_trial(0, [] { rehab::cli::end_trial_complete(); });
 }
 
 }  // namespace

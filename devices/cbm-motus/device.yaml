@@ -100,6 +100,11 @@ safety:
   max_joint_velocity: [1.0, 1.0]       # m/s [A] patient motions are < 0.4 m/s [Z] sec 6.2
   joint_position_min: [-0.25, -0.25]   # m, 0.5 x 0.5 m workspace [Z] sec 2.1
   joint_position_max: [0.25, 0.25]     # m
+  max_effort_rate: [2000.0, 2000.0]     # N/s [A] 20 N per 10 ms tick (40 % of the range): a step beyond is a fault
+  watchdog_s: 0.05                     # [A] 5 control periods: a lost 10 ms packet is tolerated, a 100 ms blackout is not
+  max_deadline_misses: 5               # [A] 50 ms of missed 10 ms deadlines
+  safe_state: torque_off               # [Z] sec 6.2: the system is disabled (backdrivable, planar: nothing falls)
+  max_interaction_force_n: 50.0        # [Z] sec 2.1: 50 N, held to the force-from-current estimate
 
 controller:
   kp: [100.0, 100.0]        # N/m   [Z] Fig. 9, Table 3

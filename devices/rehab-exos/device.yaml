@@ -111,6 +111,12 @@ safety:
   max_joint_velocity: [3.0, 3.0, 3.0, 3.0]      # rad/s [A]
   joint_position_min: [-0.7, -0.5, -1.0, 0.0]
   joint_position_max: [1.6, 2.0, 1.0, 2.4]
+  max_effort_rate: [100000.0, 100000.0, 100000.0, 100000.0]  # N m/s [A] 50 N m per 0.5 ms tick: the JTFC loops keep to 90 % of it themselves (ActuatorMap::limit_rate) and render the stiff wall's strike (T4) within it; a fault's spike of 112 N m trips
+  watchdog_s: 0.01                              # [A] 20 control periods at 2 kHz
+  max_deadline_misses: 20                       # [A] as libfranka (10 ms at 2 kHz)
+  safe_state: damped_stop                       # [A] the wearer's arm is not dropped: effort -D qd
+  stop_damping: [20.0, 20.0, 10.0, 10.0]        # N m s/rad [A]
+  max_interaction_force_n: 80.0                 # [A] hand force (a controller's estimate), not stated in [R]
 
 # The torque sensor's four-spoke geometry [R] Table I and its steel [R] sec. II-B (AISI 630,
 # E = 196 GPa): eq. (1)-(2) give its axial stiffness (`rehab natural-frequencies` prints it

@@ -109,6 +109,12 @@ safety:
   max_joint_velocity: [6.2832, 6.2832]  # 2 pi rad/s [U] Table II
   joint_position_min: [-0.1745, 0.0873] # -10 deg, 5 deg [U] Table I
   joint_position_max: [2.0071, 2.0944]  # 115 deg, 120 deg [U] Table I
+  max_effort_rate: [20000.0, 20000.0]  # N m/s [A] 20 N m per 1 ms tick (a third of the range): a step beyond is a fault
+  watchdog_s: 0.02                      # [A] 20 control periods (libfranka's 20 missed 1 ms cycles)
+  max_deadline_misses: 20               # [A] as libfranka
+  safe_state: damped_stop               # [A] the wearer's arm is not dropped: effort -D qd
+  stop_damping: [5.0, 5.0]              # N m s/rad [A]
+  max_interaction_force_n: 80.0         # [A] hand force (a controller's estimate), not stated in [U]
 
 controller:
   velocity_filter_hz: 32.0      # [U] sec. III-B: joint velocity low-pass

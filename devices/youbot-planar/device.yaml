@@ -124,6 +124,10 @@ safety:
   joint_position_min: [-1.1345, -2.6355, -1.7890]   # [Y] -65, -151, -102.5 deg
   joint_position_max: [1.5708, 2.5482, 1.7890]      # [Y] 90, 146, 102.5 deg
   max_interaction_force_n: 60.0          # [A] handle force beyond any bouncing motion (|f| of the F/T)
+  max_effort_rate: [10000.0, 10000.0, 10000.0]   # N m/s [A] 10 N m per 1 ms tick of a current command (a perturbation's onset stays below)
+  watchdog_s: 0.02                       # [A] 20 control periods
+  max_deadline_misses: 20                # [A] as libfranka
+  safe_state: zero_velocity              # the drives' own velocity loops brake and hold the arm against gravity
 
 controller:
   velocity_filter_hz: 100.0   # [A] encoder velocity for logging and the supervisor

@@ -21,6 +21,27 @@ ActuatorMap::ActuatorMap(const model::DeviceConfig& cfg) {
   effort_per_command_ = datasheet_effort_per_command_;
   effort_limit_ = effort_limit(cfg);
   command_limit_ = effort_limit_.cwiseQuotient(datasheet_effort_per_command_);
+  command_step_ = (kRateMargin * cfg.control_period_s * cfg.safety.max_effort_rate)
+                      .cwiseQuotient(datasheet_effort_per_command_);
+  last_command_.setZero(cfg.dofs);
+}
+
+void ActuatorMap::start_rate_limit(const VecJ& from) {
+  last_command_ = from.cwiseQuotient(datasheet_effort_per_command_);
+}
+
+void ActuatorMap::limit_rate(Command& cmd) {
+  for (int j = 0; j < cmd.value.size() && j < last_command_.size(); ++j) {
+    const double lo = last_command_[j] - command_step_[j], hi = last_command_[j] + command_step_[j];
+    // NaN passes through (the supervisor trips on it); the memory keeps the last finite value.
+    if (cmd.value[j] < lo) cmd.value[j] = lo;
+    if (cmd.value[j] > hi) cmd.value[j] = hi;
+    if (std::isfinite(cmd.value[j])) last_command_[j] = cmd.value[j];
+  }
+}
+
+void ActuatorMap::effort_of(const Command& cmd, VecJ& effort) const {
+  effort = cmd.value.cwiseProduct(effort_per_command_);
 }
 
 void ActuatorMap::set_torque_gain(const VecJ& gain) {

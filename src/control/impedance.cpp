@@ -57,6 +57,7 @@ void ImpedanceController::reset() {
   ed_.setZero(m);
   a_.setZero(m);
   h_.setZero(m);
+  f_in_.setZero(m);
   Md_.setZero(m, m);
   pd_.setZero(m);
   pd_joint_.setZero(n);
@@ -71,7 +72,8 @@ const Command& ImpedanceController::update(const RobotState& s, const Reference&
   ed_.noalias() = r.xd - J * s.qd;
   // ForceSource gives the force the environment applies on the end-effector; Zollo's h (eq. 17,
   // B q'' + ... = tau - J^T h) is the force the end-effector exerts on the environment.
-  h_ = -force_.force(s);
+  f_in_ = force_.force(s);
+  h_ = -f_in_;
 
   // Zollo eq. (20): a = x_d'' + M_d^-1 (K_D x~' + K_P x~ - h) - J' q', then y = J^-1 a.
   if (g_.desired_mass > 0.0) {

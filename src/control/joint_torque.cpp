@@ -1,5 +1,6 @@
 #include "rehab/control/joint_torque.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "rehab/core/error.hpp"
@@ -115,7 +116,7 @@ void JointTorqueController::set_crosstalk(
 void JointTorqueController::reset() {
   const int m = static_cast<int>(cfg_.task_axes.size());
   for (VecJ* v : {&tau_m_, &tau_applied_, &u_prev_, &gravity_prev_, &tau_hat_, &tau_des_,
-                  &tau_meas_, &q_link_, &tau_dyn_, &qdd_, &qd_hat_, &reading_})
+                  &tau_meas_, &q_link_, &tau_dyn_, &qdd_, &qd_hat_, &reading_, &tau_start_})
     v->setZero(n_);
   h_des_.setZero(m);
   x_.setZero(m);
@@ -199,8 +200,17 @@ const Command& JointTorqueController::update(const RobotState& s, const Referenc
     }
     tau_m_[j] = g[j] + u;  // eq. (21)-(22): u_g = G^(q^)
   }
+  if (!started_) {
+    t_start_ = s.t;
+    tau_start_ = m.has_joint_torque ? m.joint_torque : VecJ(VecJ::Zero(n_));
+  }
+  const double blend =
+      o_.bumpless_start_s > 0.0 ? std::min(1.0, (s.t - t_start_) / o_.bumpless_start_s) : 1.0;
+  if (blend < 1.0) tau_m_ = tau_start_ + blend * (tau_m_ - tau_start_);
+  if (!started_) map_.start_rate_limit(tau_start_);
   map_.to_command(tau_m_, cmd_);
-  map_.applied_effort(tau_m_, tau_applied_);
+  map_.limit_rate(cmd_);
+  map_.effort_of(cmd_, tau_applied_);
   u_prev_ = tau_applied_ - g;
   gravity_prev_ = g;
   started_ = true;

@@ -276,6 +276,36 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
   for (int j = 0; j < n; ++j)
     if (!(c.safety.joint_position_min[j] < c.safety.joint_position_max[j]))
       p.fail("safety.joint_position_min", "must be below safety.joint_position_max");
+  c.safety.max_effort_rate = positive_list(p, "safety.max_effort_rate", n);
+  c.safety.watchdog_s = p.positive("safety.watchdog_s");
+  if (c.safety.watchdog_s < c.control_period_s)
+    p.fail("safety.watchdog_s", "must be at least one control period (sensing.control_period_s)");
+  const double misses = p.positive("safety.max_deadline_misses");
+  if (misses != std::floor(misses)) p.fail("safety.max_deadline_misses", "must be a whole number");
+  c.safety.max_deadline_misses = static_cast<int>(misses);
+  const std::string safe = p.text("safety.safe_state");
+  const bool velocity_drive = c.command == CommandInterface::kJointVelocity;
+  if (safe == "zero_velocity") {
+    if (!velocity_drive)
+      p.fail("safety.safe_state",
+             "zero_velocity needs a drive with its own velocity loop (actuation.command: "
+             "velocity)");
+    c.safety.safe_state = SafetyLimits::SafeState::kZeroVelocity;
+  } else {
+    if (velocity_drive)
+      p.fail("safety.safe_state",
+             "a velocity drive stops by a zero velocity reference (zero_velocity): torque off "
+             "would let the arm fall");
+    c.safety.safe_state = safe == "damped_stop" ? SafetyLimits::SafeState::kDampedStop
+                                                : SafetyLimits::SafeState::kTorqueOff;
+  }
+  if (c.safety.safe_state == SafetyLimits::SafeState::kDampedStop) {
+    if (!p.has("safety.stop_damping"))
+      p.fail("safety.stop_damping", "is required by safety.safe_state: damped_stop");
+    c.safety.stop_damping = positive_list(p, "safety.stop_damping", n);
+  } else if (p.has("safety.stop_damping")) {
+    p.fail("safety.stop_damping", "applies only to safety.safe_state: damped_stop");
+  }
   return c;
 }
 

@@ -198,6 +198,21 @@ std::vector<KeySpec> build_keys() {
              "supervisor trip level of joint speed"),
       joints("safety.joint_position_min", D, kPosition, "m or rad", "workspace lower bound"),
       joints("safety.joint_position_max", D, kPosition, "m or rad", "workspace upper bound"),
+      joints("safety.max_effort_rate", D, Range::positive(1e7), "N/s or N m/s",
+             "supervisor trip level of the commanded effort's rate of change (a command spike; "
+             "after a reset the first command is judged against the measured joint torque, or "
+             "zero without torque sensors)"),
+      number("safety.watchdog_s", D, Range::positive(1.0), "s",
+             "longest time without a fresh measurement or a new command before a safety stop "
+             "(communication loss)"),
+      number("safety.max_deadline_misses", D, Range::closed(1.0, 1000.0), "1",
+             "consecutive missed control deadlines that stop the real-time loop (whole number)"),
+      choice("safety.safe_state", D, {"torque_off", "damped_stop", "zero_velocity"},
+             "what a trip does: torque off, a damped stop (effort -stop_damping x velocity, "
+             "within the effort limit), or a zero velocity reference held by the drive's own "
+             "loop (velocity drives only)"),
+      optional(joints("safety.stop_damping", D, Range::positive(1e5), "N s/m or N m s/rad",
+                      "damping of the damped stop (safety.safe_state: damped_stop)")),
 
       number("controller.velocity_filter_hz", "velocity_estimate", kFreq, "Hz",
              "low-pass of the encoder velocity (below Nyquist of the control rate)"),
@@ -465,8 +480,9 @@ std::vector<KeySpec> build_keys() {
       number(mc + "noise_std_m", M, Range::non_negative(0.1), "m",
              "marker position noise, 1 sigma per axis"),
       optional(number("safety.max_interaction_force_n", "device", Range::positive(1e4), "N",
-                      "supervisor trip level of the F/T sensor's force magnitude (devices with "
-                      "one)")),
+                      "supervisor trip level of the interaction force: the F/T sensor's force "
+                      "magnitude, and a controller's estimate of the hand force (e.g. from motor "
+                      "currents); the fault campaign's force bound")),
       number(ad + "kp_m_per_ns", A, Range::non_negative(1.0), "(m/s)/N",
              "Kp of the PI admittance C_z (Fortineau 2020 Fig. 3)"),
       number(ad + "ki_m_per_ns2", A, Range::non_negative(100.0), "(m/s)/(N s)",

@@ -13,10 +13,12 @@ bool within(double v, double lo, double hi) {
 
 // TripRecord::joint for a cause that is no joint's: the F/T sensor (-1), the time stamp.
 constexpr int kTimeStamp = -2;
+constexpr int kForceEstimate = -3;
 
 }  // namespace
 
-SafetySupervisor::SafetySupervisor(const model::DeviceConfig& cfg) : lim_(cfg.safety) {
+SafetySupervisor::SafetySupervisor(const model::DeviceConfig& cfg)
+    : lim_(cfg.safety), period_(cfg.control_period_s) {
   const int n = cfg.dofs;
   mode_ = cfg.native_command_mode();
   // Effort per unit of command: a current (current and velocity drives) or a joint effort.
@@ -25,13 +27,24 @@ SafetySupervisor::SafetySupervisor(const model::DeviceConfig& cfg) : lim_(cfg.sa
                             : VecJ(VecJ::Ones(n));
   max_interaction_force_ = cfg.safety.max_interaction_force_n;
   effort_limit_ = cfg.effort_trip_level();
+  torque_sensor_rail_.setZero(n);
+  if (cfg.joint_torque.present)
+    for (int j = 0; j < n; ++j)
+      torque_sensor_rail_[j] = cfg.joint_torque.full_scale_nm[j] - cfg.joint_torque.resolution(j);
+  if (cfg.force_torque.present) ft_rail_n_ = cfg.force_torque.full_scale_n;
   out_.mode = mode_;
   out_.value.setZero(n);
+  last_q_.setZero(n);
+  last_effort_.setZero(n);
 }
 
 void SafetySupervisor::reset() {
   record_ = TripRecord{};
+  out_.mode = mode_;
   out_.value.setZero();
+  have_last_ = false;
+  last_effort_.setZero();
+  last_was_effort_ = true;
 }
 
 bool SafetySupervisor::trip(TripCause cause, int joint, double value, double limit, double t) {
@@ -39,59 +52,136 @@ bool SafetySupervisor::trip(TripCause cause, int joint, double value, double lim
   return true;
 }
 
-const Command& SafetySupervisor::filter(const Measurements& meas, const VecJ& qd_est,
-                                        const Command& cmd) {
-  if (!tripped()) {
-    const int n = static_cast<int>(effort_limit_.size());
-    const double t = meas.t;
-    const bool mode_ok = cmd.mode == mode_ || (mode_ == Command::Mode::kJointVelocity &&
-                                               cmd.mode == Command::Mode::kCurrent);
-    if (meas.q.size() != n || qd_est.size() != n || cmd.value.size() != n || !mode_ok ||
-        (meas.has_current && meas.current.size() != n) ||
-        (meas.has_joint_torque && meas.joint_torque.size() != n))
-      trip(TripCause::kBadCommand, -1, 0.0, 0.0, t);
-    if (!std::isfinite(t) && !tripped())
-      trip(TripCause::kNonFiniteMeasurement, kTimeStamp, t, 0.0, 0.0);
-    if (meas.has_wrench && !tripped()) {
-      const double f = meas.wrench.force.norm();
-      if (!std::isfinite(f) || !std::isfinite(meas.wrench.torque.norm()))
-        trip(TripCause::kNonFiniteMeasurement, -1, f, 0.0, t);
-      else if (max_interaction_force_ > 0.0 && !within(f, 0.0, max_interaction_force_))
-        trip(TripCause::kInteractionForce, -1, f, max_interaction_force_, t);
-    }
-    for (int j = 0; j < n && !tripped(); ++j) {
-      const double q = meas.q[j];
-      if (!std::isfinite(q))
-        trip(TripCause::kNonFiniteMeasurement, j, q, 0.0, t);
-      else if (meas.has_current && !std::isfinite(meas.current[j]))
-        trip(TripCause::kNonFiniteMeasurement, j, meas.current[j], 0.0, t);
-      else if (meas.has_joint_torque && !std::isfinite(meas.joint_torque[j]))
-        trip(TripCause::kNonFiniteMeasurement, j, meas.joint_torque[j], 0.0, t);
-      else if (!std::isfinite(qd_est[j]))
-        trip(TripCause::kNonFiniteEstimate, j, qd_est[j], 0.0, t);
-      else if (!std::isfinite(cmd.value[j]))
-        trip(TripCause::kNonFiniteCommand, j, cmd.value[j], 0.0, t);
-      else if (!within(q, lim_.joint_position_min[j], lim_.joint_position_max[j]))
-        trip(TripCause::kJointPosition, j, q,
-             q < lim_.joint_position_min[j] ? lim_.joint_position_min[j]
-                                            : lim_.joint_position_max[j],
-             t);
-      else if (!within(std::abs(qd_est[j]), 0.0, lim_.max_joint_velocity[j]))
-        trip(TripCause::kJointVelocity, j, qd_est[j], lim_.max_joint_velocity[j], t);
-      else if (cmd.mode == Command::Mode::kJointVelocity) {
-        if (!within(std::abs(cmd.value[j]), 0.0, lim_.max_joint_velocity[j]))
-          trip(TripCause::kVelocityCommand, j, cmd.value[j], lim_.max_joint_velocity[j], t);
-      } else {
-        const double effort = cmd.value[j] * effort_per_command_[j];
-        if (!within(std::abs(effort), 0.0, effort_limit_[j]))
-          trip(TripCause::kEffort, j, effort, effort_limit_[j], t);
-      }
-    }
+void SafetySupervisor::trip_external(TripCause cause, double value, double limit, double t) {
+  trip(cause, -1, value, limit, t);
+  out_.mode = mode_;
+  out_.value.setZero();
+}
+
+void SafetySupervisor::check(const Measurements& meas, const VecJ& qd_est, const Command& cmd,
+                             const VecT* interaction_force) {
+  const int n = static_cast<int>(effort_limit_.size());
+  const double t = meas.t;
+  const bool mode_ok = cmd.mode == mode_ || (mode_ == Command::Mode::kJointVelocity &&
+                                             cmd.mode == Command::Mode::kCurrent);
+  if (meas.q.size() != n || qd_est.size() != n || cmd.value.size() != n || !mode_ok ||
+      (meas.has_current && meas.current.size() != n) ||
+      (meas.has_joint_torque && meas.joint_torque.size() != n)) {
+    trip(TripCause::kBadCommand, -1, 0.0, 0.0, t);
+    return;
   }
+  if (!std::isfinite(t)) {
+    trip(TripCause::kNonFiniteMeasurement, kTimeStamp, t, 0.0, 0.0);
+    return;
+  }
+  // Time since the last measurement: a frame that does not advance is a frozen sensor or a
+  // transport with nothing new; a gap beyond the watchdog is a communication loss.
+  const double dt = have_last_ ? t - last_t_ : period_;
+  if (have_last_ && !(dt > 0.0)) {
+    trip(TripCause::kStaleMeasurement, kTimeStamp, dt, 0.0, t);
+    return;
+  }
+  if (!within(dt, 0.0, lim_.watchdog_s)) {
+    trip(TripCause::kMeasurementGap, kTimeStamp, dt, lim_.watchdog_s, t);
+    return;
+  }
+  if (meas.has_wrench) {
+    const double f = meas.wrench.force.norm();
+    if (!std::isfinite(f) || !std::isfinite(meas.wrench.torque.norm()))
+      trip(TripCause::kNonFiniteMeasurement, -1, f, 0.0, t);
+    else if (ft_rail_n_ > 0.0 &&
+             !within(meas.wrench.force.cwiseAbs().maxCoeff(), 0.0, ft_rail_n_ * (1.0 - 1e-9)))
+      trip(TripCause::kSensorSaturation, -1, meas.wrench.force.cwiseAbs().maxCoeff(), ft_rail_n_,
+           t);
+    else if (max_interaction_force_ > 0.0 && !within(f, 0.0, max_interaction_force_))
+      trip(TripCause::kInteractionForce, -1, f, max_interaction_force_, t);
+    if (tripped()) return;
+  }
+  if (interaction_force) {
+    const double f = interaction_force->norm();
+    if (!std::isfinite(f))
+      trip(TripCause::kNonFiniteEstimate, kForceEstimate, f, 0.0, t);
+    else if (max_interaction_force_ > 0.0 && !within(f, 0.0, max_interaction_force_))
+      trip(TripCause::kInteractionForce, kForceEstimate, f, max_interaction_force_, t);
+    if (tripped()) return;
+  }
+  // The first command after reset() starts from the measured state where the joints measure
+  // their torque (an elastic arm at rest carries its gravity in the springs, its drives holding
+  // it), from zero torque elsewhere.
+  if (!have_last_ && meas.has_joint_torque) last_effort_ = meas.joint_torque;
+  const bool effort_cmd = cmd.mode != Command::Mode::kJointVelocity;
+  // A step of effort is judged against the last command of the same kind (zero after reset).
+  const bool rate_applies = effort_cmd && last_was_effort_;
+  const double rate_dt = dt > period_ ? dt : period_;
+  for (int j = 0; j < n; ++j) {
+    const double q = meas.q[j];
+    if (!std::isfinite(q))
+      trip(TripCause::kNonFiniteMeasurement, j, q, 0.0, t);
+    else if (meas.has_current && !std::isfinite(meas.current[j]))
+      trip(TripCause::kNonFiniteMeasurement, j, meas.current[j], 0.0, t);
+    else if (meas.has_joint_torque && !std::isfinite(meas.joint_torque[j]))
+      trip(TripCause::kNonFiniteMeasurement, j, meas.joint_torque[j], 0.0, t);
+    else if (meas.has_joint_torque && torque_sensor_rail_[j] > 0.0 &&
+             !within(std::abs(meas.joint_torque[j]), 0.0, torque_sensor_rail_[j]))
+      trip(TripCause::kSensorSaturation, j, meas.joint_torque[j], torque_sensor_rail_[j], t);
+    else if (have_last_ &&
+             !within(std::abs(q - last_q_[j]), 0.0, 2.0 * lim_.max_joint_velocity[j] * dt))
+      trip(TripCause::kEncoderJump, j, q - last_q_[j], 2.0 * lim_.max_joint_velocity[j] * dt, t);
+    else if (!std::isfinite(qd_est[j]))
+      trip(TripCause::kNonFiniteEstimate, j, qd_est[j], 0.0, t);
+    else if (!std::isfinite(cmd.value[j]))
+      trip(TripCause::kNonFiniteCommand, j, cmd.value[j], 0.0, t);
+    else if (!within(q, lim_.joint_position_min[j], lim_.joint_position_max[j]))
+      trip(TripCause::kJointPosition, j, q,
+           q < lim_.joint_position_min[j] ? lim_.joint_position_min[j] : lim_.joint_position_max[j],
+           t);
+    else if (!within(std::abs(qd_est[j]), 0.0, lim_.max_joint_velocity[j]))
+      trip(TripCause::kJointVelocity, j, qd_est[j], lim_.max_joint_velocity[j], t);
+    else if (!effort_cmd) {
+      if (!within(std::abs(cmd.value[j]), 0.0, lim_.max_joint_velocity[j]))
+        trip(TripCause::kVelocityCommand, j, cmd.value[j], lim_.max_joint_velocity[j], t);
+    } else {
+      const double effort = cmd.value[j] * effort_per_command_[j];
+      const double step_limit = lim_.max_effort_rate[j] * rate_dt;
+      if (!within(std::abs(effort), 0.0, effort_limit_[j]))
+        trip(TripCause::kEffort, j, effort, effort_limit_[j], t);
+      else if (rate_applies && !within(std::abs(effort - last_effort_[j]), 0.0, step_limit))
+        trip(TripCause::kEffortRate, j, (effort - last_effort_[j]) / rate_dt,
+             lim_.max_effort_rate[j], t);
+    }
+    if (tripped()) return;
+  }
+}
+
+void SafetySupervisor::safe_command(const VecJ& qd_est) {
+  out_.mode = mode_;
+  out_.value.setZero();
+  if (lim_.safe_state != model::SafetyLimits::SafeState::kDampedStop) return;
+  // Damped stop: effort -D qd_est within 95 % of the effort limit, as the controllers' own
+  // saturation (control::ActuatorMap::kTripMargin), so the stop never trips anything itself.
+  const int n = static_cast<int>(out_.value.size());
+  if (qd_est.size() != n) return;
+  for (int j = 0; j < n; ++j) {
+    if (!std::isfinite(qd_est[j])) continue;  // no trustworthy velocity: torque off
+    const double cap = 0.95 * effort_limit_[j];
+    double effort = -lim_.stop_damping[j] * qd_est[j];
+    effort = effort > cap ? cap : (effort < -cap ? -cap : effort);
+    out_.value[j] = effort / effort_per_command_[j];
+  }
+}
+
+const Command& SafetySupervisor::filter(const Measurements& meas, const VecJ& qd_est,
+                                        const Command& cmd, const VecT* interaction_force) {
+  if (!tripped()) check(meas, qd_est, cmd, interaction_force);
   if (tripped()) {
-    out_.value.setZero();  // latched: torque off (a velocity drive: zero velocity, held)
+    safe_command(qd_est);  // latched
     return out_;
   }
+  have_last_ = true;
+  last_t_ = meas.t;
+  last_q_ = meas.q;
+  last_was_effort_ = cmd.mode != Command::Mode::kJointVelocity;
+  if (last_was_effort_) last_effort_ = cmd.value.cwiseProduct(effort_per_command_);
   return cmd;
 }
 
@@ -117,10 +207,44 @@ std::string TripRecord::describe(const model::DeviceConfig& cfg) const {
         << " exceeds safety.max_joint_velocity = " << limit;
       break;
     case TripCause::kInteractionForce:
-      s << "interaction force " << value << " N exceeds safety.max_interaction_force_n = " << limit;
+      s << "interaction force " << value << " N exceeds safety.max_interaction_force_n = " << limit
+        << (joint == kForceEstimate ? " (estimate)" : "");
       break;
     case TripCause::kNonFiniteEstimate:
-      s << "non-finite velocity estimate on joint " << jn;
+      if (joint < 0)
+        s << "non-finite interaction force estimate";
+      else
+        s << "non-finite velocity estimate on joint " << jn;
+      break;
+    case TripCause::kDeadlineMiss:
+      s << value << " consecutive missed control deadlines (safety.max_deadline_misses = " << limit
+        << ")";
+      break;
+    case TripCause::kWatchdog:
+      s << "no command for " << value * 1e3 << " ms (safety.watchdog_s = " << limit * 1e3 << " ms)";
+      break;
+    case TripCause::kStaleMeasurement:
+      s << "the measurement stopped advancing (time stamp not newer than the last)";
+      break;
+    case TripCause::kMeasurementGap:
+      s << "no measurement for " << value * 1e3 << " ms (safety.watchdog_s = " << limit * 1e3
+        << " ms)";
+      break;
+    case TripCause::kEncoderJump:
+      s << "encoder jump of " << value << (prismatic ? " m" : " rad") << " on joint " << jn
+        << " in one tick, beyond any motion within safety.max_joint_velocity (" << limit << ")";
+      break;
+    case TripCause::kSensorSaturation:
+      if (joint < 0)
+        s << "F/T sensor saturated: " << value << " N at its full scale " << limit << " N";
+      else
+        s << "joint torque sensor of joint " << jn << " saturated: " << value
+          << " N m at its ADC rail " << limit << " N m";
+      break;
+    case TripCause::kEffortRate:
+      s << "commanded " << (prismatic ? "force" : "torque") << " on joint " << jn << " changes at "
+        << value << (prismatic ? " N/s" : " N m/s")
+        << ", beyond safety.max_effort_rate = " << limit;
       break;
     case TripCause::kNonFiniteCommand:
       s << "non-finite command on joint " << jn;

@@ -137,11 +137,22 @@ void SimulatedRobot::reset(const VecJ& q) {
   step_count_ = 0;
   mj_forward(m_.get(), d_.get());
   // An elastic joint at rest: the spring carries the link's gravity (qfrc_bias at zero
-  // velocity), theta_m = q + g(q) / k; the motor is still, its friction state zero.
+  // velocity), theta_m = q + g(q) / k; the motor is still, its friction state zero, and its
+  // drive powered and holding that torque (its loop state and the command held in the latency
+  // line), as a controller that has been holding the arm leaves it. Without the hold the loaded
+  // spring would throw the motor back at t = 0.
   if (elastic_)
     for (int j = 0; j < n_; ++j) {
-      truth_.motor_q[j] = q[j] + d_->qfrc_bias[m_->jnt_dofadr[j]] / unit_.elastic.stiffness[j];
+      const double g = d_->qfrc_bias[m_->jnt_dofadr[j]];
+      truth_.motor_q[j] = q[j] + g / unit_.elastic.stiffness[j];
       truth_.motor_qd[j] = 0.0;
+      if (interface_mode_ == Command::Mode::kJointTorque) {
+        const double hold =
+            std::clamp(g / unit_.torque_constant_factor[j], -loop_limit_[j], loop_limit_[j]);
+        loop_state_[j] = hold;
+        cmd_.value[j] = hold;
+        for (auto& slot : delay_) slot[j] = hold;
+      }
     }
   // A velocity drive is powered and holding at rest: its integral carries gravity (the current
   // that balances qfrc_bias at zero velocity, through this unit's torque constant).

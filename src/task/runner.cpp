@@ -40,11 +40,25 @@ VecJ inverse_kinematics(model::RobotModel& model, const VecT& x, const VecJ& q_g
   return q;
 }
 
+void InProcessSimulation::advance() {
+  for (int s = 0; s < plant_.substeps(); ++s) {
+    if (subject_) subject_->act(plant_.time(), plant_);
+    plant_.step();
+  }
+}
+
 EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
                           control::Controller& controller, const Exercise& exercise,
                           runtime::SafetySupervisor& safety, human::Subject* subject,
                           const EpisodeOptions& options) {
-  const auto& cfg = plant.config();
+  InProcessSimulation sim(plant, subject);
+  return run_episode(plant, &sim, plant.config(), model, controller, exercise, safety, options);
+}
+
+EpisodeResult run_episode(RobotIO& io, sim::SimulationHook* sim, const model::DeviceConfig& cfg,
+                          model::RobotModel& model, control::Controller& controller,
+                          const Exercise& exercise, runtime::SafetySupervisor& safety,
+                          const EpisodeOptions& options) {
   const int n = cfg.dofs;
   const int m = static_cast<int>(cfg.task_axes.size());
   const double T = cfg.control_period_s;
@@ -64,7 +78,7 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
   const auto ticks = static_cast<size_t>(std::llround(duration / T)) + 1;
 
   const VecJ q0 = exercise.start_configuration(model);
-  plant.reset(q0);
+  if (sim) sim->reset(q0);
   controller.reset();
   safety.reset();
   estimation::VelocityEstimator velocity;
@@ -79,7 +93,7 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
   for (int a = 0; a < m; ++a) {
     const std::string ax(1, axis_names[cfg.task_axes[a]]);
     c_xd[a] = log.add_column("x_des_" + ax, "m");
-    c_x[a] = log.add_column("x_" + ax, "m");
+    if (sim) c_x[a] = log.add_column("x_" + ax, "m");
     c_xm[a] = log.add_column("x_meas_" + ax, "m");
   }
   // Task-space exercises: |x_d - x| [m]; joint-space exercises: |q_d - q| [rad] (or [m]).
@@ -87,7 +101,7 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
                                                      exercise_is_joint_space(exercise, model)
                                                  ? "rad"
                                                  : "m");
-  for (int a = 0; a < m; ++a)
+  for (int a = 0; a < m && sim; ++a)
     c_f[a] = log.add_column(std::string("f_ext_true_") + axis_names[cfg.task_axes[a]], "N");
   for (int j = 0; j < n; ++j) {
     const bool pr = cfg.joint_types[j] == model::JointType::kPrismatic;
@@ -95,7 +109,7 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
     c_qdes[j] = log.add_column("q_des_" + jn, pr ? "m" : "rad");
     c_q[j] = log.add_column("q_meas_" + jn, pr ? "m" : "rad");
     c_qd[j] = log.add_column("qd_est_" + jn, pr ? "m/s" : "rad/s");
-    c_qt[j] = log.add_column("q_true_" + jn, pr ? "m" : "rad");
+    if (sim) c_qt[j] = log.add_column("q_true_" + jn, pr ? "m" : "rad");
     // The command column in the drive's native unit (a velocity drive's current commands, a
     // perturbation, appear in its measured current).
     switch (cfg.command) {
@@ -111,7 +125,7 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
     }
     c_im[j] = log.add_column("i_meas_" + jn, "A");
     c_eff[j] = log.add_column("effort_cmd_" + jn, pr ? "N" : "N m");
-    c_fr[j] = log.add_column("friction_true_" + jn, pr ? "N" : "N m");
+    if (sim) c_fr[j] = log.add_column("friction_true_" + jn, pr ? "N" : "N m");
   }
   std::vector<int> c_ft;
   if (cfg.force_torque.present)
@@ -132,10 +146,19 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
   const VecJ zero = VecJ::Zero(n);
 
   res.completed = true;
-  for (size_t k = 0; k < ticks; ++k) {
-    const double t = k * T;
-    meas = plant.read();
+  bool started = false;
+  double t0 = 0.0;
+  for (;;) {
+    meas = io.read();
     if (options.corrupt_measurement) options.corrupt_measurement(meas);
+    if (!started) t0 = meas.t;
+    started = true;
+    // The tick on the control grid (a finite, advancing time stamp is the supervisor's check;
+    // a broken one is still run through it below, at tick 0, so that it trips).
+    const double since = meas.t - t0;
+    const double k_real = std::isfinite(since) ? std::round(since / T) : 0.0;
+    if (k_real >= static_cast<double>(ticks)) break;
+    const double t = (k_real > 0.0 ? k_real : 0.0) * T;
     const VecJ& qd = velocity.update(meas.q);
     state.t = t;
     state.q = meas.q;
@@ -144,28 +167,35 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
     exercise.reference(t, ref);
     if (options.on_tick) options.on_tick(state);
     const Command& cmd = controller.update(state, ref);
-    const Command& safe = safety.filter(meas, qd, cmd);
-    plant.write(safe);
+    const Command& safe = safety.filter(meas, qd, cmd, controller.interaction_force_estimate());
+    io.write(safe);
 
-    const auto& tr = plant.truth();
     const size_t row = log.new_row();
     log.set(row, res.col_t, t);
-    double err2 = 0.0;
-    for (int a = 0; a < m; ++a) {
-      log.set(row, c_xd[a], ref.x[a]);
-      log.set(row, c_x[a], tr.ee_position[a]);
-      const double e = ref.x[a] - tr.ee_position[a];
-      err2 += e * e;
-      log.set(row, c_f[a], tr.ee_external_force[a]);
-    }
-    if (ref.joint_space) err2 = (ref.q - tr.q).squaredNorm();
-    log.set(row, res.col_err, std::sqrt(err2));
     const VecJ& eff = controller.effort();
+    for (int a = 0; a < m; ++a) log.set(row, c_xd[a], ref.x[a]);
+    if (sim) {
+      const auto& tr = sim->truth();
+      double err2 = 0.0;
+      for (int a = 0; a < m; ++a) {
+        log.set(row, c_x[a], tr.ee_position[a]);
+        const double e = ref.x[a] - tr.ee_position[a];
+        err2 += e * e;
+        log.set(row, c_f[a], tr.ee_external_force[a]);
+      }
+      if (ref.joint_space) err2 = (ref.q - tr.q).squaredNorm();
+      log.set(row, res.col_err, std::sqrt(err2));
+      for (int j = 0; j < n; ++j) {
+        log.set(row, c_qt[j], tr.q[j]);
+        log.set(row, c_fr[j], tr.friction_effort[j]);
+      }
+    } else if (ref.joint_space) {
+      log.set(row, res.col_err, (ref.q - meas.q).norm());
+    }
     for (int j = 0; j < n; ++j) {
       log.set(row, c_qdes[j], ref.joint_space ? ref.q[j] : 0.0);
       log.set(row, c_q[j], meas.q[j]);
       log.set(row, c_qd[j], qd[j]);
-      log.set(row, c_qt[j], tr.q[j]);
       // A velocity drive's current command (a perturbation) is logged in i_meas, not here.
       log.set(row, c_u[j],
               safe.mode == Command::Mode::kJointVelocity ||
@@ -174,7 +204,6 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
                   : 0.0);
       log.set(row, c_im[j], meas.has_current ? meas.current[j] : 0.0);
       log.set(row, c_eff[j], eff.size() == n ? eff[j] : 0.0);
-      log.set(row, c_fr[j], tr.friction_effort[j]);
     }
     for (size_t k = 0; k < c_ft.size(); ++k)
       log.set(row, c_ft[k], meas.has_wrench ? meas.wrench.force[static_cast<int>(k)] : 0.0);
@@ -184,17 +213,22 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
       res.trip = safety.record();
       break;
     }
-    for (int s = 0; s < plant.substeps(); ++s) {
-      if (subject) subject->act(plant.time(), plant);
-      plant.step();
-    }
+    if (sim) sim->advance();
+    if (k_real + 1.0 >= static_cast<double>(ticks)) break;
   }
   // The measured end-effector position (forward kinematics of the encoders), after the loop.
   for (size_t r = 0; r < log.rows(); ++r) {
     VecJ q(n);
     for (int j = 0; j < n; ++j) q[j] = log.at(r, c_q[j]);
     model.update(q, zero);
-    for (int a = 0; a < m; ++a) log.set(r, c_xm[a], model.ee_position()[a]);
+    double err2 = 0.0;
+    for (int a = 0; a < m; ++a) {
+      log.set(r, c_xm[a], model.ee_position()[a]);
+      const double e = log.at(r, c_xd[a]) - model.ee_position()[a];
+      err2 += e * e;
+    }
+    // Without a simulation (a real robot) a task-space exercise's error is the measured one.
+    if (!sim && !exercise_is_joint_space(exercise, model)) log.set(r, res.col_err, std::sqrt(err2));
   }
   return res;
 }

@@ -30,6 +30,12 @@ struct Fixture {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
+/// `cfg` with its rate-of-change limit far above any step: judges the effort limit alone.
+model::DeviceConfig without_rate_limit(model::DeviceConfig cfg) {
+  cfg.safety.max_effort_rate.setConstant(1e12);
+  return cfg;
+}
+
 }  // namespace
 
 TEST(Safety, PassesAValidCommandUnchanged) {
@@ -105,15 +111,19 @@ TEST(Safety, InfinityAndLimitsTrip) {
   c.safety.filter(c.meas, c.qd, c.cmd);
   EXPECT_EQ(c.safety.record().cause, runtime::TripCause::kJointVelocity);
 
-  // Effort: 50 N = Kt I / R -> I = 50 * 0.025 / 0.19 = 6.58 A.
+  // Effort: 50 N = Kt I / R -> I = 50 * 0.025 / 0.19 = 6.58 A (each a first command: its step
+  // from zero, 49 N in one 10 ms tick, is within safety.max_effort_rate).
   Fixture d;
+  runtime::SafetySupervisor effort_only(without_rate_limit(d.dev.config));
   d.cmd.value[0] = 6.5;
-  d.safety.filter(d.meas, d.qd, d.cmd);
-  EXPECT_FALSE(d.safety.tripped());
+  effort_only.filter(d.meas, d.qd, d.cmd);
+  EXPECT_FALSE(effort_only.tripped());
   d.cmd.value[0] = -6.7;
-  d.safety.filter(d.meas, d.qd, d.cmd);
-  EXPECT_EQ(d.safety.record().cause, runtime::TripCause::kEffort);
-  EXPECT_NE(d.safety.record().describe(d.dev.config).find("safety.max_force_n"), std::string::npos);
+  d.meas.t += d.dev.config.control_period_s;
+  effort_only.filter(d.meas, d.qd, d.cmd);
+  EXPECT_EQ(effort_only.record().cause, runtime::TripCause::kEffort);
+  EXPECT_NE(effort_only.record().describe(d.dev.config).find("safety.max_force_n"),
+            std::string::npos);
 }
 
 TEST(Safety, TripLatchesUntilReset) {
@@ -227,8 +237,18 @@ TEST(Safety, EveryLimitTripsJustAboveItAndNotAtIt) {
           double limit = cfg.effort_trip_level()[j] / per;
           // "At the limit" within rounding: the largest command whose effort is not above it.
           while (limit * per > cfg.effort_trip_level()[j]) limit = std::nextafter(limit, 0.0);
-          EXPECT_EQ(trips(cfg, [&](Tick& t) { t.cmd.value[j] = at(limit, side); }), expect)
+          // The effort limit alone (the rate check out of the way).
+          EXPECT_EQ(
+              trips(without_rate_limit(cfg), [&](Tick& t) { t.cmd.value[j] = at(limit, side); }),
+              expect)
               << name << " effort joint " << j << " side " << side;
+          // The rate of change: a first step of exactly max_effort_rate x T from the measured
+          // zero (judged by the datasheet effort of the command).
+          double step = lim.max_effort_rate[j] * cfg.control_period_s / per;
+          while (step * per > lim.max_effort_rate[j] * cfg.control_period_s)
+            step = std::nextafter(step, 0.0);
+          EXPECT_EQ(trips(cfg, [&](Tick& t) { t.cmd.value[j] = -at(step, side); }), expect)
+              << name << " effort rate joint " << j << " side " << side;
         }
       }
       if (lim.max_interaction_force_n > 0.0) {

@@ -142,7 +142,9 @@ TEST(SafetyVelocityDrive, ChecksTheNewChannelsAndHoldsZeroVelocity) {
     Command cur;
     cur.mode = Command::Mode::kCurrent;
     cur.value = VecJ::Constant(3, 0.5);
-    EXPECT_EQ(s.filter(m, qd, cur).mode, Command::Mode::kCurrent);
+    Measurements next = m;  // the next tick's frame
+    next.t = m.t + cfg.control_period_s;
+    EXPECT_EQ(s.filter(next, qd, cur).mode, Command::Mode::kCurrent);
     EXPECT_FALSE(s.tripped());
   }
   {  // Beyond the joint-velocity limit: trips, and holds zero velocity.

@@ -38,12 +38,16 @@ class ForceSource {
   /// Force the person/environment applies on the robot's end-effector [N] (task plane). (Zollo's
   /// h, the force the robot exerts on the environment, is minus this.)
   virtual const VecT& force(const RobotState& s) = 0;
+  /// false for a source that senses nothing (NoForce): its zeros are not an estimate the
+  /// safety supervisor may check.
+  virtual bool senses() const { return true; }
 };
 
 class NoForce final : public ForceSource {
  public:
   explicit NoForce(int task_dims) { h_.setZero(task_dims); }
   const VecT& force(const RobotState&) override { return h_; }
+  bool senses() const override { return false; }
 
  private:
   VecT h_;
@@ -56,6 +60,10 @@ class Controller {
   virtual const Command& update(const RobotState& s, const Reference& r) = 0;
   /// Joint effort of the last update [N] / [N m] (before conversion to the command unit).
   virtual const VecJ& effort() const = 0;
+  /// The force the person applies at the end-effector as this controller measured or estimated
+  /// it in its last update [N] (task plane; e.g. from motor currents), or null when it has none.
+  /// The safety supervisor holds it to safety.max_interaction_force_n.
+  virtual const VecT* interaction_force_estimate() const { return nullptr; }
 };
 
 /// Converts joint efforts to the device's command with datasheet values (Kt, transmission) and,
@@ -81,6 +89,16 @@ class ActuatorMap {
   void applied_effort(const VecJ& effort, VecJ& applied) const;
   /// Largest joint effort a command may ask for [N] / [N m].
   const VecJ& effort_limit() const { return effort_limit_; }
+  /// Slew limit: the command's change from the last limited one is held to kRateMargin x
+  /// safety.max_effort_rate x the control period on every joint (the supervisor's rate check,
+  /// judged by the datasheet), so a controller keeps within it itself. The first call after
+  /// start_rate_limit(from) is limited from the effort `from` [N] / [N m] (the measured state,
+  /// or zero). Real-time safe.
+  void start_rate_limit(const VecJ& from);
+  void limit_rate(Command& cmd);
+  /// The effort a command asks for, with the calibrated gains [N] / [N m]. Real-time safe.
+  void effort_of(const Command& cmd, VecJ& effort) const;
+  static constexpr double kRateMargin = 0.9;
   /// The largest of the drive's peak effort and this map's limit on every joint:
   /// min(peak effort, kTripMargin x trip level).
   static VecJ effort_limit(const model::DeviceConfig& cfg);
@@ -91,6 +109,8 @@ class ActuatorMap {
   VecJ effort_per_command_;  ///< datasheet x calibrated gain
   VecJ effort_limit_;
   VecJ command_limit_;  ///< the command the datasheet turns into effort_limit_
+  VecJ command_step_;   ///< largest command change per tick (kRateMargin x max_effort_rate x T)
+  VecJ last_command_;
 };
 
 }  // namespace rehab::control

@@ -44,6 +44,9 @@ class ImpedanceController final : public Controller {
   void reset() override;
   const Command& update(const RobotState& s, const Reference& r) override;
   const VecJ& effort() const override { return tau_; }
+  const VecT* interaction_force_estimate() const override {
+    return force_.senses() ? &f_in_ : nullptr;
+  }
   /// Zollo's h of the last update: force the end-effector exerts on the environment [N].
   const VecT& last_h() const { return h_; }
   /// The friction levels in use (adapted if controller.friction_adaptation is on).
@@ -57,7 +60,7 @@ class ImpedanceController final : public Controller {
   ActuatorMap map_;
   Command cmd_;
   VecJ tau_, y_, qd_ref_, pd_joint_;
-  VecT e_, ed_, a_, h_, pd_;
+  VecT e_, ed_, a_, h_, f_in_, pd_;
   MatT Md_;
 };
 

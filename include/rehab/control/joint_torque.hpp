@@ -89,6 +89,13 @@ struct JointTorqueOptions {
   /// Joints held in position instead (kp > 0): tau_m = G^ + kp (q_ref - theta_m) - kd theta_m'^,
   /// q_ref the joint-space reference (else reference_pose) [N m/rad], [N m s/rad].
   VecJ hold_kp, hold_kd;
+  /// Bumpless start [s]: over this long after reset() the motor torque blends from the torque
+  /// the joints measured at the first update (what the drives were holding) to the control law,
+  /// linearly, so the first commands start from the measured state (the safety supervisor's
+  /// rate check, safety.max_effort_rate) instead of stepping onto the law's correction of the
+  /// model-sensor mismatch.
+  double bumpless_start_s = 0.02;
+
   // Kalman filter (eq. 19-20) noise model.
   double link_torque_psd = 0.0;  ///< V_l [(N m)^2/s]
   double disturbance_psd = 0.0;  ///< V_d [(N m)^2/s]
@@ -148,6 +155,8 @@ class JointTorqueController final : public Controller {
       tau_dyn_, qdd_, qd_hat_, reading_;
   VecT h_des_, x_, xd_;
   bool started_ = false;
+  double t_start_ = 0.0;  ///< time of the first update after reset() [s]
+  VecJ tau_start_;        ///< the joints' measured torque then [N m]
   Command cmd_;
 };
 

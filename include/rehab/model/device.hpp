@@ -46,6 +46,12 @@ struct SafetyLimits {
   VecJ joint_position_max;     ///< [m] or [rad]
   /// Trip level of the F/T sensor's force magnitude [N]; 0 = no F/T sensor check.
   double max_interaction_force_n = 0.0;
+  VecJ max_effort_rate;          ///< commanded effort's rate of change [N/s] or [N m/s]
+  double watchdog_s = 0.0;       ///< longest gap without a fresh measurement or a command [s]
+  int max_deadline_misses = 20;  ///< consecutive missed deadlines before a stop
+  enum class SafeState { kTorqueOff, kDampedStop, kZeroVelocity };
+  SafeState safe_state = SafeState::kTorqueOff;
+  VecJ stop_damping;  ///< damped stop's damping [N s/m] or [N m s/rad] (kDampedStop)
 };
 
 /// The drive's inner velocity loop (actuation.velocity_loop): i_ref = kp e + ki int(e).

@@ -1,14 +1,35 @@
 // SafetySupervisor: sits in every tick between the controller and the robot (Zollo 2011 sec. 6.2:
-// torques, velocities and displacements monitored; the system disabled past a limit). Every check
-// is written to fail closed: a NaN or infinity in a measurement, an estimate or a command trips it
-// in the same tick. A trip latches: from then on the command is zero effort (torque off) until
-// reset(). The first cause is kept for the log. There is no way to switch it off.
-// A drive with an inner velocity loop (the youBot's) is stopped by a zero velocity command
-// instead: its own loop brakes the arm and holds it against gravity (the device's safe state;
-// torque off would let the arm fall). It also takes current commands (a brief perturbation),
-// which are judged by the effort they ask for; velocity commands by the joint velocity limit.
-// An F/T sensor's reading must be finite and its force within safety.max_interaction_force_n;
-// joint torque sensors' readings (elastic joints) and the time stamp must be finite.
+// torques, velocities and displacements monitored; the system disabled past a limit). The same
+// code runs in simulation, across the UDP transport and on hardware; no build flag or option
+// switches it off. Every check is written to fail closed: a NaN or infinity in a measurement, an
+// estimate or a command trips it in the same tick (each comparison is `within(v, lo, hi)`, which
+// a NaN fails). A trip latches: from then on the device's safe state (safety.safe_state) is
+// commanded until reset(): torque off, a damped stop (effort -D qd_est within 95 % of the effort
+// limit; torque off on a joint whose velocity estimate is not finite), or for a drive with an
+// inner velocity loop (the youBot's) a zero velocity reference, which its own loop turns into a
+// brake that holds the arm against gravity (torque off would let the arm fall). After reset() the
+// first command is judged by the rate check against the measured joint torque where the joints
+// have torque sensors, and against zero effort elsewhere: the controller starts from the measured
+// state or from zero torque. The first cause is kept for the log (docs/SAFETY.md lists every
+// check). Checks, in order, each tick:
+//  - sizes and mode of the measurement and the command;
+//  - the time stamp: finite, advancing (a measurement that stops advancing: a frozen sensor bus,
+//    or the transport returning its last frame after safety.watchdog_s without a new one), and
+//    no gap longer than safety.watchdog_s;
+//  - the F/T sensor: finite, no axis at its full scale (a saturated sensor), force within
+//    safety.max_interaction_force_n;
+//  - an interaction-force estimate (from motor currents, if the controller makes one): finite and
+//    within safety.max_interaction_force_n;
+//  - per joint: encoder, current and torque-sensor readings finite, a torque sensor not at its
+//    ADC's rail (saturated: the reading no longer tells the torque); an encoder step no motion
+//    within the speed limit can make (more than 2 x safety.max_joint_velocity x the time since
+//    the last measurement); velocity estimate and command finite; position within the range;
+//    speed within the limit; the command: a velocity reference within the speed limit, or an
+//    effort within the effort limit whose change from the last tick's stays within
+//    safety.max_effort_rate x the period.
+// A velocity drive's current commands (a perturbation) are judged by effort and rate among
+// themselves; the switch between its two modes is not a rate step (its own loop restarts
+// bumplessly).
 #pragma once
 
 #include <string>
@@ -29,6 +50,13 @@ enum class TripCause {
   kEffort,
   kVelocityCommand,
   kInteractionForce,
+  kDeadlineMiss,
+  kWatchdog,
+  kStaleMeasurement,
+  kMeasurementGap,
+  kEncoderJump,
+  kEffortRate,
+  kSensorSaturation,
 };
 
 struct TripRecord {
@@ -46,8 +74,14 @@ class SafetySupervisor {
   explicit SafetySupervisor(const model::DeviceConfig& cfg);
 
   /// Checks this tick and returns the command to send: `cmd` unchanged when every check passes,
-  /// a zero-effort command once tripped. Real-time safe.
-  const Command& filter(const Measurements& meas, const VecJ& qd_est, const Command& cmd);
+  /// the safe state's command once tripped. `interaction_force`: an estimate of the force the
+  /// person applies at the end-effector [N] (task plane), or null when the controller makes
+  /// none. Real-time safe.
+  const Command& filter(const Measurements& meas, const VecJ& qd_est, const Command& cmd,
+                        const VecT* interaction_force = nullptr);
+  /// Trips from outside the tick's checks (the real-time loop's deadline-miss policy, a
+  /// transport's watchdog): `cause` with its value and limit at time t.
+  void trip_external(TripCause cause, double value, double limit, double t);
 
   bool tripped() const { return record_.cause != TripCause::kNone; }
   const TripRecord& record() const { return record_; }
@@ -55,12 +89,23 @@ class SafetySupervisor {
 
  private:
   bool trip(TripCause cause, int joint, double value, double limit, double t);
+  void check(const Measurements& meas, const VecJ& qd_est, const Command& cmd,
+             const VecT* interaction_force);
+  void safe_command(const VecJ& qd_est);
 
   model::SafetyLimits lim_;
+  double period_ = 0.0;
+  bool have_last_ = false;  ///< a measurement was seen since reset()
+  double last_t_ = 0.0;
+  VecJ last_q_;
+  VecJ last_effort_;  ///< the effort of the last command sent (zero after reset)
+  bool last_was_effort_ = true;
   VecJ effort_per_command_;
   VecJ effort_limit_;
   Command::Mode mode_;
   double max_interaction_force_ = 0.0;
+  VecJ torque_sensor_rail_;  ///< |reading| at or beyond this is a saturated sensor [N m]
+  double ft_rail_n_ = 0.0;   ///< per F/T axis [N]; 0: no F/T sensor
   Command out_;
   TripRecord record_;
 };

@@ -162,6 +162,7 @@ class RecordingForceSource final : public control::ForceSource {
     if (values_.size() < values_.capacity()) values_.push_back(h);
     return h;
   }
+  bool senses() const override { return inner_.senses(); }
   const std::vector<VecT>& values() const { return values_; }
 
  private:

@@ -10,6 +10,7 @@
 #include "rehab/io/output.hpp"
 #include "rehab/model/robot_model.hpp"
 #include "rehab/runtime/safety.hpp"
+#include "rehab/runtime/udp_transport.hpp"
 #include "rehab/sim/simulated_robot.hpp"
 #include "rehab/task/exercise.hpp"
 
@@ -104,7 +105,8 @@ void plot_ellipses(const std::vector<EllipsePoint>& pts, const std::string& png,
   io::run_gnuplot(s.str(), work_dir + "/ellipses.gp");
 }
 
-ClockRun run_clock(const model::Device& dev, uint64_t seed, const model::FrictionModel* friction) {
+ClockRun run_clock(const model::Device& dev, uint64_t seed, const model::FrictionModel* friction,
+                   const std::string& robot) {
   const auto& cfg = dev.config;
   model::RobotModel model(cfg);  // the controller's model (model.mass_scale)
   model::RobotModel log_model(cfg);
@@ -114,12 +116,22 @@ ClockRun run_clock(const model::Device& dev, uint64_t seed, const model::Frictio
   control::ImpedanceController controller(model, gains, friction ? *friction : cfg.model_friction,
                                           no_force);
   task::ClockExercise clock(task::ClockParams::from_params(dev.params, m));
-  sim::SimulatedRobot plant(cfg, sim::draw_unit(dev, seed), seed);
   runtime::SafetySupervisor safety(cfg);
   task::EpisodeOptions opt;
   opt.velocity_filter_hz = dev.params.positive("controller.velocity_filter_hz");
   ClockRun run;
-  run.episode = task::run_episode(plant, log_model, controller, clock, safety, nullptr, opt);
+  if (robot.empty()) {
+    sim::SimulatedRobot plant(cfg, sim::draw_unit(dev, seed), seed);
+    run.episode = task::run_episode(plant, log_model, controller, clock, safety, nullptr, opt);
+  } else {
+    runtime::UdpRobot io(cfg, robot);
+    run.episode = task::run_episode(io, &io, cfg, log_model, controller, clock, safety, opt);
+    io.bye();
+    run.robot = robot;
+    run.frames = io.frames();
+    run.frames_lost = io.frames_lost();
+    run.stale_reads = io.stale_reads();
+  }
   run.segments = clock.segments();
   run.report = metrics::tracking_errors(run.episode.log, run.episode.col_t, run.episode.col_err,
                                         run.segments);
@@ -144,6 +156,11 @@ nlohmann::ordered_json clock_json(const ClockRun& run) {
       {"max_error_m", run.report.max},
       {"outward", {{"targets", outward}, {"mean_error_m", run.outward.mean}}},
       {"completed", run.episode.completed}};
+  if (!run.robot.empty())
+    j["transport"] = {{"robot", run.robot},
+                      {"frames", run.frames},
+                      {"frames_lost", run.frames_lost},
+                      {"stale_reads", run.stale_reads}};
   if (run.friction_adapted) {
     auto levels = [](const model::FrictionModel& f) {
       return nlohmann::ordered_json{{"coulomb_pos_n", core::to_json_list(f.coulomb_pos)},

@@ -53,6 +53,10 @@ safety:
   max_joint_velocity: [5.0, 5.0]
   joint_position_min: [-3.0, -3.0]
   joint_position_max: [3.0, 3.0]
+  max_effort_rate: [100000.0, 100000.0]
+  watchdog_s: 0.05
+  max_deadline_misses: 20
+  safe_state: torque_off
 exercise:
   clock:
     centre_m: [0.35, 0.1]

@@ -37,13 +37,17 @@ struct ClockRun {
   bool friction_adapted = false;        ///< controller.friction_adaptation was on
   model::FrictionModel friction_start;  ///< the levels the compensation started from
   model::FrictionModel friction_end;    ///< ... and ended with (adapted, if on)
+  std::string robot;                    ///< the --robot URL it ran against; empty: in process
+  uint64_t frames = 0, frames_lost = 0, stale_reads = 0;  ///< the UDP transport's counts
 };
 
 /// The clock exercise under impedance control (eq. 18-20, h = 0), with the device's controller
 /// block (after --set). Friction compensation uses `friction` (e.g. a calibration's), or the
-/// device file's nominal model.friction when null.
+/// device file's nominal model.friction when null. `robot`: empty for the in-process plant (the
+/// unit `seed` draws), or "udp://127.0.0.1:PORT" for a `rehab sim-server` (which draws its own
+/// unit from its --seed).
 ClockRun run_clock(const model::Device& dev, uint64_t seed,
-                   const model::FrictionModel* friction = nullptr);
+                   const model::FrictionModel* friction = nullptr, const std::string& robot = "");
 nlohmann::ordered_json clock_json(const ClockRun& run);
 /// The --set overrides of a CBM-Motus whose friction has drifted since its calibration: the
 /// nominal design's Coulomb levels +30 %, viscous -30 % (the stale-calibration study of
