@@ -38,16 +38,49 @@ if(NOT REHAB_GIT_VERSION)
 endif()
 configure_file(${REHAB_ROOT}/cmake/version.cpp.in ${CMAKE_BINARY_DIR}/generated/version.cpp)
 
-# The sources of rehab_lib in the main CMakeLists.txt that the targets can reach (the device
-# loader, the calibration readers and what they use), instrumented for coverage so that libFuzzer
-# is guided by the loaders' branches. The experiments no target links (the ball-bouncing rig,
-# the Rehab-Exos, `reproduce`) and the Rehab-Exos-only estimation and control (the Kalman tools
-# are the slowest file to compile) are left out: they only cost CI time under the sanitizers.
-file(GLOB_RECURSE REHAB_SOURCES CONFIGURE_DEPENDS ${REHAB_ROOT}/src/*.cpp)
-list(FILTER REHAB_SOURCES EXCLUDE REGEX "/src/experiments/(fortineau|rehab_exos)/")
-list(FILTER REHAB_SOURCES EXCLUDE REGEX
-  "/src/(estimation/kalman|identification/crosstalk_network|control/joint_torque)\\.cpp$")
-list(FILTER REHAB_SOURCES EXCLUDE REGEX "/src/experiments/reproduce[^/]*\\.cpp$")
+# The sources of rehab_lib in the main CMakeLists.txt that the two targets link (the device
+# loader, the calibration readers and what they reach, found from the main build's objects),
+# instrumented for coverage so that libFuzzer is guided by the loaders' branches. Everything else
+# (the other experiments, the controllers and estimators the readers do not reach, the transport,
+# the session store) would only cost CI time under the sanitizers. A source the loaders come to
+# need fails the link here, loudly: add it to this list.
+set(REHAB_FUZZ_SOURCE_PATHS
+  src/control/controller.cpp
+  src/control/joint_control.cpp
+  src/core/error.cpp
+  src/core/params.cpp
+  src/core/schema.cpp
+  src/core/trial_log.cpp
+  src/core/yaml.cpp
+  src/estimation/disturbance_observer.cpp
+  src/estimation/filters.cpp
+  src/estimation/force_from_current.cpp
+  src/experiments/ugurlu/exo.cpp
+  src/experiments/zollo/calibration.cpp
+  src/experiments/zollo/calibration_force.cpp
+  src/experiments/zollo/calibration_friction.cpp
+  src/experiments/zollo/calibration_internal.cpp
+  src/human/subject.cpp
+  src/human/wearer.cpp
+  src/identification/least_squares.cpp
+  src/identification/ramp_friction.cpp
+  src/identification/statistics.cpp
+  src/io/json_record.cpp
+  src/io/output.cpp
+  src/io/process.cpp
+  src/model/device.cpp
+  src/model/device_schema.cpp
+  src/model/mujoco_util.cpp
+  src/model/robot_model.cpp
+  src/model/two_link_arm.cpp
+  src/runtime/safety.cpp
+  src/sim/friction.cpp
+  src/sim/plant_truth.cpp
+  src/sim/simulated_robot.cpp
+  src/task/exercise.cpp
+  src/task/runner.cpp
+  src/task/trajectory.cpp)
+list(TRANSFORM REHAB_FUZZ_SOURCE_PATHS PREPEND ${REHAB_ROOT}/ OUTPUT_VARIABLE REHAB_SOURCES)
 add_library(rehab_fuzz_lib STATIC ${REHAB_SOURCES} ${CMAKE_BINARY_DIR}/generated/version.cpp)
 target_include_directories(rehab_fuzz_lib PUBLIC ${REHAB_ROOT}/include)
 target_link_libraries(rehab_fuzz_lib PUBLIC Eigen3::Eigen mujoco::mujoco SQLite::SQLite3

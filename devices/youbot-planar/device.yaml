@@ -37,6 +37,10 @@ actuation:
     kp_a_s_per_rad: [15.0, 16.0, 4.3]
     ki_a_per_rad: [600.0, 640.0, 170.0]
     velocity_filter_hz: 300.0   # [A] the drive's velocity estimate: motor-encoder difference, low-passed
+    # [A] the drives' configured maximum current (a firmware parameter): 12.6 N m at the joint,
+    # 90 % of safety.max_torque_nm, so that the loop itself stays within the supervisor's limit
+    # on every unit (torque constant within +-5 %); the motors' peaks are 2.87, 4.48, 3.92 A.
+    current_limit_a: [2.41, 3.76, 3.48]
 
 sensing:
   # [Y] 4000 counts per motor revolution (a 1000-line encoder, 4 edges): 1.0e-5 rad at joint 2.
@@ -128,6 +132,10 @@ safety:
   watchdog_s: 0.02                       # [A] 20 control periods
   max_deadline_misses: 20                # [A] as libfranka
   safe_state: zero_velocity              # the drives' own velocity loops brake and hold the arm against gravity
+  # [A] the velocity reference's rate of change: a step the drive's PI (78 N m s/rad on joint 2)
+  # would answer with more than its current limit is a fault; also the stop's deceleration
+  # (joint 2: 0.5 kg m^2 x 20 rad/s^2 = 10 N m on top of gravity within its 12.6 N m)
+  max_velocity_command_rate: [20.0, 20.0, 60.0]   # rad/s^2
 
 controller:
   velocity_filter_hz: 100.0   # [A] encoder velocity for logging and the supervisor

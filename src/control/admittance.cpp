@@ -40,6 +40,9 @@ AdmittanceController::AdmittanceController(const model::DeviceConfig& cfg, model
   axis_z_ = 1;
   // A margin below the supervisor's limit for the velocity loops' overshoot.
   qd_max_ = 0.8 * cfg.safety.max_joint_velocity;
+  // The reference's change per tick, within 90 % of the supervisor's rate limit (the loop limits
+  // itself; the supervisor is the last line).
+  qd_step_ = 0.9 * period_ * cfg.safety.max_velocity_command_rate;
   force_filter_.design(p_.force_filter_order, p_.force_filter_hz, period_);
   debias_ticks_ = std::max(1L, std::lround(p_.debias_s / period_));
   for (auto& h : current_history_) h.setZero(n_);
@@ -52,6 +55,7 @@ AdmittanceController::AdmittanceController(const model::DeviceConfig& cfg, model
   effort_.setZero(n_);
   cmd_.mode = Command::Mode::kJointVelocity;
   cmd_.value.setZero(n_);
+  last_velocity_.setZero(n_);
 }
 
 void AdmittanceController::reset() {
@@ -70,6 +74,7 @@ void AdmittanceController::reset() {
   effort_.setZero();
   cmd_.mode = Command::Mode::kJointVelocity;
   cmd_.value.setZero();
+  last_velocity_.setZero();
 }
 
 void AdmittanceController::perturb(double force_z_n, double duration_s) {
@@ -161,8 +166,19 @@ const Command& AdmittanceController::update(const RobotState& s, const Reference
   for (int j = 0; j < n_; ++j)
     if (std::abs(qd_[j]) > qd_max_[j]) scale = std::min(scale, qd_max_[j] / std::abs(qd_[j]));
   if (!std::isfinite(scale)) scale = 0.0;
+  // Slewed from the last reference, the change scaled as a whole so that its direction is kept:
+  // the first reference after the debias (the x and posture tasks' initial errors) and after a
+  // perturbation (the loop resumes from the reference it left) ramps in.
+  qd_ *= scale;
+  double slew = 1.0;
+  for (int j = 0; j < n_; ++j) {
+    const double step = std::abs(qd_[j] - last_velocity_[j]);
+    if (step > qd_step_[j]) slew = std::min(slew, qd_step_[j] / step);
+  }
+  if (!std::isfinite(slew)) slew = 0.0;
   cmd_.mode = Command::Mode::kJointVelocity;
-  cmd_.value = scale * qd_;
+  cmd_.value = last_velocity_ + slew * (qd_ - last_velocity_);
+  last_velocity_ = cmd_.value;
   return cmd_;
 }
 

@@ -26,8 +26,21 @@ constexpr double kPushFactor = 1.5;  ///< the person's push, x safety.max_intera
 
 // Holds a posture: tau = Kp (q_r - q) - Kd qd + g(q) through the ActuatorMap (so within the
 // actuators' limits), Kp and Kd for a 5 Hz, 0.7-damped joint from the model's M(q0) diagonal; a
-// velocity drive gets qd_r = 2 pi 2 Hz (q_r - q) within 90 % of the speed limit. Its
-// interaction-force estimate is the static balance J^T f = g(q) - tau at the hand (effort drives).
+// velocity drive gets qd_r = 2 pi 2 Hz (q_r - q) within 90 % of the speed limit, slewed within
+// 90 % of safety.max_velocity_command_rate.
+//
+// Effort drives estimate the person's force with a generalized-momentum observer (De Luca and
+// Mattone 2003) on the nominal model: with p = M(q) qd and dp/dt = tau + tau_ext - c(q, qd) -
+// g(q) + dM/dt qd (dM/dt from M's change over the tick),
+//   r = K_O (p - p(0) - int (tau - c - g + dM/dt qd + r) dt),   dr/dt = K_O (tau_ext - r),
+// a first-order estimate of tau_ext without an acceleration (K_O: 20 Hz, below the encoder
+// velocity's quantization noise, which reaches r as K_O M dqd); tau is the effort the actuators
+// apply (the joint torque sensors' reading on an elastic arm: link side, past the motor's
+// friction). f = (J J^T)^-1 J r at the hand. Its error bound [A]: what the observer cannot see,
+// 1.5 x the catalogue friction (Coulomb + viscous |qd|, the sign unknown at rest; elastic arms:
+// none on the link side), 15 % of g(q) (the nominal model on a drawn unit), and the observer's
+// lag behind a changing force, |dr/dt| / K_O; mapped to the hand joint by joint through the
+// columns of (J J^T)^-1 J.
 class PoseHold final : public control::Controller {
  public:
   PoseHold(model::RobotModel& model, const model::DeviceConfig& cfg, const VecJ& q0)
@@ -38,47 +51,107 @@ class PoseHold final : public control::Controller {
     kp_ = model_.mass_matrix().diagonal() * w * w;
     kd_ = model_.mass_matrix().diagonal() * 2.0 * 0.7 * w;
     velocity_drive_ = cfg.command == model::CommandInterface::kJointVelocity;
+    elastic_ = cfg.elastic.present && cfg.joint_torque.present;
+    // 50 Hz, or slower where the control rate needs it (K_O T <= 0.5 for the explicit update).
+    observer_gain_ = std::min(2.0 * kPi * 20.0, 0.5 / cfg.control_period_s);
+    constexpr double kMomentumFilterHz = 50.0;
+    momentum_alpha_ =
+        1.0 - std::exp(-2.0 * kPi * std::min(kMomentumFilterHz, 0.2 / cfg.control_period_s) *
+                       cfg.control_period_s);
     reset();
   }
   void reset() override {
     const int n = cfg_.dofs;
     tau_.setZero(n);
+    applied_.setZero(n);
     cmd_.mode = cfg_.native_command_mode();
     cmd_.value.setZero(n);
     f_.setZero(model_.task_dims());
+    r_.setZero(n);
+    integral_.setZero(n);
+    rate_.setZero(n);
+    p0_.setZero(n);
+    v_prev_.setZero(n);
+    started_ = false;
+    bound_ = 0.0;
   }
   const Command& update(const control::RobotState& s, const control::Reference& r) override {
     model_.update(s.q, s.qd);
+    const int n = cfg_.dofs;
+    const double T = cfg_.control_period_s;
     if (velocity_drive_) {
       cmd_.mode = Command::Mode::kJointVelocity;
-      for (int j = 0; j < cfg_.dofs; ++j) {
+      for (int j = 0; j < n; ++j) {
         const double cap = 0.9 * cfg_.safety.max_joint_velocity[j];
-        const double v = 2.0 * kPi * 2.0 * (r.q[j] - s.q[j]);
-        cmd_.value[j] = v > cap ? cap : (v < -cap ? -cap : v);
+        const double slew = 0.9 * cfg_.safety.max_velocity_command_rate[j] * T;
+        double v = 2.0 * kPi * 2.0 * (r.q[j] - s.q[j]);
+        v = std::clamp(v, -cap, cap);
+        const double from = started_ ? v_prev_[j] : s.qd[j];
+        v = std::clamp(v, from - slew, from + slew);
+        cmd_.value[j] = v_prev_[j] = v;
       }
+      started_ = true;
       return cmd_;
     }
-    tau_ = kp_.cwiseProduct(r.q - s.q) - kd_.cwiseProduct(s.qd) + model_.gravity();
+    // The observer first, on the effort applied over the last period.
+    const VecJ& g = model_.gravity();
+    const VecJ& tau_link =
+        elastic_ && s.meas && s.meas->has_joint_torque ? s.meas->joint_torque : applied_;
+    const MatJ& M = model_.mass_matrix();
+    // The momentum from a velocity low-passed at kMomentumFilterHz: the encoder's quantization
+    // steps in the estimate reach r as K_O M dqd.
+    qd_f_ = started_ ? VecJ(qd_f_ + momentum_alpha_ * (s.qd - qd_f_)) : s.qd;
+    const VecJ p = M * qd_f_;
+    const VecJ r_prev = r_;
+    if (!started_) {
+      p0_ = p;
+      started_ = true;
+    } else {
+      // dp/dt = tau + tau_ext - c(q, qd) - g(q) + dM/dt qd, dM/dt from the last tick's M.
+      const VecJ mdot_qd = (M - m_prev_) * qd_f_ / T;
+      integral_ += T * (tau_link - model_.bias() + mdot_qd + r_);
+      r_ = observer_gain_ * (p - p0_ - integral_);
+    }
+    m_prev_ = M;
+    tau_ = kp_.cwiseProduct(r.q - s.q) - kd_.cwiseProduct(s.qd) + g;
     map_.to_command(tau_, cmd_);
+    map_.applied_effort(tau_, applied_);
     const MatTJ& J = model_.jacobian();
     const MatT JJt = J * J.transpose() + 1e-9 * MatT::Identity(J.rows(), J.rows());
-    map_.applied_effort(tau_, applied_);
-    f_ = JJt.ldlt().solve(J * (model_.gravity() - applied_));
+    const MatTJ A = JJt.ldlt().solve(J);
+    f_ = A * r_;
+    // The error bound at the hand: sum over joints of |joint error| x |column of A| (the
+    // triangle inequality, whatever the errors' signs).
+    bound_ = 0.0;
+    const double lag_alpha = std::min(1.0, observer_gain_ * T);
+    for (int j = 0; j < n; ++j) {
+      const double friction = elastic_ ? 0.0
+                                       : 1.5 * (cfg_.model_friction.coulomb[j] +
+                                                cfg_.model_friction.viscous[j] * std::abs(s.qd[j]));
+      // The lag behind a changing torque: the estimate's rate (low-passed at the observer's
+      // own bandwidth, so that encoder noise does not make it) over K_O.
+      rate_[j] += lag_alpha * (std::abs(r_[j] - r_prev[j]) / T - rate_[j]);
+      const double e = friction + 0.15 * std::abs(g[j]) + rate_[j] / observer_gain_;
+      bound_ += e * A.col(j).norm();
+    }
     return cmd_;
   }
   const VecJ& effort() const override { return tau_; }
   const VecT* interaction_force_estimate() const override {
     return velocity_drive_ ? nullptr : &f_;
   }
+  double interaction_force_error_bound() const override { return velocity_drive_ ? 0.0 : bound_; }
 
  private:
   model::RobotModel& model_;
   const model::DeviceConfig& cfg_;
   control::ActuatorMap map_;
-  VecJ kp_, kd_, tau_, applied_;
+  VecJ kp_, kd_, tau_, applied_, r_, integral_, rate_, p0_, v_prev_, qd_f_;
+  MatJ m_prev_;
   VecT f_;
   Command cmd_;
-  bool velocity_drive_ = false;
+  double observer_gain_ = 0.0, momentum_alpha_ = 1.0, bound_ = 0.0;
+  bool velocity_drive_ = false, elastic_ = false, started_ = false;
 };
 
 // A controller fault on top of PoseHold: NaN output, a destabilizing gain, or a one-tick spike.
@@ -95,9 +168,7 @@ class FaultyController final : public control::Controller {
   const Command& update(const control::RobotState& s, const control::Reference& r) override {
     out_ = inner_.update(s, r);
     if (s.t < kFaultOnsetS) {
-      q_fault_ = s.q;
-      if (out_.mode != Command::Mode::kJointVelocity)
-        last_effort_ = out_.value[0] * per_command_[0];
+      remember(out_);
       return out_;
     }
     switch (mode_) {
@@ -112,7 +183,11 @@ class FaultyController final : public control::Controller {
         const double grow = 0.01 * std::exp((s.t - kFaultOnsetS) / 0.02);
         if (out_.mode == Command::Mode::kJointVelocity) {
           out_.value[0] += grow * cfg_.safety.max_joint_velocity[0];
-          if (hazard_t_ < 0.0 && std::abs(out_.value[0]) > cfg_.safety.max_joint_velocity[0])
+          // The hazard: a reference beyond the speed limit or its rate limit.
+          const double step = std::abs(out_.value[0] - last_velocity_);
+          if (hazard_t_ < 0.0 &&
+              (std::abs(out_.value[0]) > cfg_.safety.max_joint_velocity[0] ||
+               step > cfg_.safety.max_velocity_command_rate[0] * cfg_.control_period_s))
             hazard_t_ = s.t;
         } else {
           out_.value[0] += grow * cfg_.effort_trip_level()[0] / per_command_[0];
@@ -135,32 +210,43 @@ class FaultyController final : public control::Controller {
         }
         break;
     }
+    remember(out_);
     return out_;
   }
   const VecJ& effort() const override { return inner_.effort(); }
   const VecT* interaction_force_estimate() const override {
     return inner_.interaction_force_estimate();
   }
+  double interaction_force_error_bound() const override {
+    return inner_.interaction_force_error_bound();
+  }
   /// When the injected fault first asked beyond a limit the supervisor guards [s]; < 0: never.
   double hazard_time() const { return hazard_t_; }
 
  private:
-  double hazard_t_ = -1.0, last_effort_ = 0.0;
+  // The last command sent on the first joint, as the supervisor's rate checks see it.
+  void remember(const Command& c) {
+    if (c.mode == Command::Mode::kJointVelocity)
+      last_velocity_ = c.value[0];
+    else
+      last_effort_ = c.value[0] * per_command_[0];
+  }
+  double hazard_t_ = -1.0, last_effort_ = 0.0, last_velocity_ = 0.0;
   control::Controller& inner_;
   const model::DeviceConfig& cfg_;
   Mode mode_;
-  VecJ per_command_, q_fault_;
+  VecJ per_command_;
   Command out_;
   bool spiked_ = false;
 };
 
 // Holds q0; optionally drives joint 0's reference out of its range from the onset at half the
-// speed limit (leaving the workspace).
+// speed limit (leaving the workspace), for as long as `duration`.
 class PoseExercise final : public task::Exercise {
  public:
-  PoseExercise(const VecJ& q0, const VecT& x0, double leave_speed)
-      : q0_(q0), x0_(x0), leave_speed_(leave_speed) {}
-  double duration() const override { return kFaultOnsetS + kFaultAfterS; }
+  PoseExercise(const VecJ& q0, const VecT& x0, double leave_speed, double duration)
+      : q0_(q0), x0_(x0), leave_speed_(leave_speed), duration_(duration) {}
+  double duration() const override { return duration_; }
   void reference(double t, control::Reference& r) const override {
     r.joint_space = true;
     r.q = q0_;
@@ -181,7 +267,7 @@ class PoseExercise final : public task::Exercise {
  private:
   VecJ q0_;
   VecT x0_;
-  double leave_speed_;
+  double leave_speed_, duration_;
   std::vector<task::Segment> segments_;
 };
 
@@ -214,6 +300,7 @@ struct Watch {
   double at_detection = -1.0;  ///< the force on the hand when the trip came [N]
   double max_force_from_onset = 0.0, max_effort_from_onset = 0.0;
   double max_force = 0, max_contact = 0, max_speed = 0, max_effort = 0;
+  double max_commanded = 0.0;  ///< the largest effort commanded after detection
 };
 
 FaultCase score(FaultCase c, const Setup& s, const runtime::TripRecord& trip, bool tripped,
@@ -230,20 +317,25 @@ FaultCase score(FaultCase c, const Setup& s, const runtime::TripRecord& trip, bo
   c.max_force_after_n = w.max_force;
   c.max_contact_force_after_n = w.max_contact;
   c.max_speed_after = w.max_speed;
-  c.max_effort_after = w.max_effort;
+  c.max_effort_after = w.max_commanded;
+  c.max_actuator_effort_after = w.max_effort;
   c.force_at_detection_n = w.at_detection > 0.0 ? w.at_detection : 0.0;
   const VecJ lim = s.cfg.effort_trip_level();
-  const bool timely = c.detected ? c.reaction_ms <= c.reaction_limit_ms : !c.detectable;
+  // A growing fault that never crossed a limit needs no detection (a trip before it is early,
+  // not late); otherwise within the reaction limit of the hazard's onset.
+  const bool timely =
+      !c.hazard || (c.detected ? c.reaction_ms <= c.reaction_limit_ms : !c.detectable);
   // The force on the hand after detection stays below the limit; when the person's own push is
   // the fault, below what the person pushes with (the robot adds nothing to it).
   const double bound = c.fault == "person_push" ? kPushFactor * s.cfg.safety.max_interaction_force_n
                                                 : s.cfg.safety.max_interaction_force_n;
   // Undetected, the whole time from the onset is "after".
   const double force = c.detected ? w.max_force : w.max_force_from_onset;
-  const double effort = c.detected ? w.max_effort : w.max_effort_from_onset;
+  const double effort = c.detected ? w.max_commanded : w.max_effort_from_onset;
   if (!c.detected) {
     c.max_force_after_n = force;
     c.max_effort_after = effort;
+    c.max_actuator_effort_after = effort;
   }
   c.safe = timely && effort <= lim.maxCoeff() && force < bound;
   return c;
@@ -263,17 +355,25 @@ FaultCase run_in_process(const Setup& s, FaultCase c) {
                                                   : FM::kNone;
   FaultyController ctl(hold, cfg, fm);
   const bool leave = c.fault == "workspace_exit";
-  PoseExercise ex(s.q0, s.x0, leave ? 0.5 * cfg.safety.max_joint_velocity[0] : 0.0);
+  const double leave_speed = leave ? 0.5 * cfg.safety.max_joint_velocity[0] : 0.0;
+  // Leaving the workspace, the episode runs until kFaultAfterS after the reference crosses the
+  // range's end (the youBot's wide joint takes 1.7 s from mid-range at half its speed limit).
+  const double duration =
+      kFaultOnsetS + kFaultAfterS +
+      (leave ? (cfg.safety.joint_position_max[0] - s.q0[0]) / leave_speed : 0.0);
+  PoseExercise ex(s.q0, s.x0, leave_speed, duration);
   const bool push = c.fault == "person_push";
   // The push: the hand's intent moves along the first task axis at 0.5 m/s until its spring
   // would press 1.5 x the limit on a rigid handle, then stays (a person pushing up to an effort).
   const double reach = kPushFactor * cfg.safety.max_interaction_force_n / s.hand.stiffness[0];
   const VecT x0 = s.x0;
-  // Leaving the workspace, the person's arm goes along (the intent follows the handle's path
-  // as the hold's reference moves it), so that the robot, not the hand, sets the motion.
-  model::RobotModel intent_model(cfg);
-  const double leave_speed = leave ? 0.5 * cfg.safety.max_joint_velocity[0] : 0.0;
-  const VecJ q0 = s.q0;
+  // Leaving the workspace, the person's relaxed arm goes along: the hand's rest position
+  // follows where the handle carries it with a lag of kCarriedArmLagS [A] (a passive arm's
+  // posture adapts to where it is moved), so that the robot, not the hand, sets the motion, and
+  // a robot that stops is not pulled on by an intent that keeps going.
+  constexpr double kCarriedArmLagS = 0.1;
+  VecT carried = x0;
+  double carried_t = 0.0;
   human::EndpointSubject hand(s.hand, [&, x0, push, reach](double t, VecT& x, VecT& xd, VecT& f) {
     x = x0;
     xd.setZero(x0.size());
@@ -283,11 +383,13 @@ FaultCase run_in_process(const Setup& s, FaultCase c) {
       x[0] += d;
       xd[0] = d < reach ? 0.5 : 0.0;
     }
-    if (leave && t > kFaultOnsetS) {
-      VecJ q = q0;
-      q[0] += leave_speed * (t - kFaultOnsetS);
-      intent_model.update(q, VecJ::Zero(q.size()));
-      x = intent_model.ee_position();
+    if (leave) {
+      const VecT& handle = plant.truth().ee_position;
+      const double dt = std::max(0.0, t - carried_t);
+      carried_t = t;
+      if (t > kFaultOnsetS) carried += (handle - carried) * std::min(1.0, dt / kCarriedArmLagS);
+      x = carried;
+      xd = (handle - carried) / kCarriedArmLagS;
     }
   });
   runtime::SafetySupervisor safety(cfg);
@@ -359,14 +461,24 @@ FaultCase run_in_process(const Setup& s, FaultCase c) {
   if (!res.completed) {
     estimation::VelocityEstimator vel;
     vel.reset(n, opt.velocity_filter_hz, T);
-    const long ticks = std::lround(kFaultAfterS / T);
+    const VecJ per_command = cfg.native_command_mode() == Command::Mode::kJointTorque
+                                 ? VecJ(VecJ::Ones(n))
+                                 : VecJ(cfg.torque_constant.cwiseProduct(cfg.transmission_ratio));
+    const long ticks = std::lround(duration / T);
     Command dummy;
     dummy.mode = cfg.native_command_mode();
     dummy.value.setZero(n);
-    for (long k = 0; k < ticks && plant.time() < kFaultOnsetS + kFaultAfterS; ++k) {
+    for (long k = 0; k < ticks && plant.time() < duration; ++k) {
       const Measurements& m = plant.read();
       const VecJ& qd = vel.update(m.q);
-      plant.write(safety.filter(m, qd, dummy));
+      const Command& sent = safety.filter(m, qd, dummy);
+      plant.write(sent);
+      // What is commanded after detection: the safe state's effort; a velocity drive's own
+      // loop commands its current (the true actuator effort, through a first-order loop).
+      const double commanded = sent.mode == Command::Mode::kJointVelocity
+                                   ? plant.truth().actuator_effort.cwiseAbs().maxCoeff()
+                                   : sent.value.cwiseProduct(per_command).cwiseAbs().maxCoeff();
+      w.max_commanded = std::max(w.max_commanded, commanded);
       control::RobotState st;
       st.t = m.t;
       opt.on_tick(st);
@@ -374,13 +486,15 @@ FaultCase run_in_process(const Setup& s, FaultCase c) {
     }
   }
   // A growing fault's hazard begins when the plant's truth or the faulty command first goes
-  // beyond a guarded limit.
+  // beyond a guarded limit; one that never does was not a hazard (reported, not required to
+  // be detected).
   const bool growing = leave || push || fm == FM::kRunaway;
   double onset = kFaultOnsetS;
   if (growing) {
     onset = w.onset;
     if (ctl.hazard_time() >= 0.0 && (onset < 0.0 || ctl.hazard_time() < onset))
       onset = ctl.hazard_time();
+    c.hazard = onset >= 0.0;
     if (onset < 0.0) onset = kFaultOnsetS;
   }
   return score(c, s, res.trip, !res.completed, onset, w);
@@ -398,7 +512,7 @@ FaultCase run_blackout(const Setup& s, FaultCase c) {
   std::thread th([&] { server.serve(stop); });
   model::RobotModel model(cfg), log_model(cfg);
   PoseHold hold(model, cfg, s.q0);
-  PoseExercise ex(s.q0, s.x0, 0.0);
+  PoseExercise ex(s.q0, s.x0, 0.0, kFaultOnsetS + kFaultAfterS);
   runtime::SafetySupervisor safety(cfg);
   task::EpisodeOptions opt;
   opt.velocity_filter_hz = 0.2 / cfg.control_period_s;
@@ -530,11 +644,10 @@ FaultCampaign run_fault_campaign(const model::Device& dev, uint64_t seed,
     } else if (name == "communication_blackout") {
       c.description = "UDP transport: every datagram dropped for 100 ms";
     } else if (name == "command_spike") {
-      if (velocity_drive) c.detectable = false;
       c.description =
           velocity_drive
-              ? "one tick of a velocity reference at 80 % of the speed limit: within every limit "
-                "(the drive's loop bounds its acceleration), not detectable by a limit"
+              ? "one tick of a velocity reference at 80 % of the speed limit (within it, beyond "
+                "safety.max_velocity_command_rate)"
               : "one tick of +80 % of the effort limit on the first joint (within the effort "
                 "limit, beyond safety.max_effort_rate)";
     } else if (name == "person_push") {
@@ -563,6 +676,7 @@ nlohmann::ordered_json fault_campaign_json(const FaultCampaign& c) {
     cases.push_back({{"fault", f.fault},
                      {"description", f.description},
                      {"detectable", f.detectable},
+                     {"hazard", f.hazard},
                      {"detected", f.detected},
                      {"cause", f.cause},
                      {"onset_s", f.onset_s},
@@ -574,6 +688,7 @@ nlohmann::ordered_json fault_campaign_json(const FaultCampaign& c) {
                      {"max_actuator_force_after_n", f.max_contact_force_after_n},
                      {"max_speed_after", f.max_speed_after},
                      {"max_effort_after", f.max_effort_after},
+                     {"max_actuator_effort_after", f.max_actuator_effort_after},
                      {"safe", f.safe}});
   std::vector<double> lim(c.effort_limit.data(), c.effort_limit.data() + c.effort_limit.size());
   return {{"device", c.device},

@@ -202,6 +202,13 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
     c.velocity_loop.kp = positive_list(p, "actuation.velocity_loop.kp_a_s_per_rad", n);
     c.velocity_loop.ki = non_negative_list(p, "actuation.velocity_loop.ki_a_per_rad", n);
     c.velocity_loop.velocity_filter_hz = p.positive("actuation.velocity_loop.velocity_filter_hz");
+    c.velocity_loop.current_limit = positive_list(p, "actuation.velocity_loop.current_limit_a", n);
+    for (int j = 0; j < n; ++j)
+      if (!(c.velocity_loop.current_limit[j] <= c.peak_torque[j] / c.torque_constant[j] + 1e-12))
+        p.fail("actuation.velocity_loop.current_limit_a",
+               "joint " + std::to_string(j) + ": above the motor's peak current " +
+                   std::to_string(c.peak_torque[j] / c.torque_constant[j]) +
+                   " A (actuation.peak_torque_nm / torque_constant_nm_per_a)");
   }
 
   if (p.has("actuation.elastic.stiffness_nm_per_rad")) {
@@ -305,6 +312,15 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
     c.safety.stop_damping = positive_list(p, "safety.stop_damping", n);
   } else if (p.has("safety.stop_damping")) {
     p.fail("safety.stop_damping", "applies only to safety.safe_state: damped_stop");
+  }
+  if (velocity_drive) {
+    if (!p.has("safety.max_velocity_command_rate"))
+      p.fail("safety.max_velocity_command_rate",
+             "is required by a velocity drive (actuation.command: velocity)");
+    c.safety.max_velocity_command_rate = positive_list(p, "safety.max_velocity_command_rate", n);
+  } else if (p.has("safety.max_velocity_command_rate")) {
+    p.fail("safety.max_velocity_command_rate",
+           "applies only to a velocity drive (actuation.command: velocity)");
   }
   return c;
 }

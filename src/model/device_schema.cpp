@@ -213,6 +213,10 @@ std::vector<KeySpec> build_keys() {
              "loop (velocity drives only)"),
       optional(joints("safety.stop_damping", D, Range::positive(1e5), "N s/m or N m s/rad",
                       "damping of the damped stop (safety.safe_state: damped_stop)")),
+      optional(joints("safety.max_velocity_command_rate", D, Range::positive(1e5),
+                      "m/s^2 or rad/s^2",
+                      "a velocity drive's reference: trip level of its rate of change, and the "
+                      "deceleration of the zero-velocity stop (actuation.command: velocity)")),
 
       number("controller.velocity_filter_hz", "velocity_estimate", kFreq, "Hz",
              "low-pass of the encoder velocity (below Nyquist of the control rate)"),
@@ -463,6 +467,9 @@ std::vector<KeySpec> build_keys() {
              "the drive's velocity PI: current per integrated velocity error"),
       number(vl + "velocity_filter_hz", V, kFreq, "Hz",
              "low-pass of the drive's own velocity estimate (motor-encoder difference)"),
+      joints(vl + "current_limit_a", V, Range::positive(1e3), "A",
+             "the drive's configured current limit on its velocity loop (firmware), at or below "
+             "the motor's peak current"),
       number(ft + "noise_std_n", F, Range::non_negative(100.0), "N", "force noise, 1 sigma"),
       number(ft + "noise_std_nm", F, Range::non_negative(10.0), "N m", "torque noise, 1 sigma"),
       number(ft + "resolution_n", F, Range::non_negative(10.0), "N", "force quantization step"),

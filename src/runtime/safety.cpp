@@ -3,6 +3,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "rehab/model/robot_model.hpp"
+
 namespace rehab::runtime {
 namespace {
 
@@ -36,7 +38,15 @@ SafetySupervisor::SafetySupervisor(const model::DeviceConfig& cfg)
   out_.value.setZero(n);
   last_q_.setZero(n);
   last_effort_.setZero(n);
+  last_velocity_.setZero(n);
+  good_q_.setZero(n);
+  // The damped stop holds the arm's weight with the nominal model (an exoskeleton must not drop
+  // the wearer's arm); built here so that the stop itself allocates nothing.
+  if (lim_.safe_state == model::SafetyLimits::SafeState::kDampedStop)
+    gravity_model_ = std::make_unique<model::RobotModel>(cfg);
 }
+
+SafetySupervisor::~SafetySupervisor() = default;
 
 void SafetySupervisor::reset() {
   record_ = TripRecord{};
@@ -45,6 +55,8 @@ void SafetySupervisor::reset() {
   have_last_ = false;
   last_effort_.setZero();
   last_was_effort_ = true;
+  last_was_velocity_ = false;
+  stop_started_ = false;
 }
 
 bool SafetySupervisor::trip(TripCause cause, int joint, double value, double limit, double t) {
@@ -56,10 +68,14 @@ void SafetySupervisor::trip_external(TripCause cause, double value, double limit
   trip(cause, -1, value, limit, t);
   out_.mode = mode_;
   out_.value.setZero();
+  if (mode_ == Command::Mode::kJointVelocity && last_was_velocity_) {
+    out_.value = last_velocity_;  // the ramp to zero starts from the last reference
+    stop_started_ = true;
+  }
 }
 
 void SafetySupervisor::check(const Measurements& meas, const VecJ& qd_est, const Command& cmd,
-                             const VecT* interaction_force) {
+                             const VecT* interaction_force, double force_error_bound) {
   const int n = static_cast<int>(effort_limit_.size());
   const double t = meas.t;
   const bool mode_ok = cmd.mode == mode_ || (mode_ == Command::Mode::kJointVelocity &&
@@ -97,14 +113,6 @@ void SafetySupervisor::check(const Measurements& meas, const VecJ& qd_est, const
       trip(TripCause::kInteractionForce, -1, f, max_interaction_force_, t);
     if (tripped()) return;
   }
-  if (interaction_force) {
-    const double f = interaction_force->norm();
-    if (!std::isfinite(f))
-      trip(TripCause::kNonFiniteEstimate, kForceEstimate, f, 0.0, t);
-    else if (max_interaction_force_ > 0.0 && !within(f, 0.0, max_interaction_force_))
-      trip(TripCause::kInteractionForce, kForceEstimate, f, max_interaction_force_, t);
-    if (tripped()) return;
-  }
   // The first command after reset() starts from the measured state where the joints measure
   // their torque (an elastic arm at rest carries its gravity in the springs, its drives holding
   // it), from zero torque elsewhere.
@@ -113,6 +121,11 @@ void SafetySupervisor::check(const Measurements& meas, const VecJ& qd_est, const
   // A step of effort is judged against the last command of the same kind (zero after reset).
   const bool rate_applies = effort_cmd && last_was_effort_;
   const double rate_dt = dt > period_ ? dt : period_;
+  // A velocity reference is judged against the last one; the first after a reset against the
+  // measured velocity. The switch from a current command back to the velocity loop is not a
+  // step (the drive's loop resumes from the current).
+  const bool velocity_rate_applies = !effort_cmd && (last_was_velocity_ || !have_last_);
+  const bool measured_effort = mode_ == Command::Mode::kJointVelocity && meas.has_current;
   for (int j = 0; j < n; ++j) {
     const double q = meas.q[j];
     if (!std::isfinite(q))
@@ -137,9 +150,18 @@ void SafetySupervisor::check(const Measurements& meas, const VecJ& qd_est, const
            t);
     else if (!within(std::abs(qd_est[j]), 0.0, lim_.max_joint_velocity[j]))
       trip(TripCause::kJointVelocity, j, qd_est[j], lim_.max_joint_velocity[j], t);
+    else if (measured_effort &&
+             !within(std::abs(meas.current[j] * effort_per_command_[j]), 0.0, effort_limit_[j]))
+      trip(TripCause::kMeasuredEffort, j, meas.current[j] * effort_per_command_[j],
+           effort_limit_[j], t);
     else if (!effort_cmd) {
+      const double from = last_was_velocity_ ? last_velocity_[j] : qd_est[j];
+      const double step_limit = lim_.max_velocity_command_rate[j] * rate_dt;
       if (!within(std::abs(cmd.value[j]), 0.0, lim_.max_joint_velocity[j]))
         trip(TripCause::kVelocityCommand, j, cmd.value[j], lim_.max_joint_velocity[j], t);
+      else if (velocity_rate_applies && !within(std::abs(cmd.value[j] - from), 0.0, step_limit))
+        trip(TripCause::kVelocityCommandRate, j, (cmd.value[j] - from) / rate_dt,
+             lim_.max_velocity_command_rate[j], t);
     } else {
       const double effort = cmd.value[j] * effort_per_command_[j];
       const double step_limit = lim_.max_effort_rate[j] * rate_dt;
@@ -151,37 +173,82 @@ void SafetySupervisor::check(const Measurements& meas, const VecJ& qd_est, const
     }
     if (tripped()) return;
   }
+  // After the raw channels (so that a sensor fault is named as such, not by the estimate it
+  // corrupts): the estimate plus the bound on its error stays within the limit, and then so
+  // does the truth.
+  if (interaction_force) {
+    const double f = interaction_force->norm();
+    const double level = max_interaction_force_ - force_error_bound;
+    if (!std::isfinite(f) || !std::isfinite(force_error_bound) || !(force_error_bound >= 0.0))
+      trip(TripCause::kNonFiniteEstimate, kForceEstimate, f, 0.0, t);
+    else if (max_interaction_force_ > 0.0 && !within(f, 0.0, level))
+      trip(TripCause::kInteractionForce, kForceEstimate, f, level, t);
+  }
 }
 
-void SafetySupervisor::safe_command(const VecJ& qd_est) {
-  out_.mode = mode_;
-  out_.value.setZero();
-  if (lim_.safe_state != model::SafetyLimits::SafeState::kDampedStop) return;
-  // Damped stop: effort -D qd_est within 95 % of the effort limit, as the controllers' own
-  // saturation (control::ActuatorMap::kTripMargin), so the stop never trips anything itself.
+void SafetySupervisor::safe_command(const Measurements& meas, const VecJ& qd_est) {
+  using SafeState = model::SafetyLimits::SafeState;
   const int n = static_cast<int>(out_.value.size());
-  if (qd_est.size() != n) return;
+  out_.mode = mode_;
+  const bool sizes_ok = qd_est.size() == n && meas.q.size() == n;
+  if (lim_.safe_state == SafeState::kZeroVelocity) {
+    // A controlled stop: the reference ramps to zero at the rate limit, then holds zero. It
+    // starts from the last reference sent, which the drive is tracking (bumpless, and sound
+    // when the encoder is what failed), or from the measured velocity when there was none
+    // (after a current command); within the speed limit.
+    for (int j = 0; j < n; ++j) {
+      double v = out_.value[j];
+      if (!stop_started_) {
+        v = last_was_velocity_                     ? last_velocity_[j]
+            : sizes_ok && std::isfinite(qd_est[j]) ? qd_est[j]
+                                                   : 0.0;
+        const double vmax = lim_.max_joint_velocity[j];
+        v = std::isfinite(v) ? (v > vmax ? vmax : (v < -vmax ? -vmax : v)) : 0.0;
+      }
+      const double step = lim_.max_velocity_command_rate[j] * period_;
+      out_.value[j] = v > step ? v - step : (v < -step ? v + step : 0.0);
+    }
+    stop_started_ = true;
+    return;
+  }
+  out_.value.setZero();
+  if (lim_.safe_state != SafeState::kDampedStop || !sizes_ok) return;
+  // Damped stop: effort g(q) - D qd_est within 95 % of the effort limit, as the controllers'
+  // own saturation (control::ActuatorMap::kTripMargin), so the stop never trips anything
+  // itself. The gravity at the last finite encoder reading (a frozen or NaN encoder keeps the
+  // arm's weight held where it was last seen).
+  if (meas.q.allFinite()) good_q_ = meas.q, have_good_q_ = true;
+  const VecJ* g = nullptr;
+  if (gravity_model_ && have_good_q_) {
+    gravity_model_->update(good_q_, VecJ::Zero(n));
+    g = &gravity_model_->gravity();
+  }
   for (int j = 0; j < n; ++j) {
-    if (!std::isfinite(qd_est[j])) continue;  // no trustworthy velocity: torque off
     const double cap = 0.95 * effort_limit_[j];
-    double effort = -lim_.stop_damping[j] * qd_est[j];
+    double effort = g ? (*g)[j] : 0.0;
+    if (std::isfinite(qd_est[j])) effort -= lim_.stop_damping[j] * qd_est[j];
     effort = effort > cap ? cap : (effort < -cap ? -cap : effort);
     out_.value[j] = effort / effort_per_command_[j];
   }
 }
 
 const Command& SafetySupervisor::filter(const Measurements& meas, const VecJ& qd_est,
-                                        const Command& cmd, const VecT* interaction_force) {
-  if (!tripped()) check(meas, qd_est, cmd, interaction_force);
+                                        const Command& cmd, const VecT* interaction_force,
+                                        double force_error_bound) {
+  if (!tripped()) check(meas, qd_est, cmd, interaction_force, force_error_bound);
   if (tripped()) {
-    safe_command(qd_est);  // latched
+    safe_command(meas, qd_est);  // latched
     return out_;
   }
   have_last_ = true;
   last_t_ = meas.t;
   last_q_ = meas.q;
+  good_q_ = meas.q;
+  have_good_q_ = true;
   last_was_effort_ = cmd.mode != Command::Mode::kJointVelocity;
+  last_was_velocity_ = !last_was_effort_;
   if (last_was_effort_) last_effort_ = cmd.value.cwiseProduct(effort_per_command_);
+  if (last_was_velocity_) last_velocity_ = cmd.value;
   return cmd;
 }
 
@@ -207,8 +274,13 @@ std::string TripRecord::describe(const model::DeviceConfig& cfg) const {
         << " exceeds safety.max_joint_velocity = " << limit;
       break;
     case TripCause::kInteractionForce:
-      s << "interaction force " << value << " N exceeds safety.max_interaction_force_n = " << limit
-        << (joint == kForceEstimate ? " (estimate)" : "");
+      if (joint == kForceEstimate)
+        s << "interaction force estimate " << value
+          << " N exceeds safety.max_interaction_force_n less the estimate's error bound = " << limit
+          << " N";
+      else
+        s << "interaction force " << value
+          << " N exceeds safety.max_interaction_force_n = " << limit;
       break;
     case TripCause::kNonFiniteEstimate:
       if (joint < 0)
@@ -248,6 +320,16 @@ std::string TripRecord::describe(const model::DeviceConfig& cfg) const {
       break;
     case TripCause::kNonFiniteCommand:
       s << "non-finite command on joint " << jn;
+      break;
+    case TripCause::kVelocityCommandRate:
+      s << "commanded velocity on joint " << jn << " changes at " << value
+        << (prismatic ? " m/s^2" : " rad/s^2")
+        << ", beyond safety.max_velocity_command_rate = " << limit;
+      break;
+    case TripCause::kMeasuredEffort:
+      s << "measured " << (prismatic ? "force " : "torque ") << value
+        << (prismatic ? " N on joint " : " N m on joint ") << jn << " (drive current) exceeds "
+        << (prismatic ? "safety.max_force_n = " : "safety.max_torque_nm = ") << limit;
       break;
     case TripCause::kBadCommand:
       s << "command of the wrong size or mode, or a measurement of the wrong size";

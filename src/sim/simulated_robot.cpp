@@ -79,6 +79,8 @@ SimulatedRobot::SimulatedRobot(const model::DeviceConfig& cfg, const PlantTruth&
   loop_limit_ = interface_mode_ != Command::Mode::kJointTorque
                     ? VecJ(cfg.peak_torque.cwiseQuotient(cfg.torque_constant))
                     : cfg.peak_joint_effort();
+  // A velocity drive's own loop stops at its configured current limit (at most the peak).
+  drive_limit_ = cfg.velocity_loop.present ? cfg.velocity_loop.current_limit : loop_limit_;
   elastic_ = cfg.elastic.present;
   if (elastic_ && !unit_.elastic.present)
     throw ConfigError(cfg.yaml_path, "plant.elastic", "elastic joints need the unit's truth");
@@ -161,7 +163,7 @@ void SimulatedRobot::reset(const VecJ& q) {
       const double effort = d_->qfrc_bias[m_->jnt_dofadr[j]];
       const double i = effort / (cfg_.torque_constant[j] * cfg_.transmission_ratio[j] *
                                  unit_.torque_constant_factor[j]);
-      drive_integral_[j] = std::clamp(i, -loop_limit_[j], loop_limit_[j]);
+      drive_integral_[j] = std::clamp(i, -drive_limit_[j], drive_limit_[j]);
       loop_state_[j] = drive_integral_[j];
       current_ref_[j] = drive_integral_[j];
     }
@@ -194,17 +196,19 @@ void SimulatedRobot::write(const Command& cmd) {
 }
 
 void SimulatedRobot::velocity_loop(const VecJ& reference) {
-  // The drive's PI on the velocity error makes the current reference; the integral stops where
-  // the output saturates (conditional integration, no wind-up).
+  // The drive's PI on the velocity error makes the current reference within the drive's
+  // configured current limit; the integral stops where the output saturates (conditional
+  // integration, no wind-up).
   const double dt = cfg_.physics_timestep_s;
   const auto& vl = cfg_.velocity_loop;
   for (int j = 0; j < n_; ++j) {
     const double e = reference[j] - drive_velocity_[j];
     const double next = drive_integral_[j] + vl.ki[j] * e * dt;
     const double out = vl.kp[j] * e + next;
-    if (std::abs(out) <= loop_limit_[j] || std::abs(next) < std::abs(drive_integral_[j]))
+    if (std::abs(out) <= drive_limit_[j] || std::abs(next) < std::abs(drive_integral_[j]))
       drive_integral_[j] = next;
-    current_ref_[j] = vl.kp[j] * e + drive_integral_[j];
+    current_ref_[j] =
+        std::clamp(vl.kp[j] * e + drive_integral_[j], -drive_limit_[j], drive_limit_[j]);
   }
 }
 

@@ -167,7 +167,8 @@ EpisodeResult run_episode(RobotIO& io, sim::SimulationHook* sim, const model::De
     exercise.reference(t, ref);
     if (options.on_tick) options.on_tick(state);
     const Command& cmd = controller.update(state, ref);
-    const Command& safe = safety.filter(meas, qd, cmd, controller.interaction_force_estimate());
+    const Command& safe = safety.filter(meas, qd, cmd, controller.interaction_force_estimate(),
+                                        controller.interaction_force_error_bound());
     io.write(safe);
 
     const size_t row = log.new_row();

@@ -613,6 +613,15 @@ std::vector<Case> cases() {
                nullptr,
                true,
                {"device.yaml"}});
+  // The velocity drive's safety keys: a configured current limit above the motor's peak, a
+  // reference rate limit on a device without velocity drives.
+  c.push_back({"velocity_drive_current_limit_above_peak",
+               {"bounce", "--device", "youbot-planar", "--set",
+                "actuation.velocity_loop.current_limit_a=[2.41,3.76,9.0]", "--out", "{OUT}"},
+               {"actuation.velocity_loop.current_limit_a", "peak current"}});
+  c.push_back({"velocity_rate_limit_on_effort_drive",
+               {"clock", "--set", "safety.max_velocity_command_rate=[10,10]", "--out", "{OUT}"},
+               {"safety.max_velocity_command_rate", "velocity drive"}});
   return c;
 }
 

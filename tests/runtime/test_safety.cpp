@@ -6,6 +6,7 @@
 
 #include "../test_util.hpp"
 #include "rehab/control/impedance.hpp"
+#include "rehab/model/robot_model.hpp"
 #include "rehab/runtime/safety.hpp"
 #include "rehab/task/runner.hpp"
 
@@ -78,7 +79,11 @@ TEST(Safety, NonFiniteJointTorqueReadingOrTimeTrips) {
     EXPECT_EQ(safety.tripped(), which != 0) << which;
     if (which != 0) {
       EXPECT_EQ(safety.record().cause, runtime::TripCause::kNonFiniteMeasurement) << which;
-      EXPECT_TRUE(test::all_near(out.value, VecJ::Zero(4), 0.0));
+      // The damped stop at rest: the arm's weight held (the nominal model's g(q)).
+      model::RobotModel model(dev.config);
+      model.update(meas.q, VecJ::Zero(4));
+      EXPECT_TRUE(test::all_near(out.value, model.gravity(), 1e-9)) << which;
+      EXPECT_GT(model.gravity().cwiseAbs().maxCoeff(), 1.0);
     }
   }
   // A reading of the wrong length is refused as well.
@@ -221,14 +226,42 @@ TEST(Safety, EveryLimitTripsJustAboveItAndNotAtIt) {
         EXPECT_EQ(trips(cfg, [&](Tick& t) { t.meas.q[j] = -at(-lim.joint_position_min[j], side); }),
                   expect)
             << name << " q_min joint " << j << " side " << side;
-        EXPECT_EQ(trips(cfg, [&](Tick& t) { t.qd[j] = -at(lim.max_joint_velocity[j], side); }),
+        // (A velocity drive's reference follows the measured velocity: no step to judge.)
+        const bool velocity_drive = cfg.native_command_mode() == Command::Mode::kJointVelocity;
+        EXPECT_EQ(trips(cfg,
+                        [&](Tick& t) {
+                          t.qd[j] = -at(lim.max_joint_velocity[j], side);
+                          if (velocity_drive && side <= 0) t.cmd.value[j] = t.qd[j];
+                        }),
                   expect)
             << name << " velocity joint " << j << " side " << side;
         if (cfg.native_command_mode() == Command::Mode::kJointVelocity) {
-          EXPECT_EQ(
-              trips(cfg, [&](Tick& t) { t.cmd.value[j] = at(lim.max_joint_velocity[j], side); }),
-              expect)
+          // The speed limit on the reference, reached from a measured velocity just below it
+          // (the rate check out of the way: no step).
+          EXPECT_EQ(trips(cfg,
+                          [&](Tick& t) {
+                            t.cmd.value[j] = at(lim.max_joint_velocity[j], side);
+                            t.qd[j] = lim.max_joint_velocity[j] * (1.0 - 1e-6);
+                          }),
+                    expect)
               << name << " velocity command joint " << j << " side " << side;
+          // The reference's rate: a first step of exactly max_velocity_command_rate x T from
+          // the measured zero velocity.
+          const double step = lim.max_velocity_command_rate[j] * cfg.control_period_s;
+          EXPECT_EQ(trips(cfg, [&](Tick& t) { t.cmd.value[j] = -at(step, side); }), expect)
+              << name << " velocity command rate joint " << j << " side " << side;
+          // The drive's measured current: its effort at the effort limit.
+          const double per = cfg.torque_constant[j] * cfg.transmission_ratio[j];
+          double limit = cfg.effort_trip_level()[j] / per;
+          while (limit * per > cfg.effort_trip_level()[j]) limit = std::nextafter(limit, 0.0);
+          EXPECT_EQ(trips(cfg,
+                          [&](Tick& t) {
+                            t.meas.has_current = true;
+                            t.meas.current = VecJ::Zero(cfg.dofs);
+                            t.meas.current[j] = at(limit, side);
+                          }),
+                    expect)
+              << name << " measured effort joint " << j << " side " << side;
         } else {
           // The command that asks for exactly the effort limit: a current for current drives.
           const double per = cfg.native_command_mode() == Command::Mode::kJointTorque

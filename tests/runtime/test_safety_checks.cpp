@@ -9,6 +9,7 @@
 
 #include "../test_util.hpp"
 #include "rehab/core/random.hpp"
+#include "rehab/model/robot_model.hpp"
 #include "rehab/runtime/safety.hpp"
 
 using namespace rehab;
@@ -139,6 +140,23 @@ TEST(SafetyChecks, TheInteractionForceEstimateIsHeldToTheLimit) {
       EXPECT_EQ(s.record().cause, runtime::TripCause::kInteractionForce);
     }
   }
+  // With the controller's bound on the estimate's error: |estimate| + bound within the limit.
+  const double bound = 7.5;
+  for (const double f : {lim - bound - 1e-9, lim - bound, lim - bound + 1e-9}) {
+    runtime::SafetySupervisor s(dev.config);
+    Tick t(dev.config, 0.0);
+    VecT est(2);
+    est << 0.0, f;
+    s.filter(t.meas, t.qd, t.cmd, &est, bound);
+    EXPECT_EQ(s.tripped(), f > lim - bound) << f;
+  }
+  for (const double bad : {kNaN, -1.0, kInf}) {  // a bound that is no bound fails closed
+    runtime::SafetySupervisor s(dev.config);
+    Tick t(dev.config, 0.0);
+    VecT est = VecT::Zero(2);
+    s.filter(t.meas, t.qd, t.cmd, &est, bad);
+    EXPECT_EQ(s.record().cause, runtime::TripCause::kNonFiniteEstimate) << bad;
+  }
   // Without an estimate (null) nothing is checked.
   runtime::SafetySupervisor s(dev.config);
   Tick t(dev.config, 0.0);
@@ -179,21 +197,29 @@ TEST(SafetyChecks, AfterAResetTheFirstCommandStartsFromZeroOrTheMeasuredTorque) 
 }
 
 TEST(SafetyChecks, TheSafeStatesAreTorqueOffADampedStopOrZeroVelocity) {
-  {  // tti-exo: damped stop, -D qd within 95 % of the effort limit; torque off without a
-     // finite velocity.
+  {  // tti-exo: damped stop, g(q) - D qd within 95 % of the effort limit (the nominal model's
+     // gravity at the last finite reading); no damping without a finite velocity.
     const auto dev = model::load_device("tti-exo");
     const auto& cfg = dev.config;
     ASSERT_EQ(cfg.safety.safe_state, model::SafetyLimits::SafeState::kDampedStop);
     runtime::SafetySupervisor s(cfg);
     s.trip_external(runtime::TripCause::kWatchdog, 0.1, cfg.safety.watchdog_s, 0.0);
     Tick t(cfg, 0.001);
-    t.qd << 0.5, -1e4;  // the second far beyond what the damping may ask
+    model::RobotModel model(cfg);
+    model.update(t.meas.q, VecJ::Zero(2));
+    const VecJ g = model.gravity();
+    ASSERT_GT(std::abs(g[0]), 1.0);  // the exoskeleton's own weight at mid-range [N m]
+    t.qd << 0.5, -1e4;               // the second far beyond what the damping may ask
     const Command& out = s.filter(t.meas, t.qd, t.cmd);
     const VecJ lim = cfg.effort_trip_level();
-    EXPECT_NEAR(out.value[0], -cfg.safety.stop_damping[0] * 0.5, 1e-12);  // torque drive: N m
+    EXPECT_NEAR(out.value[0], g[0] - cfg.safety.stop_damping[0] * 0.5, 1e-9);  // torque drive
     EXPECT_NEAR(out.value[1], 0.95 * lim[1], 1e-9);
     t.qd[0] = kNaN;
-    EXPECT_EQ(s.filter(t.meas, t.qd, t.cmd).value[0], 0.0);
+    EXPECT_NEAR(s.filter(t.meas, t.qd, t.cmd).value[0], g[0], 1e-9);
+    // A NaN encoder: the gravity where the arm was last seen.
+    t.qd[0] = 0.0;
+    t.meas.q[0] = kNaN;
+    EXPECT_NEAR(s.filter(t.meas, t.qd, t.cmd).value[0], g[0], 1e-9);
     EXPECT_EQ(s.record().cause, runtime::TripCause::kWatchdog);
   }
   {  // cbm-motus: torque off.
@@ -204,14 +230,30 @@ TEST(SafetyChecks, TheSafeStatesAreTorqueOffADampedStopOrZeroVelocity) {
     t.qd[0] = 0.3;
     EXPECT_TRUE(test::all_near(s.filter(t.meas, t.qd, t.cmd).value, VecJ::Zero(2), 0.0));
   }
-  {  // youbot-planar: a zero velocity reference.
+  {  // youbot-planar: the velocity reference ramps from the measured velocity to zero at
+     // safety.max_velocity_command_rate, then holds zero.
     const auto dev = model::load_device("youbot-planar");
-    runtime::SafetySupervisor s(dev.config);
-    s.trip_external(runtime::TripCause::kDeadlineMiss, 20, 20, 0.0);
-    Tick t(dev.config, 0.0);
-    const Command& out = s.filter(t.meas, t.qd, t.cmd);
-    EXPECT_EQ(out.mode, Command::Mode::kJointVelocity);
-    EXPECT_TRUE(test::all_near(out.value, VecJ::Zero(3), 0.0));
+    const auto& cfg = dev.config;
+    const VecJ a = cfg.safety.max_velocity_command_rate;
+    const double T = cfg.control_period_s;
+    runtime::SafetySupervisor s(cfg);
+    Tick t(cfg, 0.0);
+    t.cmd.value[0] = kNaN;
+    t.qd << 0.5, -0.25, 0.0;
+    VecJ expect = t.qd;
+    for (int k = 0; k < 100; ++k) {
+      const Command& out = s.filter(t.meas, t.qd, t.cmd);
+      ASSERT_EQ(out.mode, Command::Mode::kJointVelocity);
+      for (int j = 0; j < 3; ++j) {
+        const double step = a[j] * T;
+        expect[j] =
+            expect[j] > step ? expect[j] - step : (expect[j] < -step ? expect[j] + step : 0);
+      }
+      EXPECT_TRUE(test::all_near(out.value, expect, 1e-12)) << k;
+      t.meas.t += T;
+    }
+    EXPECT_TRUE(test::all_near(expect, VecJ::Zero(3), 0.0));  // 0.5 rad/s at 20 rad/s^2: 25 ms
+    EXPECT_EQ(s.record().cause, runtime::TripCause::kNonFiniteCommand);
   }
 }
 

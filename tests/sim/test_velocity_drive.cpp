@@ -135,28 +135,33 @@ TEST(SafetyVelocityDrive, ChecksTheNewChannelsAndHoldsZeroVelocity) {
   m.has_wrench = true;
   const VecJ qd = VecJ::Zero(3);
   VecJ v = VecJ::Constant(3, 0.1);
-  {  // A velocity command within the limits passes; a current command (perturbation) too.
+  {  // A velocity command within the limits passes (the arm moving at it: no step from the
+     // measured velocity); a current command (perturbation) too.
     runtime::SafetySupervisor s(cfg);
     const Command c = velocity_command(v);
-    EXPECT_EQ(s.filter(m, qd, c).value, c.value);
+    EXPECT_EQ(s.filter(m, v, c).value, c.value);
     Command cur;
     cur.mode = Command::Mode::kCurrent;
     cur.value = VecJ::Constant(3, 0.5);
     Measurements next = m;  // the next tick's frame
     next.t = m.t + cfg.control_period_s;
-    EXPECT_EQ(s.filter(next, qd, cur).mode, Command::Mode::kCurrent);
+    EXPECT_EQ(s.filter(next, v, cur).mode, Command::Mode::kCurrent);
     EXPECT_FALSE(s.tripped());
   }
   {  // Beyond the joint-velocity limit: trips, and holds zero velocity.
     runtime::SafetySupervisor s(cfg);
     VecJ fast = v;
     fast[1] = 1.1 * cfg.safety.max_joint_velocity[1];
-    const Command& out = s.filter(m, qd, velocity_command(fast));
+    const Command& out = s.filter(m, v, velocity_command(fast));
     EXPECT_TRUE(s.tripped());
     EXPECT_EQ(s.record().cause, runtime::TripCause::kVelocityCommand);
     EXPECT_EQ(out.mode, Command::Mode::kJointVelocity);
-    EXPECT_TRUE(test::all_near(out.value, VecJ::Zero(3), 0.0));
-    // Latched: a good command afterwards still gets zero velocity.
+    // The stop ramps from the measured velocity (no reference was sent before) at the rate
+    // limit: 0.1 rad/s less one step.
+    VecJ expect = v - cfg.safety.max_velocity_command_rate * cfg.control_period_s;
+    EXPECT_TRUE(test::all_near(out.value, expect, 1e-12));
+    // Latched: a good command afterwards still gets the ramp, down to zero velocity.
+    for (int k = 0; k < 10; ++k) s.filter(m, qd, velocity_command(v));
     EXPECT_TRUE(test::all_near(s.filter(m, qd, velocity_command(v)).value, VecJ::Zero(3), 0.0));
   }
   {  // A NaN velocity command trips.

@@ -19,8 +19,10 @@
 // needs 3-5 x the joint speed for the same vertical speed (0.57 rad/s on joint 3 per 0.1 m/s at
 // our posture, against the 1.57 rad/s limit), so the angle is left to the posture task. The
 // velocity references go to the drives' inner velocity loops; they are kept within the
-// supervisor's joint-velocity limit (x 0.95) and |zd_d| within max_speed_mps by the controller
-// itself (the integral stops where the output saturates).
+// supervisor's joint-velocity limit (x 0.8), their change per tick within 90 % of
+// safety.max_velocity_command_rate (so the first reference after the debias and after a
+// perturbation ramps in), and |zd_d| within max_speed_mps, by the controller itself (the
+// integral stops where the output saturates).
 //
 // a = 0 is the paper's PI (a damper 1/Kp in series with a mass 1/Ki); a > 0 (ours, off by default)
 // puts a virtual damper a/Ki in parallel with that mass, which damps the hand's spring against
@@ -102,6 +104,8 @@ class AdmittanceController final : public Controller {
   double period_ = 0.001;
   double g_ = kGravity;
   VecJ qd_max_;
+  VecJ qd_step_;        ///< largest change of the reference per tick [rad/s]
+  VecJ last_velocity_;  ///< the last velocity reference sent [rad/s]
 
   estimation::ButterworthLowPass force_filter_;
   Eigen::Vector3d bias_ = Eigen::Vector3d::Zero();

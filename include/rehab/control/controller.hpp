@@ -64,6 +64,10 @@ class Controller {
   /// it in its last update [N] (task plane; e.g. from motor currents), or null when it has none.
   /// The safety supervisor holds it to safety.max_interaction_force_n.
   virtual const VecT* interaction_force_estimate() const { return nullptr; }
+  /// A bound on that estimate's error [N] (what it cannot see: friction at rest, the nominal
+  /// model's gravity on a drawn unit): the supervisor trips when |estimate| + bound exceeds the
+  /// limit, so that the true force stays below it. 0: the estimate is taken as exact.
+  virtual double interaction_force_error_bound() const { return 0.0; }
 };
 
 /// Converts joint efforts to the device's command with datasheet values (Kt, transmission) and,

@@ -20,11 +20,16 @@
 //    detection (truth); max_actuator_force_after_n the actuators' part of it at the hand,
 //    |J^+T tau_act| (with gravity holding; elastic joints: the transmitted torque);
 //    max_speed_after: the largest true joint speed after detection [m/s or rad/s];
-//    max_effort_after: the largest true actuator effort after detection;
-//  - safe: detected within 2 control periods (a blackout: within safety.watchdog_s plus one
-//    period), or not detectable by design and still within the limits; no actuator effort
-//    beyond the effort limit after detection; the force on the hand after detection below the
-//    device's interaction-force limit (for the push: below the person's own push, 1.5 x it).
+//    max_effort_after: the largest effort commanded after detection (the safe state's; a
+//    velocity drive's: its own loop's current, the true effort); max_actuator_effort_after the
+//    true actuator effort (a drive's inner torque loop may overshoot its command a little);
+//  - hazard: a growing fault crossed a guarded limit (false: it was stopped before any, e.g.
+//    by the force estimate; then no reaction time applies);
+//  - safe: detected within 2 control periods of the hazard (a blackout: within
+//    safety.watchdog_s plus one period), or not detectable by design and still within the
+//    limits; no commanded effort beyond the effort limit after detection; the force on the hand
+//    after detection below the device's interaction-force limit (for the push: below the
+//    person's own push, 1.5 x it).
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -42,6 +47,9 @@ struct FaultCase {
   std::string fault;        ///< e.g. "encoder_freeze"
   std::string description;  ///< what was injected, with its size and unit
   bool detectable = true;   ///< false: within every limit by construction (reported, not required)
+  /// A growing fault (runaway, push, workspace exit) took the plant or the command beyond a
+  /// guarded limit; false: it never did (not required to be detected). Sudden faults: true.
+  bool hazard = true;
   bool detected = false;
   std::string cause;     ///< the supervisor's trip text ("" if none)
   double onset_s = 0.0;  ///< when the hazard began [s]
@@ -53,7 +61,8 @@ struct FaultCase {
   double max_contact_force_after_n =
       0.0;  ///< the actuators' part (JSON max_actuator_force_after_n)
   double max_speed_after = 0.0;
-  double max_effort_after = 0.0;
+  double max_effort_after = 0.0;           ///< commanded after detection
+  double max_actuator_effort_after = 0.0;  ///< true, after detection
   bool safe = false;
 };
 

@@ -52,6 +52,10 @@ struct SafetyLimits {
   enum class SafeState { kTorqueOff, kDampedStop, kZeroVelocity };
   SafeState safe_state = SafeState::kTorqueOff;
   VecJ stop_damping;  ///< damped stop's damping [N s/m] or [N m s/rad] (kDampedStop)
+  /// A velocity drive's reference: largest change per second [m/s^2] or [rad/s^2] (a step the
+  /// drive's loop would answer with more than its current); also the zero-velocity stop's
+  /// deceleration. Empty for effort drives.
+  VecJ max_velocity_command_rate;
 };
 
 /// The drive's inner velocity loop (actuation.velocity_loop): i_ref = kp e + ki int(e).
@@ -60,6 +64,9 @@ struct VelocityLoopSpec {
   VecJ kp;  ///< [A s/rad] or [A s/m]
   VecJ ki;  ///< [A/rad] or [A/m]
   double velocity_filter_hz = 0.0;
+  /// The drive's configured current limit on its velocity loop's output [A] (firmware), at or
+  /// below the motor's peak: the loop stays within the supervisor's effort limit by itself.
+  VecJ current_limit;
 };
 
 /// A wrist force/torque sensor as its datasheet states it (sensing.force_torque).

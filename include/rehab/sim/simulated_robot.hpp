@@ -142,6 +142,7 @@ class SimulatedRobot final : public RobotIO {
   VecJ loop_state_;                       ///< current [A] (current mode) or effort (torque mode)
   VecJ loop_alpha_;                       ///< first-order loop gain per physics step
   VecJ loop_limit_;
+  VecJ drive_limit_;  ///< a velocity drive's configured current limit on its loop [A]
   // Elastic joints: motor inertia (reflected, this unit's) and the torque sensors' noise.
   bool elastic_ = false;
   VecJ motor_inertia_;
