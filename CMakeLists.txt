@@ -19,6 +19,7 @@ find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(SQLite3 REQUIRED)
+find_package(orocos_kdl REQUIRED)  # the reference chain of model/kdl_chain.hpp (tests, bench)
 
 # GCC 12 reports known false positives of -Wrestrict/-Warray-bounds inside libstdc++ and Eigen.
 set(REHAB_WARNINGS -Wall -Wextra -Werror -Wno-maybe-uninitialized -Wno-restrict -Wno-array-bounds
@@ -39,7 +40,7 @@ file(GLOB_RECURSE REHAB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
 add_library(rehab_lib STATIC ${REHAB_SOURCES} ${CMAKE_BINARY_DIR}/generated/version.cpp)
 target_include_directories(rehab_lib PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(rehab_lib PUBLIC Eigen3::Eigen mujoco::mujoco nlohmann_json::nlohmann_json
-  yaml-cpp Ceres::ceres SQLite::SQLite3)
+  yaml-cpp Ceres::ceres SQLite::SQLite3 orocos-kdl)
 target_compile_options(rehab_lib PRIVATE ${REHAB_WARNINGS})
 target_compile_definitions(rehab_lib PUBLIC REHAB_DEVICES_DIR="${CMAKE_SOURCE_DIR}/devices")
 # Precompiled headers: the third-party headers nearly every file parses (Eigen, nlohmann/json,

@@ -152,6 +152,7 @@ void register_sine_test(CLI::App& app);            // Rehab-Exos dynamics compen
 void register_sessions(CLI::App& app);             // cmd_sessions.cpp (session records)
 void register_rt_loop(CLI::App& app);              // cmd_rt_loop.cpp (the real-time loop)
 void register_sim_server(CLI::App& app);           // cmd_sim_server.cpp (UDP device server)
+void register_bench(CLI::App& app);                // cmd_bench.cpp (side-by-side speed ratios)
 void register_faults(CLI::App& app);               // cmd_faults.cpp (fault-injection campaign)
 
 }  // namespace rehab::cli

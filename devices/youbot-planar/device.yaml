@@ -37,10 +37,12 @@ actuation:
     kp_a_s_per_rad: [15.0, 16.0, 4.3]
     ki_a_per_rad: [600.0, 640.0, 170.0]
     velocity_filter_hz: 300.0   # [A] the drive's velocity estimate: motor-encoder difference, low-passed
-    # [A] the drives' configured maximum current (a firmware parameter): 12.6 N m at the joint,
-    # 90 % of safety.max_torque_nm, so that the loop itself stays within the supervisor's limit
-    # on every unit (torque constant within +-5 %); the motors' peaks are 2.87, 4.48, 3.92 A.
-    current_limit_a: [2.41, 3.76, 3.48]
+    # [A] the drives' configured maximum current (a firmware parameter): 13.3 N m at the joint,
+    # 95 % of safety.max_torque_nm as our controllers' own saturation, so that the loop itself
+    # stays within the supervisor's limit (the motors' peaks are 2.87, 4.48, 3.92 A: 15, 15,
+    # 14.2 N m, which the loops could reach before the supervisor watched the drives' current;
+    # at 90 % the ball game lost 0.03 m of apex p95 over 50 units).
+    current_limit_a: [2.545, 3.970, 3.673]
 
 sensing:
   # [Y] 4000 counts per motor revolution (a 1000-line encoder, 4 edges): 1.0e-5 rad at joint 2.
@@ -132,10 +134,12 @@ safety:
   watchdog_s: 0.02                       # [A] 20 control periods
   max_deadline_misses: 20                # [A] as libfranka
   safe_state: zero_velocity              # the drives' own velocity loops brake and hold the arm against gravity
-  # [A] the velocity reference's rate of change: a step the drive's PI (78 N m s/rad on joint 2)
-  # would answer with more than its current limit is a fault; also the stop's deceleration
-  # (joint 2: 0.5 kg m^2 x 20 rad/s^2 = 10 N m on top of gravity within its 12.6 N m)
-  max_velocity_command_rate: [20.0, 20.0, 60.0]   # rad/s^2
+  # [A] the velocity reference's rate of change: a one-tick step beyond 0.06 rad/s (joint 2's PI
+  # answers 78 N m per rad/s of step) is a fault, a spike or a runaway; also the controlled
+  # stop's deceleration (the drive then brakes as hard as its current allows). 20 rad/s^2
+  # slowed the admittance loop (apex p95 0.109 m, stiffness error p95 17 % over 50 units; at
+  # 60: 0.097 m and 11 %).
+  max_velocity_command_rate: [60.0, 60.0, 120.0]   # rad/s^2
 
 controller:
   velocity_filter_hz: 100.0   # [A] encoder velocity for logging and the supervisor

@@ -240,36 +240,26 @@ class FaultyController final : public control::Controller {
   bool spiked_ = false;
 };
 
-// Holds q0; optionally drives joint 0's reference out of its range from the onset at half the
-// speed limit (leaving the workspace), for as long as `duration`.
-class PoseExercise final : public task::Exercise {
- public:
-  PoseExercise(const VecJ& q0, const VecT& x0, double leave_speed, double duration)
-      : q0_(q0), x0_(x0), leave_speed_(leave_speed), duration_(duration) {}
-  double duration() const override { return duration_; }
-  void reference(double t, control::Reference& r) const override {
-    r.joint_space = true;
-    r.q = q0_;
-    r.qd.setZero(q0_.size());
-    r.qdd.setZero(q0_.size());
-    r.x = x0_;
-    r.xd.setZero(x0_.size());
-    r.xdd.setZero(x0_.size());
-    if (leave_speed_ > 0.0 && t > kFaultOnsetS) {
-      r.q[0] += leave_speed_ * (t - kFaultOnsetS);
-      r.qd[0] = leave_speed_;
-    }
-  }
-  const std::vector<task::Segment>& segments() const override { return segments_; }
-  const VecT& start() const override { return x0_; }
-  VecJ start_configuration(model::RobotModel&) const override { return q0_; }
-
- private:
-  VecJ q0_;
-  VecT x0_;
-  double leave_speed_, duration_;
-  std::vector<task::Segment> segments_;
-};
+// Holds q0; optionally drives joint 0's reference out of its range from the onset at
+// `leave_speed` (leaving the workspace), for as long as `duration`.
+task::FunctionExercise pose_exercise(const VecJ& q0, const VecT& x0, double leave_speed,
+                                     double duration) {
+  return task::FunctionExercise(q0, x0, duration,
+                                [q0, x0, leave_speed](double t, control::Reference& r) {
+                                  r.joint_space = true;
+                                  r.q = q0;
+                                  r.qd.setZero(q0.size());
+                                  r.qdd.setZero(q0.size());
+                                  r.x = x0;
+                                  r.xd.setZero(x0.size());
+                                  r.xdd.setZero(x0.size());
+                                  if (leave_speed > 0.0 && t > kFaultOnsetS) {
+                                    r.q[0] += leave_speed * (t - kFaultOnsetS);
+                                    r.qd[0] = leave_speed;
+                                  }
+                                },
+                                {});
+}
 
 const std::vector<std::string> kCases = {
     "encoder_freeze",         "encoder_jump",   "nan_reading",        "sensor_bias_step",
@@ -361,7 +351,7 @@ FaultCase run_in_process(const Setup& s, FaultCase c) {
   const double duration =
       kFaultOnsetS + kFaultAfterS +
       (leave ? (cfg.safety.joint_position_max[0] - s.q0[0]) / leave_speed : 0.0);
-  PoseExercise ex(s.q0, s.x0, leave_speed, duration);
+  const auto ex = pose_exercise(s.q0, s.x0, leave_speed, duration);
   const bool push = c.fault == "person_push";
   // The push: the hand's intent moves along the first task axis at 0.5 m/s until its spring
   // would press 1.5 x the limit on a rigid handle, then stays (a person pushing up to an effort).
@@ -512,7 +502,7 @@ FaultCase run_blackout(const Setup& s, FaultCase c) {
   std::thread th([&] { server.serve(stop); });
   model::RobotModel model(cfg), log_model(cfg);
   PoseHold hold(model, cfg, s.q0);
-  PoseExercise ex(s.q0, s.x0, 0.0, kFaultOnsetS + kFaultAfterS);
+  const auto ex = pose_exercise(s.q0, s.x0, 0.0, kFaultOnsetS + kFaultAfterS);
   runtime::SafetySupervisor safety(cfg);
   task::EpisodeOptions opt;
   opt.velocity_filter_hz = 0.2 / cfg.control_period_s;

@@ -252,7 +252,7 @@ TEST(SafetyChecks, TheSafeStatesAreTorqueOffADampedStopOrZeroVelocity) {
       EXPECT_TRUE(test::all_near(out.value, expect, 1e-12)) << k;
       t.meas.t += T;
     }
-    EXPECT_TRUE(test::all_near(expect, VecJ::Zero(3), 0.0));  // 0.5 rad/s at 20 rad/s^2: 25 ms
+    EXPECT_TRUE(test::all_near(expect, VecJ::Zero(3), 0.0));  // 0.5 rad/s at 60 rad/s^2: 9 ms
     EXPECT_EQ(s.record().cause, runtime::TripCause::kNonFiniteCommand);
   }
 }

@@ -157,8 +157,9 @@ TEST(SafetyVelocityDrive, ChecksTheNewChannelsAndHoldsZeroVelocity) {
     EXPECT_EQ(s.record().cause, runtime::TripCause::kVelocityCommand);
     EXPECT_EQ(out.mode, Command::Mode::kJointVelocity);
     // The stop ramps from the measured velocity (no reference was sent before) at the rate
-    // limit: 0.1 rad/s less one step.
+    // limit: 0.1 rad/s less one step, down to zero and not beyond.
     VecJ expect = v - cfg.safety.max_velocity_command_rate * cfg.control_period_s;
+    expect = expect.cwiseMax(0.0);
     EXPECT_TRUE(test::all_near(out.value, expect, 1e-12));
     // Latched: a good command afterwards still gets the ramp, down to zero velocity.
     for (int k = 0; k < 10; ++k) s.filter(m, qd, velocity_command(v));

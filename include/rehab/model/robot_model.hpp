@@ -40,6 +40,9 @@ class RobotModel {
   const MatJ& mass_matrix() const { return M_; }      ///< (n x n) M(q) incl. armature
   const VecJ& bias() const { return bias_; }          ///< (n x 1) c(q, qd) + g(q)
   const VecJ& gravity() const { return g_; }          ///< (n x 1) g(q)
+  /// The compiled MuJoCo model (KdlChain builds the same chain from it).
+  const mjModel& mujoco_model() const { return *m_; }
+  int ee_site() const { return site_; }
 
  private:
   void kinematics(const VecJ& q);

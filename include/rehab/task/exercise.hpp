@@ -3,7 +3,9 @@
 // eight targets P2..P9 on a circle and back, each move a minimum-jerk profile.
 #pragma once
 
+#include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "rehab/control/controller.hpp"
@@ -28,6 +30,31 @@ class Exercise {
   virtual const VecT& start() const = 0;
   /// Joint configuration to start from; default: inverse kinematics of start() on `model`.
   virtual VecJ start_configuration(model::RobotModel& model) const;
+};
+
+/// An exercise whose reference is a function of time, starting at a given joint configuration
+/// (a hold, a ramp, a calibration probe): the experiments' small exercises are this, not each a
+/// class of its own. `segments`: the spans errors are reported over (default one, "all").
+class FunctionExercise final : public Exercise {
+ public:
+  using Fn = std::function<void(double t, control::Reference& r)>;
+  FunctionExercise(const VecJ& q0, const VecT& x0, double duration, Fn fn)
+      : FunctionExercise(q0, x0, duration, std::move(fn), {{"all", 0.0, duration + 1.0}}) {}
+  FunctionExercise(const VecJ& q0, const VecT& x0, double duration, Fn fn,
+                   std::vector<Segment> segments)
+      : q0_(q0), x0_(x0), duration_(duration), fn_(std::move(fn)), segments_(std::move(segments)) {}
+  double duration() const override { return duration_; }
+  void reference(double t, control::Reference& r) const override { fn_(t, r); }
+  const std::vector<Segment>& segments() const override { return segments_; }
+  const VecT& start() const override { return x0_; }
+  VecJ start_configuration(model::RobotModel&) const override { return q0_; }
+
+ private:
+  VecJ q0_;
+  VecT x0_;
+  double duration_;
+  Fn fn_;
+  std::vector<Segment> segments_;
 };
 
 struct ClockParams {

@@ -25,29 +25,6 @@ constexpr double kWarmup = 10.0;            ///< [s] after the drop: game metric
 constexpr double kControlSeparation = 0.6;  ///< [s] control windows this far from perturbations
 constexpr double kMinFlight = 0.2;          ///< [s] a shorter flight is a re-hit in one stroke
 
-/// The arm held at its posture q0; the reference carries x0 (the admittance's x set point).
-class PostureExercise final : public task::Exercise {
- public:
-  PostureExercise(const VecJ& q0, const VecT& x0, double duration)
-      : q0_(q0), x0_(x0), duration_(duration) {}
-  double duration() const override { return duration_; }
-  void reference(double, control::Reference& r) const override {
-    r.joint_space = false;
-    r.x = x0_;
-    r.xd.setZero(x0_.size());
-    r.xdd.setZero(x0_.size());
-  }
-  const std::vector<task::Segment>& segments() const override { return segments_; }
-  const VecT& start() const override { return x0_; }
-  VecJ start_configuration(model::RobotModel&) const override { return q0_; }
-
- private:
-  VecJ q0_;
-  VecT x0_;
-  double duration_;
-  std::vector<task::Segment> segments_;
-};
-
 }  // namespace
 
 SessionResult run_session(const model::Device& dev, uint64_t seed, const SessionOptions& o) {
@@ -168,7 +145,15 @@ SessionResult run_session(const model::Device& dev, uint64_t seed, const Session
       r.x_true.push_back(plant.truth().ee_position[0]);
     }
   };
-  PostureExercise exercise(ap.posture, x_rest, o.duration_s);
+  // The arm held at its posture; the reference carries x_rest (the admittance's x set point).
+  task::FunctionExercise exercise(ap.posture, x_rest, o.duration_s,
+                                  [x_rest](double, control::Reference& r) {
+                                    r.joint_space = false;
+                                    r.x = x_rest;
+                                    r.xd.setZero(x_rest.size());
+                                    r.xdd.setZero(x_rest.size());
+                                  },
+                                  {});
   runtime::SafetySupervisor safety(cfg);
   r.episode = task::run_episode(plant, log_model, ctl, exercise, safety, &subject, opt);
   r.completed = r.episode.completed;

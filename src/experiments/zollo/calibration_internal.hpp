@@ -17,27 +17,8 @@
 
 namespace rehab::experiments::detail {
 
-/// An exercise whose reference is a function of time, starting at a given joint configuration.
-class FunctionExercise final : public task::Exercise {
- public:
-  using Fn = std::function<void(double t, control::Reference& r)>;
-  FunctionExercise(const VecJ& q0, const VecT& x0, double duration, Fn fn)
-      : q0_(q0), x0_(x0), duration_(duration), fn_(std::move(fn)) {
-    segments_.push_back({"all", 0.0, duration + 1.0});
-  }
-  double duration() const override { return duration_; }
-  void reference(double t, control::Reference& r) const override { fn_(t, r); }
-  const std::vector<task::Segment>& segments() const override { return segments_; }
-  const VecT& start() const override { return x0_; }
-  VecJ start_configuration(model::RobotModel&) const override { return q0_; }
-
- private:
-  VecJ q0_;
-  VecT x0_;
-  double duration_;
-  Fn fn_;
-  std::vector<task::Segment> segments_;
-};
+/// The time-function exercise of the calibrations (task::FunctionExercise).
+using FunctionExercise = task::FunctionExercise;
 
 /// Another exercise, preceded by `delay` seconds at its start point (e.g. a hanging load settles
 /// before the task starts, as an experimenter hangs the weight first). Segments are shifted.
