@@ -165,7 +165,7 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
     control::JointTorqueController ctl(cfg, model, jtfc_options(dev, law, p.number(b + "alpha")));
     ctl.set_task_force(&wall);
     ctl.set_crosstalk(calibration.networks);
-    PoseHold ex(q_start, x_start, plan.duration);
+    const auto ex = pose_hold(q_start, x_start, plan.duration);
     runtime::SafetySupervisor safety(cfg);
     task::EpisodeOptions opt;
     opt.velocity_filter_hz = p.positive("controller.velocity_filter_hz");

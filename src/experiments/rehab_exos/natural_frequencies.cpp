@@ -113,7 +113,7 @@ NaturalFrequencies run_natural_frequencies(const model::Device& dev, uint64_t se
     const Chirp chirp{amplitude, f0, std::log(f1 / f0) / duration};
     MotorPd rig(cfg, ctl_model, kp, kd);
     rig.set_excitation(j, chirp);
-    PoseHold hold(pose, VecT::Zero(static_cast<int>(cfg.task_axes.size())), duration);
+    const auto hold = pose_hold(pose, VecT::Zero(static_cast<int>(cfg.task_axes.size())), duration);
     runtime::SafetySupervisor safety(cfg);
     task::EpisodeOptions opt;
     opt.velocity_filter_hz = p.positive("controller.velocity_filter_hz");

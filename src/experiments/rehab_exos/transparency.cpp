@@ -156,7 +156,7 @@ TransparencyResult run_transparency(const model::Device& dev, uint64_t seed,
     control::JointTorqueController ctl(cfg, model,
                                        jtfc_options(dev, o.law, p.number("controller.jtfc.alpha")));
     ctl.set_crosstalk(calibration.networks);
-    PoseHold ex(q_int.front(), VecT::Zero(3), duration);
+    const auto ex = pose_hold(q_int.front(), VecT::Zero(3), duration);
     runtime::SafetySupervisor safety(cfg);
     task::EpisodeOptions opt;
     opt.velocity_filter_hz = p.positive("controller.velocity_filter_hz");
@@ -480,7 +480,7 @@ SineTestResult run_sine_test(const model::Device& dev, uint64_t seed, double alp
     control::JointTorqueController ctl(cfg, model,
                                        jtfc_options(dev, control::TorqueLaw::kJtfc1, a));
     ctl.set_crosstalk(calibration.networks);
-    PoseHold ex(q_int.front(), VecT::Zero(3), duration);
+    const auto ex = pose_hold(q_int.front(), VecT::Zero(3), duration);
     runtime::SafetySupervisor safety(cfg);
     task::EpisodeOptions opt;
     opt.velocity_filter_hz = p.positive("controller.velocity_filter_hz");

@@ -17,26 +17,16 @@ void require_rehab_exos(const model::Device& dev, const std::vector<std::string>
 
 /// The arm starting at rest at pose q and held there in joint space for `duration` seconds (the
 /// joint-space reference of the rigs and sessions; J3's hold reads it).
-class PoseHold final : public task::Exercise {
- public:
-  PoseHold(const VecJ& q, const VecT& x, double duration) : q_(q), x_(x), T_(duration) {}
-  double duration() const override { return T_; }
-  void reference(double, control::Reference& r) const override {
-    r.joint_space = true;
-    r.q = q_;
-    r.qd.setZero(q_.size());
-    r.qdd.setZero(q_.size());
-  }
-  const std::vector<task::Segment>& segments() const override { return segments_; }
-  const VecT& start() const override { return x_; }
-  VecJ start_configuration(model::RobotModel&) const override { return q_; }
-
- private:
-  VecJ q_;
-  VecT x_;
-  double T_;
-  std::vector<task::Segment> segments_;
-};
+inline task::FunctionExercise pose_hold(const VecJ& q, const VecT& x, double duration) {
+  return task::FunctionExercise(q, x, duration,
+                                [q](double, control::Reference& r) {
+                                  r.joint_space = true;
+                                  r.q = q;
+                                  r.qd.setZero(q.size());
+                                  r.qdd.setZero(q.size());
+                                },
+                                {});
+}
 
 /// The rigs' motor-side PD about the joint-space reference with the model's gravity at the
 /// encoder angles as feed-forward: tau = G^(theta_m) + K_p (q_ref - theta_m) - K_d theta_m' (the
