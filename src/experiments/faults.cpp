@@ -52,7 +52,7 @@ class PoseHold final : public control::Controller {
     kd_ = model_.mass_matrix().diagonal() * 2.0 * 0.7 * w;
     velocity_drive_ = cfg.command == model::CommandInterface::kJointVelocity;
     elastic_ = cfg.elastic.present && cfg.joint_torque.present;
-    // 50 Hz, or slower where the control rate needs it (K_O T <= 0.5 for the explicit update).
+    // 20 Hz, or slower where the control rate needs it (K_O T <= 0.5 for the explicit update).
     observer_gain_ = std::min(2.0 * kPi * 20.0, 0.5 / cfg.control_period_s);
     constexpr double kMomentumFilterHz = 50.0;
     momentum_alpha_ =
