@@ -2,8 +2,10 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <stdlib.h>
 
 #include <cmath>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -41,5 +43,22 @@ int run_cli(const std::vector<std::string>& argv, std::string* out = nullptr,
 /// Runs `args --json`, expects exit 0 (a test failure naming the command and its stderr
 /// otherwise) and returns the parsed object; an empty object if it failed.
 nlohmann::json cli_json(const std::string& args);
+
+/// A fresh folder under the temp dir (mkdtemp, `prefix`XXXXXX), removed at the end of the test.
+struct TempDir {
+  std::filesystem::path path;
+  explicit TempDir(const std::string& prefix) {
+    std::string t = (std::filesystem::temp_directory_path() / (prefix + "XXXXXX")).string();
+    EXPECT_NE(::mkdtemp(t.data()), nullptr);
+    path = t;
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  std::string file(const std::string& name) const { return (path / name).string(); }
+};
 
 }  // namespace rehab::test

@@ -105,6 +105,17 @@ std::string session_error(const std::exception& e) {
   return std::string("session record: ") + e.what();
 }
 
+// Ends the open trial with `end` (once: the record forgets the trial first).
+void finish_recorded_trial(TrialRecord& r, const io::TrialEnd& end) {
+  const int64_t id = r.trial_id;
+  r.trial_id = 0;
+  try {
+    r.store->finish_trial(id, end);
+  } catch (const std::exception& e) {
+    throw RunFailure(session_error(e));
+  }
+}
+
 /// `--calibration latest`: the newest stored record of the kind this command reads, for the
 /// device just loaded, copied to a private file whose path replaces the word.
 int64_t resolve_latest_calibration(CommonOptions& o) {
@@ -382,13 +393,7 @@ void end_trial_complete() {
   end.safety_causes = r.safety_causes;
   // A calibration the supervisor cut short is not one to reuse.
   if (r.safety_causes.empty()) end.calibrations = r.calibrations;
-  const int64_t id = r.trial_id;
-  r.trial_id = 0;
-  try {
-    r.store->finish_trial(id, end);
-  } catch (const std::exception& e) {
-    throw RunFailure(session_error(e));
-  }
+  finish_recorded_trial(r, end);
 }
 
 void end_trial_safety_stop(const std::string& cause) {
@@ -399,13 +404,7 @@ void end_trial_safety_stop(const std::string& cause) {
   end.metrics = r.result;
   end.safety_causes = r.safety_causes;
   end.safety_causes.push_back(cause);
-  const int64_t id = r.trial_id;
-  r.trial_id = 0;
-  try {
-    r.store->finish_trial(id, end);
-  } catch (const std::exception& e) {
-    throw RunFailure(session_error(e));
-  }
+  finish_recorded_trial(r, end);
 }
 
 void end_trial_refused() {

@@ -11,13 +11,9 @@ namespace rehab::control {
 
 ActuatorMap::ActuatorMap(const model::DeviceConfig& cfg) {
   // A velocity drive takes efforts as currents (its velocity loop bypassed).
-  if (cfg.command != model::CommandInterface::kJointTorque) {
-    mode_ = Command::Mode::kCurrent;
-    datasheet_effort_per_command_ = cfg.torque_constant.cwiseProduct(cfg.transmission_ratio);
-  } else {
-    mode_ = Command::Mode::kJointTorque;
-    datasheet_effort_per_command_.setOnes(cfg.dofs);
-  }
+  mode_ = cfg.command != model::CommandInterface::kJointTorque ? Command::Mode::kCurrent
+                                                               : Command::Mode::kJointTorque;
+  datasheet_effort_per_command_ = cfg.effort_per_command();
   effort_per_command_ = datasheet_effort_per_command_;
   effort_limit_ = effort_limit(cfg);
   command_limit_ = effort_limit_.cwiseQuotient(datasheet_effort_per_command_);

@@ -160,9 +160,7 @@ class FaultyController final : public control::Controller {
   enum class Mode { kNone, kNaN, kRunaway, kSpike };
   FaultyController(control::Controller& inner, const model::DeviceConfig& cfg, Mode mode)
       : inner_(inner), cfg_(cfg), mode_(mode) {
-    per_command_ = cfg.native_command_mode() == Command::Mode::kJointTorque
-                       ? VecJ(VecJ::Ones(cfg.dofs))
-                       : VecJ(cfg.torque_constant.cwiseProduct(cfg.transmission_ratio));
+    per_command_ = cfg.effort_per_command();
   }
   void reset() override { inner_.reset(); }
   const Command& update(const control::RobotState& s, const control::Reference& r) override {
@@ -451,9 +449,7 @@ FaultCase run_in_process(const Setup& s, FaultCase c) {
   if (!res.completed) {
     estimation::VelocityEstimator vel;
     vel.reset(n, opt.velocity_filter_hz, T);
-    const VecJ per_command = cfg.native_command_mode() == Command::Mode::kJointTorque
-                                 ? VecJ(VecJ::Ones(n))
-                                 : VecJ(cfg.torque_constant.cwiseProduct(cfg.transmission_ratio));
+    const VecJ per_command = cfg.effort_per_command();
     const long ticks = std::lround(duration / T);
     Command dummy;
     dummy.mode = cfg.native_command_mode();

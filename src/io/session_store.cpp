@@ -712,6 +712,24 @@ constexpr const char* kTrialColumns =
     "t.id, t.session_id, sub.code, t.experiment, t.device, t.controller, t.seed, "
     "t.software_version, t.status, t.started_utc, t.ended_utc, t.metrics, t.parameters, "
     "t.command_line, t.calibration_id";
+// The trials joined to their session and subject (after SELECT kTrialColumns).
+constexpr const char* kTrialJoins =
+    " FROM trials t JOIN sessions s ON s.id = t.session_id "
+    "JOIN subjects sub ON sub.id = s.subject_id ";
+// A session's columns (s.id, sub.code, s.day_utc, s.started_utc) with an empty trial list.
+constexpr const char* kSessionSelect =
+    "SELECT s.id, sub.code, s.day_utc, s.started_utc FROM sessions s "
+    "JOIN subjects sub ON sub.id = s.subject_id ";
+
+nlohmann::ordered_json session_summary(const Stmt& s) {
+  nlohmann::ordered_json j;
+  j["id"] = s.i64(0);
+  j["subject"] = s.text(1);
+  j["day_utc"] = s.text(2);
+  j["started_utc"] = s.text(3);
+  j["trials"] = nlohmann::ordered_json::array();
+  return j;
+}
 
 nlohmann::ordered_json trial_summary(const Stmt& s) {
   nlohmann::ordered_json j;
@@ -735,21 +753,12 @@ nlohmann::ordered_json trial_summary(const Stmt& s) {
 nlohmann::ordered_json SessionStore::list_json() const {
   sqlite3* db = impl_->db.get();
   nlohmann::ordered_json sessions = nlohmann::ordered_json::array();
-  Stmt s(db,
-         "SELECT s.id, sub.code, s.day_utc, s.started_utc FROM sessions s "
-         "JOIN subjects sub ON sub.id = s.subject_id ORDER BY s.id");
-  const std::string tsql = std::string("SELECT ") + kTrialColumns +
-                           " FROM trials t JOIN sessions s ON s.id = t.session_id "
-                           "JOIN subjects sub ON sub.id = s.subject_id "
+  Stmt s(db, (std::string(kSessionSelect) + "ORDER BY s.id").c_str());
+  const std::string tsql = std::string("SELECT ") + kTrialColumns + kTrialJoins +
                            "WHERE t.session_id = ?1 ORDER BY t.id";
   Stmt t(db, tsql.c_str());
   while (s.step()) {
-    nlohmann::ordered_json js;
-    js["id"] = s.i64(0);
-    js["subject"] = s.text(1);
-    js["day_utc"] = s.text(2);
-    js["started_utc"] = s.text(3);
-    js["trials"] = nlohmann::ordered_json::array();
+    auto js = session_summary(s);
     t.reset();
     t.bind(1, s.i64(0));
     while (t.step()) js["trials"].push_back(trial_summary(t));
@@ -760,9 +769,7 @@ nlohmann::ordered_json SessionStore::list_json() const {
 
 nlohmann::ordered_json SessionStore::trial_json(int64_t trial_id) const {
   sqlite3* db = impl_->db.get();
-  const std::string sql = std::string("SELECT ") + kTrialColumns +
-                          " FROM trials t JOIN sessions s ON s.id = t.session_id "
-                          "JOIN subjects sub ON sub.id = s.subject_id WHERE t.id = ?1";
+  const std::string sql = std::string("SELECT ") + kTrialColumns + kTrialJoins + "WHERE t.id = ?1";
   Stmt s(db, sql.c_str());
   s.bind(1, trial_id);
   if (!s.step()) throw ConfigError(path_, "", "no trial with id " + std::to_string(trial_id));
@@ -798,17 +805,10 @@ nlohmann::ordered_json SessionStore::trial_json(int64_t trial_id) const {
 
 nlohmann::ordered_json SessionStore::session_json(int64_t session_id) const {
   sqlite3* db = impl_->db.get();
-  Stmt s(db,
-         "SELECT s.id, sub.code, s.day_utc, s.started_utc FROM sessions s "
-         "JOIN subjects sub ON sub.id = s.subject_id WHERE s.id = ?1");
+  Stmt s(db, (std::string(kSessionSelect) + "WHERE s.id = ?1").c_str());
   s.bind(1, session_id);
   if (!s.step()) throw ConfigError(path_, "", "no session with id " + std::to_string(session_id));
-  nlohmann::ordered_json j;
-  j["id"] = s.i64(0);
-  j["subject"] = s.text(1);
-  j["day_utc"] = s.text(2);
-  j["started_utc"] = s.text(3);
-  j["trials"] = nlohmann::ordered_json::array();
+  auto j = session_summary(s);
   Stmt t(db, "SELECT id FROM trials WHERE session_id = ?1 ORDER BY id");
   t.bind(1, session_id);
   std::vector<int64_t> ids;

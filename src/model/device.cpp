@@ -85,6 +85,12 @@ Command::Mode DeviceConfig::native_command_mode() const {
   return Command::Mode::kCurrent;
 }
 
+VecJ DeviceConfig::effort_per_command() const {
+  return command == CommandInterface::kJointTorque
+             ? VecJ(VecJ::Ones(dofs))
+             : VecJ(torque_constant.cwiseProduct(transmission_ratio));
+}
+
 VecJ DeviceConfig::current_from_effort(const VecJ& effort) const {
   return effort.cwiseQuotient(torque_constant.cwiseProduct(transmission_ratio));
 }

@@ -24,9 +24,7 @@ SafetySupervisor::SafetySupervisor(const model::DeviceConfig& cfg)
   const int n = cfg.dofs;
   mode_ = cfg.native_command_mode();
   // Effort per unit of command: a current (current and velocity drives) or a joint effort.
-  effort_per_command_ = mode_ != Command::Mode::kJointTorque
-                            ? VecJ(cfg.torque_constant.cwiseProduct(cfg.transmission_ratio))
-                            : VecJ(VecJ::Ones(n));
+  effort_per_command_ = cfg.effort_per_command();
   max_interaction_force_ = cfg.safety.max_interaction_force_n;
   effort_limit_ = cfg.effort_trip_level();
   torque_sensor_rail_.setZero(n);

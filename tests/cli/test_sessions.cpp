@@ -29,18 +29,9 @@ using rehab::test::run_cli;
 
 namespace {
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    std::string t = (fs::temp_directory_path() / "rehab-sessions-cli-XXXXXX").string();
-    EXPECT_NE(::mkdtemp(t.data()), nullptr);
-    path = t;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::string file(const std::string& name) const { return (path / name).string(); }
+// A fresh folder for one test ("rehab-sessions-cli-XXXXXX" under the temp dir), removed at its end.
+struct TempDir : rehab::test::TempDir {
+  TempDir() : rehab::test::TempDir("rehab-sessions-cli-") {}
 };
 
 /// Runs the CLI and parses its stdout as JSON; a test failure (and null) if the exit code is not

@@ -14,6 +14,7 @@
 #include <sstream>
 #include <thread>
 
+#include "../test_util.hpp"
 #include "rehab/core/error.hpp"
 #include "rehab/io/session_store.hpp"
 
@@ -24,19 +25,9 @@ using rehab::io::TrialStatus;
 
 namespace {
 
-/// A fresh folder under the temp dir, removed at the end of the test.
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    std::string t = (fs::temp_directory_path() / "rehab-session-test-XXXXXX").string();
-    EXPECT_NE(::mkdtemp(t.data()), nullptr);
-    path = t;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::string file(const std::string& name) const { return (path / name).string(); }
+// A fresh folder for one test ("rehab-session-test-XXXXXX" under the temp dir), removed at its end.
+struct TempDir : rehab::test::TempDir {
+  TempDir() : rehab::test::TempDir("rehab-session-test-") {}
 };
 
 rehab::io::TrialInfo info(const std::string& experiment, const std::string& subject = "sim") {

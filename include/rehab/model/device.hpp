@@ -168,6 +168,10 @@ struct DeviceConfig {
   VecT gravity_task() const;
   /// Joint effort produced by motor currents (Kt * i * ratio), datasheet model.
   VecJ effort_from_current(const VecJ& current) const;
+  /// Datasheet joint effort per unit of the drive's effort command: Kt x ratio per ampere for
+  /// current and velocity drives (a velocity drive's effort command is a current), 1 for torque
+  /// drives [N or N m per command unit].
+  VecJ effort_per_command() const;
   /// Motor current that produces a joint effort (inverse of effort_from_current).
   VecJ current_from_effort(const VecJ& effort) const;
   /// The drive's own command mode (a velocity drive also takes kCurrent).
