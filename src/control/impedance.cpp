@@ -5,11 +5,18 @@
 namespace rehab::control {
 namespace {
 
-// Joint velocity of a task velocity: J^+ xd, J^+ = J^T (J J^T)^-1 (J square or redundant).
-void task_to_joint(const MatTJ& J, const VecT& xd, VecJ& qd) {
-  const MatT JJt = J * J.transpose();
-  qd.noalias() = J.transpose() * JJt.partialPivLu().solve(xd);
-}
+// The pseudo-inverse J^+ = J^T (J J^T)^-1 (J square or redundant), factorized once per update
+// for every task vector it maps.
+class TaskToJoint {
+ public:
+  explicit TaskToJoint(const MatTJ& J) : J_(J), jjt_(J * J.transpose()) {}
+  /// qd = J^+ xd.
+  void map(const VecT& xd, VecJ& qd) const { qd.noalias() = J_.transpose() * jjt_.solve(xd); }
+
+ private:
+  const MatTJ& J_;
+  Eigen::PartialPivLU<MatT> jjt_;
+};
 
 }  // namespace
 
@@ -85,14 +92,15 @@ const Command& ImpedanceController::update(const RobotState& s, const Reference&
     Md_.noalias() = J * M.partialPivLu().solve(J.transpose());
     a_ = r.xdd + Md_ * (g_.kd.cwiseProduct(ed_) + g_.kp.cwiseProduct(e_) - h_) - model_.jdot_qdot();
   }
-  task_to_joint(J, a_, y_);
+  const TaskToJoint pinv(J);
+  pinv.map(a_, y_);
 
   // Zollo eq. (18): tau = B y + c + F_v q' + f_s + J^T h.
   tau_.noalias() = model_.mass_matrix() * y_;
   tau_ += model_.bias();
   tau_.noalias() += J.transpose() * h_;
   if (g_.friction_compensation) {
-    task_to_joint(J, r.xd, qd_ref_);
+    pinv.map(r.xd, qd_ref_);
     tau_ += friction_.compute(qd_ref_, s.qd);
     if (g_.friction_adaptation.enabled) {
       // The effort the tracking loop spends correcting the error drives the adaptation.
@@ -131,7 +139,7 @@ const Command& ComplianceController::update(const RobotState& s, const Reference
   tau_.noalias() = J.transpose() * (g_.kp.cwiseProduct(e_) + g_.kd.cwiseProduct(ed_));
   tau_ += model_.gravity();
   if (g_.friction_compensation) {
-    task_to_joint(J, r.xd, qd_ref_);
+    TaskToJoint(J).map(r.xd, qd_ref_);
     tau_ += friction_.compute(qd_ref_, s.qd);
   }
   map_.to_command(tau_, cmd_);

@@ -227,3 +227,87 @@ TEST(RobotModel, JdotQdotMatchesACentralDifferenceOfTheJacobian) {
     EXPECT_EQ(m.jdot_qdot().cwiseAbs().maxCoeff(), 0.0) << name << ": at rest";
   }
 }
+
+TEST(RobotModel, GravityBySubtreesIsTheBiasAtRestOnEveryDevice) {
+  // g(q) comes from the subtrees' weights (robot_model.cpp); MuJoCo's RNE at zero velocity is an
+  // independent route to the same vector; at speed, the bias minus g is the Coriolis and
+  // centrifugal part, quadratic in the velocity.
+  for (const auto& name : model::builtin_device_names()) {
+    const auto dev = model::load_device(name);
+    const auto& cfg = dev.config;
+    model::RobotModel m(cfg);
+    core::RandomStream rng(5, 7);
+    for (int k = 0; k < 20; ++k) {
+      VecJ q(cfg.dofs), qd(cfg.dofs);
+      for (int j = 0; j < cfg.dofs; ++j) {
+        const double lo = cfg.safety.joint_position_min[j], hi = cfg.safety.joint_position_max[j];
+        q[j] = lo + (hi - lo) * rng.uniform();
+        qd[j] = cfg.safety.max_joint_velocity[j] * rng.symmetric();
+      }
+      m.update(q, VecJ::Zero(cfg.dofs));
+      const VecJ g = m.gravity();
+      const double scale = std::max(1.0, g.cwiseAbs().maxCoeff());
+      EXPECT_LT((m.bias() - g).cwiseAbs().maxCoeff(), 1e-12 * scale) << name << " pose " << k;
+      // c(q, s qd) = s^2 c(q, qd): the velocity part is quadratic, gravity does not move.
+      m.update(q, qd);
+      const VecJ c1 = m.bias() - m.gravity();
+      EXPECT_EQ(m.gravity(), g) << name << ": g depends on q alone";
+      m.update(q, 2.0 * qd);
+      const VecJ c2 = m.bias() - m.gravity();
+      const double cs = std::max(1.0, c2.cwiseAbs().maxCoeff());
+      EXPECT_LT((c2 - 4.0 * c1).cwiseAbs().maxCoeff(), 1e-11 * cs) << name << " pose " << k;
+    }
+  }
+}
+
+TEST(RobotModel, SiteOnlyKinematicsGiveMujocosBitsOnEveryDevice) {
+  // ee_position_at / ee_frame_at walk only the chain from the world to the `ee` site; a full
+  // update (mj_kinematics over every body, as MuJoCo does it) at the same q must give the same
+  // numbers bit for bit, the rotation included.
+  for (const auto& name : model::builtin_device_names()) {
+    const auto dev = model::load_device(name);
+    const auto& cfg = dev.config;
+    model::RobotModel chain(cfg), full(cfg);
+    core::RandomStream rng(17, 2);
+    for (int k = 0; k < 50; ++k) {
+      VecJ q(cfg.dofs);
+      for (int j = 0; j < cfg.dofs; ++j) {
+        const double lo = cfg.safety.joint_position_min[j], hi = cfg.safety.joint_position_max[j];
+        q[j] = lo + (hi - lo) * rng.uniform();
+      }
+      VecT x;
+      Eigen::Matrix3d R;
+      chain.ee_frame_at(q, x, R);
+      full.update_kinematics(q);
+      EXPECT_EQ(x, full.ee_position()) << name << " pose " << k;
+      EXPECT_EQ(R, full.ee_rotation()) << name << " pose " << k;
+    }
+  }
+}
+
+TEST(RobotModel, KinematicsAloneAgreeWithTheFullUpdateOnEveryDevice) {
+  // update_kinematics walks the chain to the site and builds J from the joints' frames;
+  // update() runs MuJoCo's full pass and mj_jacSite. Position and rotation: the same bits; the
+  // Jacobians: the same to rounding.
+  for (const auto& name : model::builtin_device_names()) {
+    const auto dev = model::load_device(name);
+    const auto& cfg = dev.config;
+    model::RobotModel chain(cfg), full(cfg);
+    core::RandomStream rng(23, 4);
+    for (int k = 0; k < 50; ++k) {
+      VecJ q(cfg.dofs);
+      for (int j = 0; j < cfg.dofs; ++j) {
+        const double lo = cfg.safety.joint_position_min[j], hi = cfg.safety.joint_position_max[j];
+        q[j] = lo + (hi - lo) * rng.uniform();
+      }
+      chain.update_kinematics(q);
+      full.update(q, VecJ::Zero(cfg.dofs));
+      EXPECT_EQ(chain.ee_position(), full.ee_position()) << name << " pose " << k;
+      EXPECT_EQ(chain.ee_rotation(), full.ee_rotation()) << name << " pose " << k;
+      EXPECT_LT((chain.jacobian() - full.jacobian()).cwiseAbs().maxCoeff(), 1e-14)
+          << name << " pose " << k;
+      EXPECT_LT((chain.angular_jacobian() - full.angular_jacobian()).cwiseAbs().maxCoeff(), 1e-14)
+          << name << " pose " << k;
+    }
+  }
+}

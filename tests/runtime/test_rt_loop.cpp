@@ -132,10 +132,15 @@ TEST(RtLoop, AShortOverrunResynchronisesWithoutABurst) {
   // 10 ms period; ticks 5..7 overrun by 3 periods (3 misses in a row, below the policy's 5).
   // After each the next tick waits for the first release still ahead: it starts about one
   // period after the overrun ended, never right away.
+  // SCHED_FIFO where permitted: the gap measured below is the release time minus the end of
+  // an overrun, and a wake-up late by most of a period on a busy machine would close it.
   constexpr double kP = 0.01;
   constexpr long kSlots = 40;
   std::vector<int64_t> begin(kSlots), end(kSlots);
-  const auto res = runtime::run_rt_loop(options(kP, kSlots, 5), [&](long k) {
+  auto o = options(kP, kSlots, 5);
+  o.realtime = true;
+  o.priority = 10;
+  const auto res = runtime::run_rt_loop(o, [&](long k) {
     begin[k] = runtime::detail::now_ns();
     if (k >= 5 && k <= 7) runtime::spin_for(3 * kP);
     end[k] = runtime::detail::now_ns();
