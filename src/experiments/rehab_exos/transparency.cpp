@@ -64,7 +64,7 @@ VecJ ik3(model::RobotModel& m, const VecT& x, VecJ q) {
     const Eigen::Vector3d dq = J.partialPivLu().solve(Eigen::Vector3d(e[0], e[1], e[2]));
     for (int c = 0; c < 3; ++c) q[cols[c]] += dq[c];
   }
-  m.update(q, VecJ::Zero(q.size()));
+  m.update_kinematics(q);  // the position alone is checked
   if ((x - m.ee_position()).norm() > 1e-6)
     throw ConfigError("", "exercise.transparency.centre_m", "the circle leaves the arm's reach");
   return q;
