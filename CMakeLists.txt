@@ -20,6 +20,11 @@ find_package(benchmark REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(orocos_kdl REQUIRED)  # the reference chain of model/kdl_chain.hpp (tests, bench)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(matio REQUIRED IMPORTED_TARGET matio)  # --format mat (io/output.hpp)
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+option(REHAB_PYTHON "Build the Python bindings (python/, pybind11)" ON)
 
 # GCC 12 reports known false positives of -Wrestrict/-Warray-bounds inside libstdc++ and Eigen.
 set(REHAB_WARNINGS -Wall -Wextra -Werror -Wno-maybe-uninitialized -Wno-restrict -Wno-array-bounds
@@ -37,12 +42,21 @@ configure_file(${CMAKE_SOURCE_DIR}/cmake/version.cpp.in ${CMAKE_BINARY_DIR}/gene
 include(${CMAKE_SOURCE_DIR}/cmake/check_layers.cmake)
 
 file(GLOB_RECURSE REHAB_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
+# The library, exported as rehab::rehab (find_package(rehab CONFIG), docs/LIBRARY.md). Static,
+# and position independent so that the Python module (a shared object) can link it. No path of
+# this tree is compiled in: devices are found at run time relative to the binary
+# (core/resources.hpp), and __FILE__ names paths relative to the tree.
 add_library(rehab_lib STATIC ${REHAB_SOURCES} ${CMAKE_BINARY_DIR}/generated/version.cpp)
-target_include_directories(rehab_lib PUBLIC ${CMAKE_SOURCE_DIR}/include)
+add_library(rehab::rehab ALIAS rehab_lib)
+set_target_properties(rehab_lib PROPERTIES OUTPUT_NAME rehab EXPORT_NAME rehab
+  POSITION_INDEPENDENT_CODE ON)
+target_include_directories(rehab_lib PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(rehab_lib PUBLIC Eigen3::Eigen mujoco::mujoco nlohmann_json::nlohmann_json
-  yaml-cpp Ceres::ceres SQLite::SQLite3 orocos-kdl)
-target_compile_options(rehab_lib PRIVATE ${REHAB_WARNINGS})
-target_compile_definitions(rehab_lib PUBLIC REHAB_DEVICES_DIR="${CMAKE_SOURCE_DIR}/devices")
+  yaml-cpp Ceres::ceres SQLite::SQLite3 orocos-kdl PRIVATE PkgConfig::matio)
+set(REHAB_PREFIX_MAP -ffile-prefix-map=${CMAKE_SOURCE_DIR}/=
+  -ffile-prefix-map=${CMAKE_BINARY_DIR}/=)
+target_compile_options(rehab_lib PRIVATE ${REHAB_WARNINGS} ${REHAB_PREFIX_MAP})
 # Precompiled headers: the third-party headers nearly every file parses (Eigen, nlohmann/json,
 # CLI11, GoogleTest) are parsed once per target instead of once per file. CLI11 alone costs each
 # command's file about 10 s; this keeps CI's build inside its time budget. System headers only,
@@ -51,20 +65,54 @@ set(REHAB_PCH <Eigen/Dense> <nlohmann/json.hpp> <algorithm> <cmath> <functional>
   <string> <vector>)
 target_precompile_headers(rehab_lib PRIVATE ${REHAB_PCH})
 
-file(GLOB REHAB_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/rehab/*.cpp)
-add_executable(rehab ${REHAB_APP_SOURCES})
-target_link_libraries(rehab PRIVATE rehab_lib CLI11::CLI11)
-target_compile_options(rehab PRIVATE ${REHAB_WARNINGS})
-target_precompile_headers(rehab PRIVATE ${REHAB_PCH} <CLI/CLI.hpp> <iostream>)
+# The subcommands as a library (rehab::cli::run, apps/rehab/cli.hpp): the binary's main and the
+# Python module drive the same command code, so both print the same JSON.
+file(GLOB REHAB_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/rehab/*.cpp)
+list(FILTER REHAB_CLI_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
+add_library(rehab_cli STATIC ${REHAB_CLI_SOURCES})
+set_target_properties(rehab_cli PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_include_directories(rehab_cli PUBLIC ${CMAKE_SOURCE_DIR}/apps/rehab)
+target_link_libraries(rehab_cli PUBLIC rehab_lib CLI11::CLI11)
+target_compile_options(rehab_cli PRIVATE ${REHAB_WARNINGS} ${REHAB_PREFIX_MAP})
+target_precompile_headers(rehab_cli PRIVATE ${REHAB_PCH} <CLI/CLI.hpp> <iostream>)
+
+add_executable(rehab ${CMAKE_SOURCE_DIR}/apps/rehab/main.cpp)
+target_link_libraries(rehab PRIVATE rehab_cli)
+target_compile_options(rehab PRIVATE ${REHAB_WARNINGS} ${REHAB_PREFIX_MAP})
+
+# The build tree has the installed layout: bin/rehab finds share/rehab/devices beside it.
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/rehab)
+file(CREATE_LINK ${CMAKE_SOURCE_DIR}/devices ${CMAKE_BINARY_DIR}/share/rehab/devices SYMBOLIC)
+
+# cmake --install build --prefix P: P/bin/rehab, P/lib/librehab.a, P/include/rehab,
+# P/share/rehab/devices, P/share/doc/rehab, P/lib/cmake/rehab (docs/LIBRARY.md).
+install(TARGETS rehab RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS rehab_lib EXPORT rehabTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY ${CMAKE_SOURCE_DIR}/include/rehab DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY ${CMAKE_SOURCE_DIR}/devices/ DESTINATION ${CMAKE_INSTALL_DATADIR}/rehab/devices)
+install(FILES ${CMAKE_SOURCE_DIR}/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(DIRECTORY ${CMAKE_SOURCE_DIR}/docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR})
+set(REHAB_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/rehab)
+install(EXPORT rehabTargets NAMESPACE rehab:: DESTINATION ${REHAB_CMAKE_DIR})
+configure_package_config_file(${CMAKE_SOURCE_DIR}/cmake/rehabConfig.cmake.in
+  ${CMAKE_BINARY_DIR}/generated/rehabConfig.cmake INSTALL_DESTINATION ${REHAB_CMAKE_DIR}
+  PATH_VARS CMAKE_INSTALL_DATADIR)
+# 0.x: a minor version may change the API.
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/generated/rehabConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/generated/rehabConfig.cmake
+  ${CMAKE_BINARY_DIR}/generated/rehabConfigVersion.cmake DESTINATION ${REHAB_CMAKE_DIR})
 
 enable_testing()
 include(GoogleTest)
 file(GLOB_RECURSE REHAB_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/*.cpp)
 list(FILTER REHAB_TEST_SOURCES EXCLUDE REGEX ".*/alloc_counter\\.cpp$")
 add_executable(rehab_tests ${REHAB_TEST_SOURCES} ${CMAKE_SOURCE_DIR}/tests/alloc_counter.cpp)
-target_link_libraries(rehab_tests PRIVATE rehab_lib GTest::gtest GTest::gtest_main)
+target_link_libraries(rehab_tests PRIVATE rehab_lib GTest::gtest GTest::gtest_main
+  PkgConfig::matio)
 target_compile_options(rehab_tests PRIVATE ${REHAB_WARNINGS})
 target_compile_definitions(rehab_tests PRIVATE
+  REHAB_DEVICES_DIR="${CMAKE_SOURCE_DIR}/devices"
   REHAB_TEST_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data"
   REHAB_CLI_PATH="$<TARGET_FILE:rehab>")
 add_dependencies(rehab_tests rehab)
@@ -75,3 +123,11 @@ file(GLOB REHAB_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.cpp)
 add_executable(rehab_bench ${REHAB_BENCH_SOURCES})
 target_link_libraries(rehab_bench PRIVATE rehab_lib benchmark::benchmark benchmark::benchmark_main)
 target_compile_options(rehab_bench PRIVATE ${REHAB_WARNINGS})
+
+# The Python package (python/, docs/LIBRARY.md) and the out-of-tree example's install test.
+if(REHAB_PYTHON)
+  add_subdirectory(python)
+endif()
+add_test(NAME install.example_and_relocated_cli
+  COMMAND ${CMAKE_SOURCE_DIR}/examples/test_install.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+set_tests_properties(install.example_and_relocated_cli PROPERTIES TIMEOUT 300)

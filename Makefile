@@ -44,7 +44,7 @@ bench: build
 	$(BUILD)/bin/rehab_bench
 
 format:
-	find include src apps tests bench -name '*.hpp' -o -name '*.cpp' | xargs clang-format -i
+	find include src apps tests bench examples python -name '*.hpp' -o -name '*.cpp' | xargs clang-format -i
 
 clean:
 	rm -rf $(BUILD) $(OUT)

@@ -49,6 +49,7 @@ set(REHAB_FUZZ_SOURCE_PATHS
   src/control/joint_control.cpp
   src/core/error.cpp
   src/core/params.cpp
+  src/core/resources.cpp
   src/core/schema.cpp
   src/core/trial_log.cpp
   src/core/yaml.cpp

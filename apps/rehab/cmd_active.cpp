@@ -20,6 +20,7 @@ void register_active(CLI::App& app) {
   auto o = std::make_shared<CommonOptions>();
   o->device = "tti-exo";
   add_common(sub, *o);
+  add_series_format(sub, *o);
   auto spring = std::make_shared<std::string>("stiff");
   sub->add_option("--spring", *spring, "stiff | soft")
       ->capture_default_str()
@@ -46,18 +47,22 @@ void register_active(CLI::App& app) {
     note_result(j);
     if (out) {
       const auto other = experiments::run_active(dev, o->seed, !stiff, calibration);
-      std::ostringstream csv;
-      csv << "t [s]";
-      for (const auto& jn : dev.config.joint_names)
-        csv << ",dob_" << jn << " [N m],true_" << jn << " [N m]";
-      csv << "\n";
-      for (size_t k = 0; k < run.t.size(); ++k) {
-        csv << run.t[k];
-        for (size_t q = 0; q < run.est.size(); ++q)
-          csv << "," << run.est[q][k] << "," << run.truth[q][k];
-        csv << "\n";
+      core::TrialLog series;
+      series.add_column("t", "s");
+      for (const auto& jn : dev.config.joint_names) {
+        series.add_column("dob_" + jn, "N m");
+        series.add_column("true_" + jn, "N m");
       }
-      io::write_file_atomic(out->path("active.csv"), csv.str());
+      for (size_t k = 0; k < run.t.size(); ++k) {
+        const size_t row = series.new_row();
+        int c = 0;
+        series.set(row, c++, run.t[k]);
+        for (size_t q = 0; q < run.est.size(); ++q) {
+          series.set(row, c++, run.est[q][k]);
+          series.set(row, c++, run.truth[q][k]);
+        }
+      }
+      out->write_series(series, "active");
       experiments::plot_active(stiff ? run : other, stiff ? other : run, dev,
                                out->path("ugurlu_fig11_human_torque.png"), out->dir());
       experiments::plot_active_effort(stiff ? run : other, stiff ? other : run, dev,

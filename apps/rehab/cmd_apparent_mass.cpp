@@ -25,6 +25,7 @@ void register_apparent_mass(CLI::App& app) {
       "power-on calibration runs first");
   auto o = std::make_shared<CommonOptions>();
   add_common(sub, *o);
+  add_series_format(sub, *o);
   auto md_opt = std::make_shared<std::optional<double>>();
   auto source = std::make_shared<std::string>("current");
   auto scan = std::make_shared<bool>(false);
@@ -86,7 +87,7 @@ void register_apparent_mass(CLI::App& app) {
     if (!r.completed) j["safety_stop"] = r.episode.trip.describe(dev.config);
     note_result(j);
     if (out) {
-      io::write_csv(r.episode.log, out->path("apparent_mass.csv"));
+      out->write_series(r.episode.log, "apparent_mass");
       if (r.completed)
         experiments::plot_apparent_mass(r, dev, out->path("apparent_mass.png"), out->dir());
       if (o->calibration.empty())

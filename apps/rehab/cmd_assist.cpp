@@ -20,6 +20,7 @@ void register_assist(CLI::App& app) {
   auto o = std::make_shared<CommonOptions>();
   o->device = "tti-exo";
   add_common(sub, *o);
+  add_series_format(sub, *o);
   auto mode = std::make_shared<std::string>("full");
   auto load_kg = std::make_shared<std::optional<double>>();
   auto estimate = std::make_shared<bool>(false);
@@ -59,19 +60,19 @@ void register_assist(CLI::App& app) {
         runs.push_back(
             mm == m ? run
                     : experiments::run_assist(dev, o->seed, mm, load, *estimate, calibration));
-      std::ostringstream csv;
-      csv << "t [s]";
+      core::TrialLog series;
+      series.add_column("t", "s");
       for (const auto& r : runs)
         for (const auto& jn : dev.config.joint_names)
-          csv << "," << experiments::assist_mode_name(r.mode) << "_effort_" << jn << " [1]";
-      csv << "\n";
+          series.add_column(experiments::assist_mode_name(r.mode) + "_effort_" + jn, "1");
       for (size_t k = 0; k < runs[0].t.size(); ++k) {
-        csv << runs[0].t[k];
+        const size_t row = series.new_row();
+        int c = 0;
+        series.set(row, c++, runs[0].t[k]);
         for (const auto& r : runs)
-          for (const auto& e : r.effort) csv << "," << (k < e.size() ? e[k] : 0.0);
-        csv << "\n";
+          for (const auto& e : r.effort) series.set(row, c++, k < e.size() ? e[k] : 0.0);
       }
-      io::write_file_atomic(out->path("assist.csv"), csv.str());
+      out->write_series(series, "assist");
       experiments::plot_assist(runs, out->path("ugurlu_fig13_effort.png"), out->dir());
       write_metadata(out.get(), *o, dev, "assist --mode " + *mode, j);
       out->commit();

@@ -20,6 +20,7 @@ void register_backdrive(CLI::App& app) {
       "--calibration the power-on friction calibration runs first");
   auto o = std::make_shared<CommonOptions>();
   add_common(sub, *o);
+  add_series_format(sub, *o);
   auto no_comp = std::make_shared<bool>(false);
   sub->add_flag("--no-friction-comp", *no_comp, "switch friction compensation off");
   sub->add_option("--calibration", o->calibration,
@@ -39,7 +40,7 @@ void register_backdrive(CLI::App& app) {
     note_result(j);
     if (out) {
       for (size_t i = 0; i < r.drags.size(); ++i)
-        io::write_csv(r.drags[i].log, out->path("backdrive_" + std::to_string(i) + ".csv"));
+        out->write_series(r.drags[i].log, "backdrive_" + std::to_string(i));
       if (o->calibration.empty())
         experiments::write_calibration(rec, out->path("calibration.json"));
       write_metadata(out.get(), *o, dev, "backdrive", j);

@@ -7,6 +7,7 @@
 
 #include "common.hpp"
 #include "rehab/core/error.hpp"
+#include "rehab/core/resources.hpp"
 #include "rehab/experiments/controller_cases.hpp"
 #include "rehab/experiments/performance.hpp"
 #include "rehab/io/process.hpp"
@@ -32,8 +33,8 @@ SweepScaling sweep_scaling() {
   for (const auto& a : experiment) s.command += (s.command.empty() ? "" : " ") + a;
   auto run = [&](int jobs) {
     std::vector<std::string> argv = {
-        io::self_executable(), "sweep",  "--seeds", std::to_string(s.runs), "--jobs",
-        std::to_string(jobs),  "--json", "--"};
+        core::rehab_executable(), "sweep",  "--seeds", std::to_string(s.runs), "--jobs",
+        std::to_string(jobs),     "--json", "--"};
     argv.insert(argv.end(), experiment.begin(), experiment.end());
     const auto r = io::run_process(argv);
     if (!r.started || r.exit_code != 0)

@@ -25,6 +25,7 @@ void register_bounce(CLI::App& app) {
   auto o = std::make_shared<CommonOptions>();
   o->device = "youbot-planar";
   add_common(sub, *o);
+  add_series_format(sub, *o);
   auto duration = std::make_shared<std::optional<double>>();
   auto co = std::make_shared<bool>(false);
   add_number(sub, "--duration", *duration, "session length [s] (default 120)", 10.0, 3600.0);
@@ -38,7 +39,7 @@ void register_bounce(CLI::App& app) {
     if (!r.session.completed) j["safety_stop"] = r.session.episode.trip.describe(dev.config);
     note_result(j);
     if (out) {
-      io::write_csv(r.session.episode.log, out->path("bounce.csv"));
+      out->write_series(r.session.episode.log, "bounce");
       if (r.session.completed) experiments::plot_bounce(r, out->dir(), out->dir());
       write_metadata(out.get(), *o, dev, "bounce", j, r.session.completed);
       out->commit();

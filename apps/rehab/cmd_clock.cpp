@@ -18,6 +18,7 @@ void register_clock(CLI::App& app) {
       "control (Zollo 2011 eq. 18-20); reports the mean and max position error per target");
   auto o = std::make_shared<CommonOptions>();
   add_common(sub, *o);
+  add_series_format(sub, *o);
   add_robot(sub, *o);
   auto no_comp = std::make_shared<bool>(false);
   auto kp = std::make_shared<std::optional<double>>();
@@ -65,7 +66,7 @@ void register_clock(CLI::App& app) {
     const auto j = experiments::clock_json(run);
     note_result(j, &run.episode.log);  // the episode log is kept as the trial's time series
     if (out) {
-      io::write_csv(run.episode.log, out->path("clock.csv"));
+      out->write_series(run.episode.log, "clock");
       experiments::plot_clock(
           run, dev, out->path("clock.png"), out->dir(),
           std::string("Clock exercise, friction compensation ") + (*no_comp ? "off" : "on"));

@@ -20,6 +20,7 @@ void register_constrained(CLI::App& app) {
       "calibration runs first");
   auto o = std::make_shared<CommonOptions>();
   add_common(sub, *o);
+  add_series_format(sub, *o);
   auto mass_opt = std::make_shared<std::optional<double>>();
   auto kp_opt = std::make_shared<std::optional<double>>();
   auto kd_opt = std::make_shared<std::optional<double>>();
@@ -46,7 +47,7 @@ void register_constrained(CLI::App& app) {
     const auto j = experiments::constrained_json(r);
     note_result(j);
     if (out) {
-      io::write_csv(r.episode.log, out->path("constrained.csv"));
+      out->write_series(r.episode.log, "constrained");
       experiments::plot_constrained(r, dev, out->path("fig10_constrained.png"), out->dir());
       if (o->calibration.empty())
         experiments::write_calibration(rec, out->path("calibration.json"));

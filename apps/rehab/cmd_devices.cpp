@@ -1,8 +1,10 @@
 // `rehab devices` and `rehab params`: what devices exist and every parameter of one.
+#include <filesystem>
 #include <iostream>
 
 #include "common.hpp"
 #include "rehab/core/error.hpp"
+#include "rehab/core/resources.hpp"
 
 namespace rehab::cli {
 namespace {
@@ -20,25 +22,44 @@ void print_tree(const nlohmann::ordered_json& j, const std::string& prefix) {
 }  // namespace
 
 void register_devices(CLI::App& app) {
-  auto* sub = app.add_subcommand("devices", "list the built-in devices");
+  auto* sub = app.add_subcommand(
+      "devices",
+      "list the devices found by name: the folders of REHAB_DEVICE_PATH (':'-separated, searched "
+      "first), then the built-in ones (share/rehab/devices beside the binary); each with its "
+      "folder");
   auto json = std::make_shared<bool>(false);
   sub->add_flag("--json", *json, "print exactly one JSON object on stdout");
   sub->callback([json] {
     nlohmann::json arr = nlohmann::json::array();
-    for (const auto& name : model::builtin_device_names()) {
-      const auto dev = model::load_device(name);
-      arr.push_back({{"name", name},
-                     {"description", dev.params.text("description")},
-                     {"dofs", dev.config.dofs},
-                     {"path", dev.config.dir}});
+    for (const auto& d : model::find_devices()) {
+      nlohmann::json entry = {{"name", d.name}, {"folder", d.folder}, {"path", d.dir}};
+      if (d.shadowed) {
+        entry["shadowed"] = true;  // an earlier folder's device of that name is the one used
+      } else {
+        const auto dev = model::load_device(d.dir);
+        entry["description"] = dev.params.text("description");
+        entry["dofs"] = dev.config.dofs;
+      }
+      arr.push_back(entry);
     }
     if (*json) {
-      print_json({{"devices", arr}});
+      print_json({{"devices", arr}, {"search_path", core::device_search_path()}});
       return;
     }
-    for (const auto& d : arr)
-      std::cout << d["name"].get<std::string>() << "  (" << d["dofs"].get<int>() << " DoF)  "
-                << d["description"].get<std::string>() << "\n";
+    for (const auto& folder : core::device_search_path()) {
+      std::error_code ec;
+      const bool exists = std::filesystem::is_directory(folder, ec);
+      std::cout << folder << (exists ? ":" : ": (does not exist)") << "\n";
+      for (const auto& d : arr) {
+        if (d["folder"] != folder) continue;
+        std::cout << "  " << d["name"].get<std::string>();
+        if (d.contains("shadowed"))
+          std::cout << "  (shadowed by an earlier folder of the search path)\n";
+        else
+          std::cout << "  (" << d["dofs"].get<int>() << " DoF)  "
+                    << d["description"].get<std::string>() << "\n";
+      }
+    }
   });
 }
 

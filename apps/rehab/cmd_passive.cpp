@@ -20,6 +20,7 @@ void register_passive(CLI::App& app) {
   auto o = std::make_shared<CommonOptions>();
   o->device = "tti-exo";
   add_common(sub, *o);
+  add_series_format(sub, *o);
   auto ctl = std::make_shared<std::string>("proposed");
   sub->add_option("--controller", *ctl, "pid | proposed")
       ->capture_default_str()
@@ -49,18 +50,19 @@ void register_passive(CLI::App& app) {
       const auto other = experiments::run_passive(dev, o->seed, *ctl != "proposed", calibration);
       const auto& pid = *ctl == "pid" ? run : other;
       const auto& prop = *ctl == "pid" ? other : run;
-      std::ostringstream csv;
-      csv << "t [s]";
-      for (const auto& jn : dev.config.joint_names) csv << ",pid_error_" << jn << " [deg]";
-      for (const auto& jn : dev.config.joint_names) csv << ",proposed_error_" << jn << " [deg]";
-      csv << "\n";
+      core::TrialLog series;
+      series.add_column("t", "s");
+      for (const auto& jn : dev.config.joint_names) series.add_column("pid_error_" + jn, "deg");
+      for (const auto& jn : dev.config.joint_names)
+        series.add_column("proposed_error_" + jn, "deg");
       for (size_t k = 0; k < pid.t.size() && k < prop.t.size(); ++k) {
-        csv << pid.t[k];
-        for (const auto& e : pid.error_deg) csv << "," << e[k];
-        for (const auto& e : prop.error_deg) csv << "," << e[k];
-        csv << "\n";
+        const size_t row = series.new_row();
+        int c = 0;
+        series.set(row, c++, pid.t[k]);
+        for (const auto& e : pid.error_deg) series.set(row, c++, e[k]);
+        for (const auto& e : prop.error_deg) series.set(row, c++, e[k]);
       }
-      io::write_file_atomic(out->path("passive.csv"), csv.str());
+      out->write_series(series, "passive");
       experiments::plot_passive(pid, prop, dev, out->path("ugurlu_fig12_passive_error.png"),
                                 out->dir());
       write_metadata(out.get(), *o, dev, "passive --controller " + *ctl, j);

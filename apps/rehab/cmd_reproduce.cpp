@@ -4,6 +4,7 @@
 #include <thread>
 
 #include "common.hpp"
+#include "rehab/core/resources.hpp"
 #include "rehab/experiments/reproduce.hpp"
 #include "rehab/io/sweep.hpp"
 
@@ -62,7 +63,7 @@ void register_reproduce(CLI::App& app) {
     }
     experiments::RobustnessOptions r = *robust;
     experiments::SectionOptions sections{r.jobs, "", o->keep_plot_data};
-    if (r.units > 0 || sections.jobs > 1) r.exe = sections.exe = io::self_executable();
+    if (r.units > 0 || sections.jobs > 1) r.exe = sections.exe = core::rehab_executable();
     const auto summary = experiments::reproduce(out->dir(), o->seed, o->out, r, *scale, sections);
     out->commit();
     if (o->json)

@@ -16,6 +16,7 @@
 
 #include "common.hpp"
 #include "rehab/core/error.hpp"
+#include "rehab/core/resources.hpp"
 #include "rehab/io/output.hpp"
 #include "rehab/io/sweep.hpp"
 
@@ -257,7 +258,7 @@ void run_one_job(const SweepOptions& o, const std::string& exe) {
 }
 
 void run_sweep(const CLI::App& root, const SweepOptions& o, bool dashdash) {
-  const std::string exe = io::self_executable();
+  const std::string exe = core::rehab_executable();
   if (!o.collect.empty()) {
     if (o.seeds || !o.command.empty() || !o.vary.empty() || !o.emit_jobs.empty() ||
         !o.run_job.empty())

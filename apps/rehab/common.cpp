@@ -21,8 +21,9 @@ std::string shown(const std::string& s) {
   return s.size() <= 60 ? "'" + s + "'" : "'" + s.substr(0, 40) + "...'";
 }
 
-/// The session record of this process's run. A process runs one subcommand, so it holds at most
-/// one trial; it is process-wide because main.cpp ends what a subcommand's callback began.
+/// The session record of the current run (cli::run; reset_trial_record() clears it before each).
+/// A run is one subcommand, so it holds at most one trial; it is process-wide because cli.cpp
+/// ends what a subcommand's callback began.
 struct TrialRecord {
   nlohmann::ordered_json argv = nlohmann::ordered_json::array();
   std::string device;  ///< the device load() returned last (the one the run uses)
@@ -35,9 +36,11 @@ struct TrialRecord {
   std::vector<io::CalibrationToStore> calibrations;
   std::string temp_dir;  ///< private copies of stored records (--calibration latest)
 
-  ~TrialRecord() {
+  ~TrialRecord() { remove_temp_dir(); }
+  void remove_temp_dir() {
     std::error_code ec;
     if (!temp_dir.empty()) std::filesystem::remove_all(temp_dir, ec);
+    temp_dir.clear();
   }
 };
 
@@ -271,6 +274,21 @@ void add_common(CLI::App* app, CommonOptions& o) {
       ->type_name("CODE");
 }
 
+void add_series_format(CLI::App* app, CommonOptions& o) {
+  app->add_option_function<std::string>(
+         "--format",
+         [&o](const std::string& s) {
+           try {
+             o.format = io::parse_series_format(s);
+           } catch (const ConfigError& e) {
+             throw CLI::ValidationError("--format", e.reason());
+           }
+         },
+         "file format of the time series under --out: csv (default) or mat (MATLAB MAT 5 file: "
+         "one variable per column, `units`, `columns`; docs/LIBRARY.md)")
+      ->type_name("csv|mat");
+}
+
 model::Device load(const CommonOptions& o, const std::vector<model::Override>& extra) {
   std::vector<model::Override> all;
   for (const auto& s : o.sets) all.push_back({s, ""});
@@ -287,7 +305,10 @@ model::Device load(const CommonOptions& o, const std::vector<model::Override>& e
 
 std::unique_ptr<io::OutputFolder> open_output(CommonOptions& o) {
   std::unique_ptr<io::OutputFolder> out;
+  if (o.format && o.out.empty())
+    throw ConfigError("--format", "", "needs --out DIR, the folder the time series are written to");
   if (!o.out.empty()) out = io::OutputFolder::open(o.out, o.keep_plot_data);
+  if (out && o.format) out->set_series_format(*o.format);
   std::optional<int64_t> calibration_id;
   if (!o.command.empty() && o.calibration == "latest")
     calibration_id = resolve_latest_calibration(o);
@@ -342,6 +363,20 @@ experiments::CrosstalkCalibration crosstalk_calibration(const CommonOptions& o,
   if (out && o.calibration.empty())
     experiments::write_crosstalk_calibration(c, out->path("crosstalk_calibration.json"));
   return c;
+}
+
+void reset_trial_record() {
+  auto& r = record();
+  r.remove_temp_dir();
+  r.argv = nlohmann::ordered_json::array();
+  r.device.clear();
+  r.parameters = nullptr;
+  r.torque_device = false;
+  r.store.reset();
+  r.trial_id = 0;
+  r.result = nullptr;
+  r.safety_causes.clear();
+  r.calibrations.clear();
 }
 
 void set_command_line(int argc, char** argv) {

@@ -45,6 +45,8 @@ struct CommonOptions {
   /// "crosstalk" when --calibration takes a crosstalk record (add_crosstalk_calibration).
   std::string calibration_kind;
   std::string robot;  ///< --robot udp://HOST:PORT (add_robot); empty: the in-process plant
+  /// --format csv|mat of the time series under --out (add_series_format); unset: csv.
+  std::optional<io::SeriesFormat> format;
 };
 
 /// --robot udp://127.0.0.1:PORT: run against a `rehab sim-server` instead of in process
@@ -54,6 +56,9 @@ void add_robot(CLI::App* app, CommonOptions& o);
 /// Adds --device, --set, --seed, --out, --keep-plot-data, --json, and the session-record options
 /// --db, --no-db, --subject to an experiment's subcommand.
 void add_common(CLI::App* app, CommonOptions& o);
+/// Adds --format csv|mat (the time series' files under --out) to a command that writes time
+/// series; a bad value is exit 2, and --format without --out is refused by open_output().
+void add_series_format(CLI::App* app, CommonOptions& o);
 /// Adds --seed alone (whole number 0 .. 2^64-1, digits only).
 void add_seed(CLI::App* app, uint64_t& seed);
 /// A number option: when given it must parse whole, be finite and lie in [lo, hi] (exit 2
@@ -66,7 +71,7 @@ model::Device load(const CommonOptions& o, const std::vector<model::Override>& e
 /// The run's staged --out folder (checked now, before the run), or null without --out. This is
 /// where an experiment starts running, so it also turns `--calibration latest` into the path of
 /// a private copy of the newest stored record (exit 2 if there is none), and begins the run's
-/// trial in the session database (status "incomplete"; main.cpp ends it).
+/// trial in the session database (status "incomplete"; cli.cpp ends it).
 std::unique_ptr<io::OutputFolder> open_output(CommonOptions& o);
 /// Prints exactly one JSON object on stdout; throws RunFailure if stdout cannot be written.
 void print_json(const nlohmann::ordered_json& j);
@@ -101,10 +106,12 @@ experiments::CrosstalkCalibration crosstalk_calibration(const CommonOptions& o,
                                                         io::OutputFolder* out);
 
 // --- Session records (docs/SESSIONS.md) ---------------------------------------------------------
-// One trial per process: open_output() begins it, the command notes its result, main.cpp ends
-// it. Commands that never call open_output() with add_common's options record nothing.
+// One trial per run (cli::run): open_output() begins it, the command notes its result, cli.cpp
+// ends it. Commands that never call open_output() with add_common's options record nothing.
 
-/// Remembers argv, stored with the trial (main.cpp, before parsing).
+/// Forgets the previous run's record (cli::run, before each run: the Python module runs many).
+void reset_trial_record();
+/// Remembers argv, stored with the trial (cli.cpp, before parsing).
 void set_command_line(int argc, char** argv);
 /// Notes the experiment's result (stored as the trial's metrics when it ends) and stores `log`,
 /// if given, as the trial's time series now, in chunks. A top-level "safety_stop" text in the

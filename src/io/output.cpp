@@ -36,6 +36,10 @@ void write_file_atomic(const std::string& path, const std::string& content) {
       throw RunFailure("cannot write " + tmp + " (disk full?)");
     }
   }
+  move_into_place(tmp, path);
+}
+
+void move_into_place(const std::string& tmp, const std::string& path) {
   std::error_code ec;
   fs::rename(tmp, path, ec);
   if (ec) {

@@ -9,6 +9,8 @@
 #include <filesystem>
 
 #include "rehab/core/error.hpp"
+#include "rehab/core/trial_log.hpp"
+#include "rehab/io/output.hpp"
 #include "rehab/io/process.hpp"
 
 namespace fs = std::filesystem;
@@ -26,6 +28,25 @@ bool ends_with(const std::string& s, const std::string& suffix) {
 }
 
 }  // namespace
+
+SeriesFormat parse_series_format(const std::string& text, const std::string& option) {
+  if (text == "csv") return SeriesFormat::kCsv;
+  if (text == "mat") return SeriesFormat::kMat;
+  throw ConfigError(option, "",
+                    "'" + (text.size() <= 40 ? text : text.substr(0, 40) + "...") +
+                        "' is not a time-series format; expected csv or mat (MATLAB)");
+}
+
+std::string OutputFolder::write_series(const core::TrialLog& log, const std::string& stem) const {
+  if (format_ == SeriesFormat::kMat) {
+    const std::string p = path(stem + ".mat");
+    write_mat(log, p);
+    return p;
+  }
+  const std::string p = path(stem + ".csv");
+  write_csv(log, p);
+  return p;
+}
 
 bool is_plot_scratch(const std::string& f) {
   return ends_with(f, ".gp") || ends_with(f, ".dat") || ends_with(f, ".gp.log");

@@ -315,14 +315,6 @@ std::vector<RunOutcome> run_jobs(const std::string& exe, const std::vector<Sweep
   return outcomes;
 }
 
-std::string self_executable() {
-  std::string buf(4096, '\0');
-  const ssize_t n = ::readlink("/proc/self/exe", buf.data(), buf.size() - 1);
-  if (n <= 0) throw RunFailure("cannot find the rehab binary (/proc/self/exe)");
-  buf.resize(static_cast<size_t>(n));
-  return buf;
-}
-
 int reported_exit(const RunOutcome& o) {
   if (!o.recorded || !o.started) return -1;
   if (o.signal != 0) return 128 + o.signal;

@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include "rehab/core/error.hpp"
+#include "rehab/core/resources.hpp"
 #include "rehab/core/schema.hpp"
 #include "rehab/model/device_schema.hpp"
 #include "rehab/model/mujoco_util.hpp"
@@ -95,20 +96,31 @@ VecJ DeviceConfig::current_from_effort(const VecJ& effort) const {
   return effort.cwiseQuotient(torque_constant.cwiseProduct(transmission_ratio));
 }
 
-std::string builtin_devices_dir() {
-  if (const char* env = std::getenv("REHAB_DEVICES_DIR")) return env;
-  return REHAB_DEVICES_DIR;
+std::vector<FoundDevice> find_devices() {
+  std::vector<FoundDevice> found;
+  std::vector<std::string> seen;
+  for (const auto& folder : core::device_search_path()) {
+    std::vector<FoundDevice> here;
+    std::error_code ec;
+    for (auto it = fs::directory_iterator(folder, ec); !ec && it != fs::directory_iterator();
+         it.increment(ec))
+      if (it->is_directory(ec) && fs::exists(it->path() / "device.yaml", ec))
+        here.push_back({it->path().filename().string(), folder, it->path().string(), false});
+    std::sort(here.begin(), here.end(),
+              [](const FoundDevice& a, const FoundDevice& b) { return a.name < b.name; });
+    for (auto& d : here) {
+      d.shadowed = std::find(seen.begin(), seen.end(), d.name) != seen.end();
+      if (!d.shadowed) seen.push_back(d.name);
+      found.push_back(d);
+    }
+  }
+  return found;
 }
 
 std::vector<std::string> builtin_device_names() {
   std::vector<std::string> names;
-  const fs::path dir(builtin_devices_dir());
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) return names;
-  for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator();
-       it.increment(ec))
-    if (it->is_directory(ec) && fs::exists(it->path() / "device.yaml", ec))
-      names.push_back(it->path().filename().string());
+  for (const auto& d : find_devices())
+    if (!d.shadowed) names.push_back(d.name);
   std::sort(names.begin(), names.end());
   return names;
 }
@@ -357,15 +369,22 @@ fs::path resolve_device_dir(const std::string& name_or_path) {
                       "'" + shorten(name_or_path) +
                           "' is a file; a device is a folder holding "
                           "model.xml and device.yaml");
-  if (name_or_path.find('/') == std::string::npos) {
-    const fs::path builtin = fs::path(builtin_devices_dir()) / name_or_path;
-    if (fs::is_directory(builtin, ec)) return builtin;
-  }
-  std::string known;
+  const auto search = core::device_search_path();
+  if (name_or_path.find('/') == std::string::npos && name_or_path != "." && name_or_path != "..")
+    for (const auto& folder : search) {
+      const fs::path found = fs::path(folder) / name_or_path;
+      if (fs::is_directory(found, ec)) return found;
+    }
+  std::string known, searched;
   for (const auto& nm : builtin_device_names()) known += (known.empty() ? "" : ", ") + nm;
+  for (const auto& folder : search) {
+    searched += (searched.empty() ? "" : ", ") + folder;
+    if (!fs::is_directory(folder, ec)) searched += " (missing)";
+  }
   throw ConfigError("--device", "",
-                    "'" + shorten(name_or_path) + "' is neither a built-in device (" + known +
-                        ") nor a folder with model.xml and device.yaml");
+                    "'" + shorten(name_or_path) + "' is neither a device found by name (" +
+                        (known.empty() ? "none" : known) + "; searched " + searched +
+                        ", REHAB_DEVICE_PATH first) nor a folder with model.xml and device.yaml");
 }
 
 void apply_override(core::ParamTree& params, const Override& o) {

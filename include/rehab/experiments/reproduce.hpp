@@ -47,7 +47,7 @@ void reproduce_robustness(ReproduceContext& ctx);
 struct RobustnessOptions {
   uint64_t units = 50;  ///< drawn units (0: no table)
   int jobs = 1;         ///< child processes at a time
-  std::string exe;      ///< the rehab binary (io::self_executable() from the CLI)
+  std::string exe;      ///< the rehab binary (core::rehab_executable() from the CLI)
 };
 
 /// The size of the slowest section (Rehab-Exos transparency, about 2.5 min at 10 x 10).

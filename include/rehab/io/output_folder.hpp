@@ -4,14 +4,24 @@
 // DIR: the whole folder in one rename when DIR is new, else file by file after checking that no
 // destination is in the way. A run that fails before commit() leaves nothing: the staging folder
 // and any parent folders it created are removed. Intermediate plot files (.gp, .dat, .log) are
-// dropped at commit unless kept with --keep-plot-data.
+// dropped at commit unless kept with --keep-plot-data. Time series go through write_series(),
+// in the format --format chose (CSV, or MATLAB MAT through libmatio: docs/LIBRARY.md).
 #pragma once
 
 #include <memory>
 #include <string>
 #include <vector>
 
+namespace rehab::core {
+class TrialLog;
+}
+
 namespace rehab::io {
+
+/// File format of the time series under --out (--format csv|mat).
+enum class SeriesFormat { kCsv, kMat };
+/// "csv" or "mat"; anything else is a ConfigError naming `option`.
+SeriesFormat parse_series_format(const std::string& text, const std::string& option = "--format");
 
 class OutputFolder {
  public:
@@ -30,6 +40,10 @@ class OutputFolder {
   /// The staging folder itself (scratch files of the plots go here).
   const std::string& dir() const { return staging_; }
   bool keep_plot_data() const { return keep_plot_data_; }
+  void set_series_format(SeriesFormat f) { format_ = f; }
+  SeriesFormat series_format() const { return format_; }
+  /// Writes a time series as `stem`.csv or `stem`.mat (the folder's format); returns the path.
+  std::string write_series(const core::TrialLog& log, const std::string& stem) const;
   /// Moves everything into the target. Throws ConfigError if a destination is in the way
   /// (nothing is moved then) and RunFailure if the file system fails midway.
   void commit();
@@ -38,6 +52,7 @@ class OutputFolder {
   OutputFolder() = default;
   std::string target_, staging_, option_;
   bool keep_plot_data_ = false;
+  SeriesFormat format_ = SeriesFormat::kCsv;
   bool committed_ = false;
   std::vector<std::string> created_parents_;  ///< folders open() created, deepest first
 };

@@ -127,10 +127,6 @@ std::vector<RunOutcome> run_jobs(const std::string& exe, const std::vector<Sweep
                                  int workers, double timeout_s,
                                  const std::function<void(const RunOutcome&)>& on_finished = {});
 
-/// This process's binary (/proc/self/exe), so that every child is the same build. Throws
-/// RunFailure when it cannot be found.
-std::string self_executable();
-
 /// The exit status reported for an outcome: the exit code, 128 + the signal number when a signal
 /// ended the child (the shell's convention), -1 when it never ran.
 int reported_exit(const RunOutcome& o);

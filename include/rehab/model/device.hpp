@@ -190,9 +190,19 @@ struct Device {
   nlohmann::ordered_json full_params() const;
 };
 
-/// Folder of the built-in devices (REHAB_DEVICES_DIR env var, else the source tree's devices/).
-std::string builtin_devices_dir();
-/// Names of the built-in devices.
+/// A device found by name on the device search path (core::device_search_path():
+/// REHAB_DEVICE_PATH's folders, then the installed or build tree's share/rehab/devices).
+struct FoundDevice {
+  std::string name;       ///< its folder's name, what --device takes
+  std::string folder;     ///< the search-path folder it was found in
+  std::string dir;        ///< folder/name
+  bool shadowed = false;  ///< an earlier folder of the search path has a device of that name
+};
+/// Every device of every folder of the search path, in search order and by name within a
+/// folder (shadowed ones included and marked). Throws ConfigError for a REHAB_DEVICE_PATH entry
+/// that is not a folder.
+std::vector<FoundDevice> find_devices();
+/// Names of the devices found by name (the first of each name on the search path), sorted.
 std::vector<std::string> builtin_device_names();
 
 /// One `key=value` override; `option` names it in errors (empty: "--set KEY"; or e.g. "--kp"
