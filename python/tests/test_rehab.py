@@ -153,3 +153,15 @@ def test_install_into_a_virtual_environment(tmp_path):
     assert os.access(got["exe"], os.X_OK)
     cli = cli_json(["clock", "--device", "cbm-motus", "--seed", "3", "--no-db"])
     assert got["mean"] == cli["mean_error_m"]
+
+
+def test_example_script_draws_the_figure(tmp_path):
+    """python/examples/clock_figure.py (Zollo 2011 Fig. 9) runs and writes its PNG."""
+    script = os.path.join(os.path.dirname(__file__), "..", "examples", "clock_figure.py")
+    png = tmp_path / "fig9.png"
+    r = subprocess.run([sys.executable, script, "--seed", "3", "--out", str(png)],
+                       capture_output=True, text=True, cwd=str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    assert png.stat().st_size > 10000
+    with open(png, "rb") as f:
+        assert f.read(8) == b"\x89PNG\r\n\x1a\n"
