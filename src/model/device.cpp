@@ -370,7 +370,9 @@ fs::path resolve_device_dir(const std::string& name_or_path) {
                           "' is a file; a device is a folder holding "
                           "model.xml and device.yaml");
   const auto search = core::device_search_path();
-  if (name_or_path.find('/') == std::string::npos && name_or_path != "." && name_or_path != "..")
+  // A name is searched in order; the first folder holding it wins (a broken device there is an
+  // error, not a reason to fall back to a later folder's).
+  if (name_or_path.find('/') == std::string::npos)
     for (const auto& folder : search) {
       const fs::path found = fs::path(folder) / name_or_path;
       if (fs::is_directory(found, ec)) return found;
