@@ -126,7 +126,8 @@ target_compile_options(rehab_bench PRIVATE ${REHAB_WARNINGS})
 
 # The Python package (python/, docs/LIBRARY.md) and the out-of-tree example's install test.
 if(REHAB_PYTHON)
-  add_subdirectory(python)
+  # CMake's own files of python/ go to build/python-cmake; build/python is the package tree alone.
+  add_subdirectory(python ${CMAKE_BINARY_DIR}/python-cmake)
 endif()
 add_test(NAME install.example_and_relocated_cli
   COMMAND ${CMAKE_SOURCE_DIR}/examples/test_install.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
