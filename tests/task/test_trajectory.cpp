@@ -74,3 +74,39 @@ TEST(ClockExercise, OutwardSegmentsAreTheMovesFromTheCentreToEachTarget) {
     EXPECT_TRUE(test::all_near(r.xd, VecT::Zero(2), 1e-12));
   }
 }
+
+TEST(CircleExercise, StaysOnTheCircleStartsAndEndsAtRestAndItsDerivativesAreConsistent) {
+  task::CircleParams p;
+  p.centre = VecT::Zero(2);
+  p.centre[1] = 0.05;
+  p.radius = 0.1;
+  p.period_s = 4.0;
+  p.laps = 2;
+  p.ramp_s = 1.0;
+  task::CircleExercise c(p);
+  EXPECT_DOUBLE_EQ(c.duration(), 9.0);
+  control::Reference r, a, b;
+  c.reference(0.0, r);
+  EXPECT_TRUE(test::all_near(r.x, c.start(), 1e-12));
+  EXPECT_NEAR(r.x[1], 0.15, 1e-12);  // 12 o'clock
+  EXPECT_NEAR(r.xd.norm(), 0.0, 1e-12);
+  c.reference(c.duration(), r);
+  EXPECT_NEAR(r.xd.norm(), 0.0, 1e-12);
+  // Two whole laps: back at 12 o'clock.
+  EXPECT_TRUE(test::all_near(r.x, c.start(), 1e-9));
+  const double h = 1e-5;
+  for (double t = 0.05; t < c.duration(); t += 0.37) {
+    c.reference(t, r);
+    EXPECT_NEAR((r.x - p.centre).norm(), p.radius, 1e-12) << t;
+    c.reference(t - h, a);
+    c.reference(t + h, b);
+    EXPECT_TRUE(test::all_near(r.xd, (b.x - a.x) / (2 * h), 1e-6)) << t;
+    EXPECT_TRUE(test::all_near(r.xdd, (b.xd - a.xd) / (2 * h), 1e-5)) << t;
+  }
+  // Clockwise: just after the start it moves towards +x.
+  c.reference(1.0, r);
+  EXPECT_GT(r.xd[0], 0.0);
+  // Full pace between the ramps: |v| = 2 pi R / period.
+  c.reference(4.0, r);
+  EXPECT_NEAR(r.xd.norm(), 2 * kPi * p.radius / p.period_s, 1e-12);
+}

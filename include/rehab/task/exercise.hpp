@@ -1,6 +1,7 @@
 // Exercises: the reference over time and the named segments that metrics are computed over.
 // The clock exercise (Zollo 2011 sec. 3.1, 6.2; Fig. 3-4): from the centre P1 out to each of the
-// eight targets P2..P9 on a circle and back, each move a minimum-jerk profile.
+// eight targets P2..P9 on a circle and back, each move a minimum-jerk profile. Circle tracking:
+// the handle follows the clock's circle at a steady pace (the therapist console's second task).
 #pragma once
 
 #include <functional>
@@ -86,6 +87,33 @@ class ClockExercise final : public Exercise {
   double duration_ = 0.0;
   std::vector<Segment> segments_, outward_;
   std::vector<VecT> targets_;
+};
+
+struct CircleParams {
+  VecT centre;            ///< [m]
+  double radius = 0.14;   ///< [m]
+  double period_s = 8.0;  ///< one lap at full pace [s]
+  int laps = 2;           ///< >= 1
+  double ramp_s = 1.0;    ///< the pace ramps up from rest and back to rest over this [s]
+};
+
+/// Circle tracking: clockwise from 12 o'clock (+y), as the clock's targets run, `laps` times.
+/// The angular speed follows w b(t / ramp_s) at the start and w b((T - t) / ramp_s) at the end,
+/// b the minimum-jerk blend 10u^3 - 15u^4 + 6u^5 (w = 2 pi / period_s), so the reference starts
+/// and ends at rest without a step in acceleration. One segment, "lap", over the whole run.
+class CircleExercise final : public Exercise {
+ public:
+  explicit CircleExercise(const CircleParams& p);
+  double duration() const override { return duration_; }
+  void reference(double t, control::Reference& r) const override;
+  const std::vector<Segment>& segments() const override { return segments_; }
+  const VecT& start() const override { return start_; }
+
+ private:
+  CircleParams p_;
+  double duration_ = 0.0;
+  VecT start_;
+  std::vector<Segment> segments_;
 };
 
 }  // namespace rehab::task
