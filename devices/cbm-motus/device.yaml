@@ -206,3 +206,12 @@ calibration:
     noise_std_n: 0.02               # [A] a few counts of noise
     filter_hz: 30.0                 # [Z] sec 6.1: first-order Butterworth low-pass, 30 Hz
     mass_kg: 0.30                   # [Z] sec 6.1: the sensor's mass rides on the handle
+
+# The ranges the therapist console offers (`rehab serve`, docs/CONSOLE.md). [A] With the handle's
+# apparent mass of about 2 kg ([Z] sec. 3.1) and the 10 ms control period: K_P = 2000 N/m puts the
+# closed loop's natural frequency at 5 Hz (w T = 0.32, far inside the sampled loop's stability),
+# and K_D = 60 N s/m keeps the damper's step K_D T / M at 0.3 (the velocity estimate's lag adds
+# to it). The defaults of the controller block, 100 N/m and 10 N s/m, lie inside.
+console:
+  kp_range_n_per_m: [0.0, 2000.0]
+  kd_range_ns_per_m: [0.0, 60.0]

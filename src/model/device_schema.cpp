@@ -252,6 +252,12 @@ std::vector<KeySpec> build_keys() {
       number("controller.friction_adaptation_gains.max_factor", "impedance",
              Range::closed(1.0, 10.0), "-", "highest level / the calibrated level"),
 
+      bounded("console.kp_range_n_per_m", "console", 2, 2, Range::non_negative(1e5), "N/m",
+              "[min, max] of the task stiffness K_P the therapist console accepts (`rehab "
+              "serve`; within controller.kp's range)"),
+      bounded("console.kd_range_ns_per_m", "console", 2, 2, Range::non_negative(1e4), "N s/m",
+              "[min, max] of the task damping K_D the therapist console accepts"),
+
       axes("exercise.clock.centre_m", "clock", kPosition, "m", "P1, the clock's centre"),
       number("exercise.clock.radius_m", "clock", Range::positive(1.0), "m",
              "distance P1 to P2..P9"),
@@ -718,6 +724,8 @@ std::vector<std::string> feature_docs() {
       "impedance: Task-space impedance control of an end-effector robot (Zollo 2011 eq. 18-20): "
       "`clock`, `backdrive`, `constrained`.",
       "clock: The clock exercise (Zollo 2011 sec. 6.2): `clock`, `ellipses` (its points).",
+      "console: The stiffness and damping ranges the therapist console offers (`rehab serve`, "
+      "docs/CONSOLE.md).",
       "endpoint_subject: A simulated person holding the handle of an end-effector robot.",
       "zollo_calibration: The power-on calibration of Zollo 2011 sec. 4 and 6.1: `identify`.",
       "joint_control: Joint-space PID, DOB and virtual spring of an exoskeleton (Ugurlu 2015).",
@@ -870,6 +878,11 @@ void check_cross_key_rules(const Device& dev, std::vector<core::Problem>& proble
       !(p.number("actuation.velocity_loop.velocity_filter_hz") < 0.5 / c.physics_timestep_s))
     add(problems, p, "actuation.velocity_loop.velocity_filter_hz",
         "must be below the physics rate's Nyquist frequency");
+  for (const char* key : {"console.kp_range_n_per_m", "console.kd_range_ns_per_m"})
+    if (p.has(key)) {
+      const auto r = p.numbers(key, 2);
+      if (!(r[0] <= r[1])) add(problems, p, key, "min must not exceed max");
+    }
   if (p.has("controller.admittance.force_filter_order") &&
       static_cast<int>(p.number("controller.admittance.force_filter_order")) % 2 != 0)
     add(problems, p, "controller.admittance.force_filter_order", "must be even (2, 4, 6 or 8)");

@@ -286,6 +286,9 @@ std::string TripRecord::describe(const model::DeviceConfig& cfg) const {
       else
         s << "non-finite velocity estimate on joint " << jn;
       break;
+    case TripCause::kEmergencyStop:
+      s << "emergency stop pressed by the operator";
+      break;
     case TripCause::kDeadlineMiss:
       s << value << " consecutive missed control deadlines (safety.max_deadline_misses = " << limit
         << ")";

@@ -43,6 +43,12 @@ class ImpedanceController final : public Controller {
                       const model::FrictionModel& friction, ForceSource& force);
   void reset() override;
   const Command& update(const RobotState& s, const Reference& r) override;
+  /// New K_P [N/m] and K_D [N s/m] (task_dims each) from the next update on: the therapist
+  /// console's stiffness and damping, set between exercises. Real-time safe.
+  void set_stiffness_damping(const VecT& kp, const VecT& kd) {
+    g_.kp = kp;
+    g_.kd = kd;
+  }
   const VecJ& effort() const override { return tau_; }
   const VecT* interaction_force_estimate() const override {
     return force_.senses() ? &f_in_ : nullptr;
@@ -70,6 +76,11 @@ class ComplianceController final : public Controller {
                        const model::FrictionModel& friction);
   void reset() override;
   const Command& update(const RobotState& s, const Reference& r) override;
+  /// As ImpedanceController::set_stiffness_damping. Real-time safe.
+  void set_stiffness_damping(const VecT& kp, const VecT& kd) {
+    g_.kp = kp;
+    g_.kd = kd;
+  }
   const VecJ& effort() const override { return tau_; }
 
  private:

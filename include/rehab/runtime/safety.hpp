@@ -73,6 +73,7 @@ enum class TripCause {
   kSensorSaturation,
   kVelocityCommandRate,
   kMeasuredEffort,
+  kEmergencyStop,  ///< the operator's emergency stop (trip_external; the therapist console)
 };
 
 struct TripRecord {
@@ -100,7 +101,8 @@ class SafetySupervisor {
   const Command& filter(const Measurements& meas, const VecJ& qd_est, const Command& cmd,
                         const VecT* interaction_force = nullptr, double force_error_bound = 0.0);
   /// Trips from outside the tick's checks (the real-time loop's deadline-miss policy, a
-  /// transport's watchdog): `cause` with its value and limit at time t.
+  /// transport's watchdog, the operator's emergency stop): `cause` with its value and limit at
+  /// time t. Real-time safe.
   void trip_external(TripCause cause, double value, double limit, double t);
 
   bool tripped() const { return record_.cause != TripCause::kNone; }
