@@ -20,6 +20,10 @@ find_package(benchmark REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(orocos_kdl REQUIRED)  # the reference chain of model/kdl_chain.hpp (tests, bench)
+find_package(PkgConfig REQUIRED)
+# The therapist console's HTTP server (console/server.cpp, Debian's libcpp-httplib-dev).
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+
 
 # GCC 12 reports known false positives of -Wrestrict/-Warray-bounds inside libstdc++ and Eigen.
 set(REHAB_WARNINGS -Wall -Wextra -Werror -Wno-maybe-uninitialized -Wno-restrict -Wno-array-bounds
@@ -43,6 +47,11 @@ target_link_libraries(rehab_lib PUBLIC Eigen3::Eigen mujoco::mujoco nlohmann_jso
   yaml-cpp Ceres::ceres SQLite::SQLite3 orocos-kdl)
 target_compile_options(rehab_lib PRIVATE ${REHAB_WARNINGS})
 target_compile_definitions(rehab_lib PUBLIC REHAB_DEVICES_DIR="${CMAKE_SOURCE_DIR}/devices")
+# httplib's flags (its OpenSSL/zlib/brotli switches) on the one file that includes it, so the rest
+# of the library keeps its flags and its precompiled header.
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/console/server.cpp PROPERTIES
+  COMPILE_OPTIONS "${HTTPLIB_CFLAGS}" SKIP_PRECOMPILE_HEADERS ON)
+target_link_libraries(rehab_lib PUBLIC ${HTTPLIB_LINK_LIBRARIES})
 # Precompiled headers: the third-party headers nearly every file parses (Eigen, nlohmann/json,
 # CLI11, GoogleTest) are parsed once per target instead of once per file. CLI11 alone costs each
 # command's file about 10 s; this keeps CI's build inside its time budget. System headers only,
@@ -68,6 +77,8 @@ target_compile_definitions(rehab_tests PRIVATE
   REHAB_TEST_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data"
   REHAB_CLI_PATH="$<TARGET_FILE:rehab>")
 add_dependencies(rehab_tests rehab)
+set_source_files_properties(${CMAKE_SOURCE_DIR}/tests/console/test_server.cpp PROPERTIES
+  COMPILE_OPTIONS "${HTTPLIB_CFLAGS}" SKIP_PRECOMPILE_HEADERS ON)
 target_precompile_headers(rehab_tests PRIVATE ${REHAB_PCH} <gtest/gtest.h>)
 gtest_discover_tests(rehab_tests DISCOVERY_TIMEOUT 60)
 
