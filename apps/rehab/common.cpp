@@ -350,6 +350,15 @@ void set_command_line(int argc, char** argv) {
   for (int i = 0; i < argc; ++i) r.argv.push_back(argv[i]);
 }
 
+nlohmann::ordered_json command_line() {
+  return record().argv;
+}
+
+std::string session_db_of(const CommonOptions& o) {
+  if (o.no_db || (o.db.empty() && default_db_off())) return "";
+  return db_path(o);
+}
+
 void note_result(const nlohmann::ordered_json& result, const core::TrialLog* log) {
   auto& r = record();
   r.result = result;

@@ -106,6 +106,11 @@ experiments::CrosstalkCalibration crosstalk_calibration(const CommonOptions& o,
 
 /// Remembers argv, stored with the trial (main.cpp, before parsing).
 void set_command_line(int argc, char** argv);
+/// argv as remembered by set_command_line (a JSON list).
+nlohmann::ordered_json command_line();
+/// The session database a command that records several trials itself (`rehab serve`) writes:
+/// --db, else the default file; "" with --no-db, or without --db when REHAB_NO_DB is set.
+std::string session_db_of(const CommonOptions& o);
 /// Notes the experiment's result (stored as the trial's metrics when it ends) and stores `log`,
 /// if given, as the trial's time series now, in chunks. A top-level "safety_stop" text in the
 /// result (a run the supervisor stopped that still reports) becomes a safety event.
@@ -154,5 +159,6 @@ void register_rt_loop(CLI::App& app);              // cmd_rt_loop.cpp (the real-
 void register_sim_server(CLI::App& app);           // cmd_sim_server.cpp (UDP device server)
 void register_bench(CLI::App& app);                // cmd_bench.cpp (side-by-side speed ratios)
 void register_faults(CLI::App& app);               // cmd_faults.cpp (fault-injection campaign)
+void register_serve(CLI::App& app);                // cmd_serve.cpp (the therapist console)
 
 }  // namespace rehab::cli

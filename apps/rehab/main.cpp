@@ -54,6 +54,7 @@ int run(int argc, char** argv) {
   rehab::cli::register_sim_server(app);
   rehab::cli::register_faults(app);
   rehab::cli::register_bench(app);
+  rehab::cli::register_serve(app);
   if (argc > 1 && argv[1][0] != '-') {
     const auto names = rehab::cli::subcommand_names(app);
     bool known = false;
