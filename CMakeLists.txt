@@ -24,7 +24,6 @@ find_package(PkgConfig REQUIRED)
 # The therapist console's HTTP server (console/server.cpp, Debian's libcpp-httplib-dev).
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
-
 # GCC 12 reports known false positives of -Wrestrict/-Warray-bounds inside libstdc++ and Eigen.
 set(REHAB_WARNINGS -Wall -Wextra -Werror -Wno-maybe-uninitialized -Wno-restrict -Wno-array-bounds
   -Wno-stringop-overflow -Wno-stringop-overread)
@@ -86,3 +85,37 @@ file(GLOB REHAB_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.cpp)
 add_executable(rehab_bench ${REHAB_BENCH_SOURCES})
 target_link_libraries(rehab_bench PRIVATE rehab_lib benchmark::benchmark benchmark::benchmark_main)
 target_compile_options(rehab_bench PRIVATE ${REHAB_WARNINGS})
+
+# The therapist console's page (web/, docs/CONSOLE.md): `npm ci` when web/package-lock.json
+# changed (a stamp file), then the TypeScript check and `vite build` into share/rehab/web of the
+# build tree, where `rehab serve` finds it beside bin/ (the install layout as well).
+find_program(REHAB_NPM npm REQUIRED)
+find_program(REHAB_NODE node REQUIRED)
+set(REHAB_WEB_DIR ${CMAKE_SOURCE_DIR}/web)
+set(REHAB_WEB_OUT ${CMAKE_BINARY_DIR}/share/rehab/web)
+set(REHAB_NPM_STAMP ${CMAKE_BINARY_DIR}/web-npm-ci.stamp)
+file(GLOB_RECURSE REHAB_WEB_SOURCES CONFIGURE_DEPENDS ${REHAB_WEB_DIR}/src/*)
+add_custom_command(OUTPUT ${REHAB_NPM_STAMP}
+  COMMAND ${REHAB_NPM} ci --no-audit --no-fund --loglevel=error
+  COMMAND ${CMAKE_COMMAND} -E touch ${REHAB_NPM_STAMP}
+  WORKING_DIRECTORY ${REHAB_WEB_DIR}
+  DEPENDS ${REHAB_WEB_DIR}/package.json ${REHAB_WEB_DIR}/package-lock.json
+  COMMENT "npm ci (web/package-lock.json changed)" VERBATIM)
+add_custom_command(OUTPUT ${REHAB_WEB_OUT}/index.html
+  COMMAND ${REHAB_WEB_DIR}/node_modules/.bin/tsc --noEmit -p ${REHAB_WEB_DIR}/tsconfig.json
+  COMMAND ${REHAB_WEB_DIR}/node_modules/.bin/vite build --logLevel warn --outDir ${REHAB_WEB_OUT}
+    --emptyOutDir
+  WORKING_DIRECTORY ${REHAB_WEB_DIR}
+  DEPENDS ${REHAB_NPM_STAMP} ${REHAB_WEB_SOURCES} ${REHAB_WEB_DIR}/index.html
+    ${REHAB_WEB_DIR}/vite.config.ts ${REHAB_WEB_DIR}/tsconfig.json
+  COMMENT "tsc --noEmit and vite build: the console page -> share/rehab/web" VERBATIM)
+add_custom_target(web ALL DEPENDS ${REHAB_WEB_OUT}/index.html)
+
+# End-to-end test of the console in headless Chromium (web/e2e/console.e2e.mjs): it starts
+# `rehab serve --port 0` with its own database, drives the page and stops the server.
+add_test(NAME console_e2e
+  COMMAND ${REHAB_NODE} ${REHAB_WEB_DIR}/e2e/console.e2e.mjs --rehab $<TARGET_FILE:rehab>
+    --work ${CMAKE_BINARY_DIR}/e2e)
+# Alone (RUN_SERIAL): its latency figures are the page's, not those of a browser starved by the
+# other tests running beside it; it takes about 25 s.
+set_tests_properties(console_e2e PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)
