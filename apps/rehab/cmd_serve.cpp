@@ -47,11 +47,14 @@ void register_serve(CLI::App& app) {
              65535.0);
   auto bind = std::make_shared<std::string>("127.0.0.1");
   sub->add_option("--bind", *bind, "IPv4 address to listen on")->capture_default_str();
+  auto no_realtime = std::make_shared<bool>(false);
+  sub->add_flag("--no-realtime", *no_realtime,
+                "do not ask for SCHED_FIFO and mlockall for the control thread");
   auto web_root = std::make_shared<std::string>();
   sub->add_option("--web-root", *web_root,
                   "folder of the page's built files (default: ../share/rehab/web beside the "
                   "executable)");
-  sub->callback([o, port, bind, web_root] {
+  sub->callback([o, port, bind, web_root, no_realtime] {
     const double p = port->value_or(8080.0);
     if (p != std::floor(p)) throw ConfigError("", "--port", "expected a whole number");
     const auto dev = load(*o);
@@ -68,6 +71,7 @@ void register_serve(CLI::App& app) {
     opt.db_path = session_db_of(*o);
     opt.subject = o->subject;
     opt.command_line = command_line();
+    opt.realtime = !*no_realtime;
 
     // SIGINT and SIGTERM are taken by one waiting thread (blocked in every other thread, which
     // inherit the mask): the server then stops cleanly and stores a running trial.

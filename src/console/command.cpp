@@ -102,6 +102,8 @@ const char* name(ExerciseKind e) {
       return "clock";
     case ExerciseKind::kCircle:
       return "circle";
+    case ExerciseKind::kBall:
+      return "ball";
   }
   return "?";
 }
@@ -117,7 +119,8 @@ const char* name(ControllerKind c) {
 }
 
 const std::vector<ExerciseKind>& all_exercises() {
-  static const std::vector<ExerciseKind> kAll = {ExerciseKind::kClock, ExerciseKind::kCircle};
+  static const std::vector<ExerciseKind> kAll = {ExerciseKind::kClock, ExerciseKind::kCircle,
+                                                 ExerciseKind::kBall};
   return kAll;
 }
 

@@ -25,6 +25,7 @@
 #include "rehab/model/robot_model.hpp"
 #include "rehab/runtime/rt_loop.hpp"
 #include "rehab/sim/simulated_robot.hpp"
+#include "rehab/task/ball_game.hpp"
 #include "rehab/task/exercise.hpp"
 #include "rehab/task/runner.hpp"
 #include "rehab/task/trajectory.hpp"
@@ -44,6 +45,14 @@ constexpr double kRestSpeed = 0.01;
 constexpr double kPatientHoldS = 1.0;
 /// Seconds of real-time loop per run_rt_loop call (its time stamps are preallocated per call).
 constexpr double kLoopChunkS = 60.0;
+/// The ball game: the paddle's height is the handle's height above the clock's centre times
+/// this (Fortineau 2020 scales the hand's motion onto the projected paddle; [A] 4 puts the 0.9 m
+/// target 22.5 cm of hand travel up, inside CBM-Motus's 25 cm half range), the ball is dropped
+/// from kBallDropM above the paddle's rest, and a game lasts kBallGameS.
+constexpr double kBallScale = 4.0, kBallDropM = 0.5, kBallGameS = 30.0;
+/// An impact counts as a hit when it sends the ball at least this high above the paddle [m]
+/// (a ball resting on the paddle touches it every step).
+constexpr double kBallHitM = 0.02;
 
 enum class Result : int32_t { kPending = 0, kOk, kRunning, kFault, kBusy, kMoving };
 enum class TrialEnd : int32_t { kDone, kStopped, kFault };
@@ -75,6 +84,8 @@ struct TrialBuffer {
   StartCommand cmd;
   TrialEnd end = TrialEnd::kDone;
   runtime::TripRecord trip;
+  int ball_impacts = 0;
+  double ball_apex_error_sum = 0.0;  ///< sum over the hits of |apex - target| [m]
 };
 
 const char* controller_law(ControllerKind c) {
@@ -104,6 +115,8 @@ struct ConsoleSession::Impl {
         safety(cfg),
         clock(task::ClockParams::from_params(dev.params, m)),
         circle(circle_params(task::ClockParams::from_params(dev.params, m))),
+        ball_hold(hold(model, clock.start(), kBallGameS)),
+        ball_game(task::BallGameParams{}),
         subject(human::SubjectParams::from_params(dev.params, m),
                 [this](double, VecT& x_int, VecT& xd_int, VecT& f_vol) {
                   intent(x_int, xd_int, f_vol);
@@ -166,6 +179,17 @@ struct ConsoleSession::Impl {
     model::require_features(
         d, {"velocity_estimate", "impedance", "clock", "endpoint_subject", "console"}, "serve");
     return d;
+  }
+
+  // The ball game's reference: hold at x0 for `seconds`.
+  static task::FunctionExercise hold(model::RobotModel& model, const VecT& x0, double seconds) {
+    const VecJ q0 = task::inverse_kinematics(model, x0, VecJ::Zero(model.dofs()));
+    return task::FunctionExercise(q0, x0, seconds, [x0](double, control::Reference& r) {
+      r.joint_space = false;
+      r.x = x0;
+      r.xd.setZero(x0.size());
+      r.xdd.setZero(x0.size());
+    });
   }
 
   static task::CircleParams circle_params(const task::ClockParams& c) {
@@ -242,8 +266,15 @@ struct ConsoleSession::Impl {
   }
 
   const task::Exercise& exercise_of(ExerciseKind e) const {
-    return e == ExerciseKind::kCircle ? static_cast<const task::Exercise&>(circle)
-                                      : static_cast<const task::Exercise&>(clock);
+    switch (e) {
+      case ExerciseKind::kCircle:
+        return circle;
+      case ExerciseKind::kBall:
+        return ball_hold;
+      case ExerciseKind::kClock:
+        break;
+    }
+    return clock;
   }
   control::Controller& controller_of(ControllerKind c) {
     return c == ControllerKind::kCompliance ? static_cast<control::Controller&>(compliance)
@@ -304,6 +335,10 @@ struct ConsoleSession::Impl {
         b.trial_id = r.trial_id;
         b.cmd = cmd;
         b.trip = runtime::TripRecord{};
+        b.ball_impacts = 0;
+        b.ball_apex_error_sum = 0.0;
+        ball_started = false;
+        ball_hits = 0;
         trial_id = r.trial_id;
         running = true;
         return Result::kOk;
@@ -385,6 +420,7 @@ struct ConsoleSession::Impl {
 
     const auto& tr = plant.truth();
     error_m = (ref.x - tr.ee_position).norm();
+    if (running && cmd.exercise == ExerciseKind::kBall && exercise_t >= 0.0) play_ball();
     if (running) {
       record(meas, safe, f_est);
       if (safety.tripped())
@@ -396,6 +432,27 @@ struct ConsoleSession::Impl {
     applied_local = last;
     applied_seq.store(last, std::memory_order_release);
     sim.advance();
+  }
+
+  // One tick of the ball game: the paddle follows the measured handle's height.
+  void play_ball() {
+    const int up = m > 1 ? 1 : 0;
+    const double paddle = kBallScale * (x_meas[up] - clock.start()[up]);
+    if (!ball_started) {
+      ball_game.reset(kBallDropM, 0.0, paddle, 0.0);
+      ball_started = true;
+      return;
+    }
+    if (ball_game.step(cfg.control_period_s, paddle) &&
+        ball_game.last_apex() - paddle > kBallHitM) {
+      ++ball_hits;
+      if (buffer >= 0) {
+        auto& b = buffers[buffer];
+        ++b.ball_impacts;
+        b.ball_apex_error_sum += std::abs(ball_game.last_apex() - ball_game.params().target_height);
+      }
+    }
+    paddle_z = paddle;
   }
 
   void publish(const Measurements* meas = nullptr, const Command* safe = nullptr,
@@ -420,6 +477,13 @@ struct ConsoleSession::Impl {
     s.estop_latency_s = estop_latency_s;
     s.estop_ticks = estop_ticks;
     s.trial_id = trial_id;
+    s.ball = running && cmd.exercise == ExerciseKind::kBall && ball_started;
+    if (s.ball) {
+      s.ball_z_m = ball_game.ball_height();
+      s.paddle_z_m = paddle_z;
+      s.ball_last_apex_m = ball_game.last_apex();
+      s.ball_impacts = ball_hits;
+    }
     const auto& tr = plant.truth();
     for (int a = 0; a < m; ++a) {
       s.x[a] = meas ? x_meas[a] : hold_x[a];
@@ -453,12 +517,20 @@ struct ConsoleSession::Impl {
     opt.period_s = cfg.control_period_s;
     opt.slots = std::max(1L, std::lround(kLoopChunkS / cfg.control_period_s));
     opt.max_consecutive_misses = cfg.safety.max_deadline_misses;
-    opt.realtime = false;  // a server shares the machine; docs/CONSOLE.md
+    // SCHED_FIFO and mlockall when permitted (the HTTP threads and the browser then never delay
+    // a tick), else one warning and normal scheduling (docs/CONSOLE.md).
+    opt.realtime = options.realtime;
+    opt.priority = options.priority;
+    bool warned = false;
     while (!quit.load(std::memory_order_relaxed)) {
       const auto res = runtime::run_rt_loop(opt, [this] {
         tick();
         return !quit.load(std::memory_order_relaxed);
       });
+      if (!res.realtime.warning.empty() && !warned) {
+        std::cerr << "rehab serve: warning: " << res.realtime.warning << std::endl;
+        warned = true;
+      }
       if (res.stopped_by_deadline_policy)
         deadline_stop(res.max_consecutive_misses, opt.max_consecutive_misses);
     }
@@ -532,6 +604,13 @@ struct ConsoleSession::Impl {
     io::TrialEnd end;
     end.status =
         b.end == TrialEnd::kFault ? io::TrialStatus::kSafetyStop : io::TrialStatus::kComplete;
+    if (b.cmd.exercise == ExerciseKind::kBall) {
+      metrics["ball_impacts"] = b.ball_impacts;
+      metrics["ball_target_height_m"] = ball_game.params().target_height;
+      metrics["ball_mean_apex_error_m"] =
+          b.ball_impacts > 0 ? nlohmann::ordered_json(b.ball_apex_error_sum / b.ball_impacts)
+                             : nlohmann::ordered_json();
+    }
     if (b.end == TrialEnd::kFault) {
       metrics["fault"] = b.trip.describe(cfg);
       end.safety_causes.push_back(b.trip.describe(cfg));
@@ -556,6 +635,8 @@ struct ConsoleSession::Impl {
   runtime::SafetySupervisor safety;
   task::ClockExercise clock;
   task::CircleExercise circle;
+  task::FunctionExercise ball_hold;
+  task::BallGame ball_game;
   human::EndpointSubject subject;
   task::InProcessSimulation sim;
   estimation::VelocityEstimator velocity;
@@ -567,7 +648,9 @@ struct ConsoleSession::Impl {
   StartCommand cmd;
   VecT gain_kp, gain_kd, hold_x, approach_from, patient_x, x_meas;
   const task::Exercise* exercise = nullptr;
-  bool running = false, patient_active = false;
+  bool running = false, patient_active = false, ball_started = false;
+  double paddle_z = 0.0;
+  int ball_hits = 0;
   double t_start = 0.0, approach_s = 0.0, exercise_t = 0.0, patient_t = 0.0, error_m = 0.0;
   double estop_latency_s = -1.0;
   int64_t estop_ticks = -1;
@@ -789,6 +872,11 @@ nlohmann::ordered_json ConsoleSession::state_json(const StateSnapshot& s) const 
       {"command", list(s.command, s.dofs)},
       {"current_a", list(s.current, s.dofs)},
       {"torque_off", s.torque_off},
+      {"ball", s.ball ? nlohmann::ordered_json{{"z_m", s.ball_z_m},
+                                               {"paddle_m", s.paddle_z_m},
+                                               {"last_apex_m", s.ball_last_apex_m},
+                                               {"impacts", s.ball_impacts}}
+                      : nlohmann::ordered_json()},
       {"trial_id", s.trial_id >= 0 ? nlohmann::ordered_json(s.trial_id) : nlohmann::ordered_json()},
       {"trials_saved", trials_saved()},
       {"tick", s.tick},
@@ -821,6 +909,11 @@ nlohmann::ordered_json ConsoleSession::info_json() const {
           {"workspace", {{"min", list(im.limits.x_min)}, {"max", list(im.limits.x_max)}}},
           {"clock", {{"centre", list(cp.centre)}, {"radius", cp.radius}, {"points", points}}},
           {"circle", {{"centre", list(cp.centre)}, {"radius", cp.radius}}},
+          {"ball",
+           {{"centre", list(cp.centre)},
+            {"scale", kBallScale},
+            {"target_height_m", im.ball_game.params().target_height},
+            {"drop_height_m", kBallDropM}}},
           {"exercises", exercises},
           {"controllers", controllers},
           {"kp",

@@ -111,6 +111,7 @@ TEST(ConsoleCommand, CommandsWithoutParametersTakeAnEmptyBodyOrObjectOnly) {
 TEST(ConsoleCommand, NamesAreTheContractsNames) {
   EXPECT_STREQ(name(ExerciseKind::kClock), "clock");
   EXPECT_STREQ(name(ExerciseKind::kCircle), "circle");
+  EXPECT_STREQ(name(ExerciseKind::kBall), "ball");
   EXPECT_STREQ(name(ControllerKind::kImpedance), "impedance");
   EXPECT_STREQ(name(ControllerKind::kCompliance), "compliance");
 }

@@ -19,10 +19,10 @@ namespace rehab::console {
 /// The largest request body the console reads [bytes] (every command fits in a few hundred).
 inline constexpr size_t kMaxRequestBodyBytes = 4096;
 
-enum class ExerciseKind { kClock, kCircle };
+enum class ExerciseKind { kClock, kCircle, kBall };
 enum class ControllerKind { kImpedance, kCompliance };
 
-/// "clock", "circle"; "impedance", "compliance": the names of the HTTP contract.
+/// "clock", "circle", "ball"; "impedance", "compliance": the names of the HTTP contract.
 const char* name(ExerciseKind e);
 const char* name(ControllerKind c);
 /// Every exercise and controller the console runs, in the order the page lists them.

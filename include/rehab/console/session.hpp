@@ -16,6 +16,9 @@
 //  - "Play the patient": the simulated person (human::EndpointSubject, the device file's subject
 //    block) pulls the handle towards an intended position the page sets; let go, the hand rests
 //    on the handle without force.
+//  - The ball game (Fortineau 2020 sec. II-A, task::BallGame): the controller holds the handle at
+//    the clock's centre with the chosen stiffness while the person bounces a virtual ball on a
+//    paddle that follows the handle's height (task axis 2) times kBallScale.
 //  - Each started exercise is a trial; when it ends (done, stopped or by a fault) a recorder
 //    thread stores it with its time series in the session store (io/session_store.hpp), unless
 //    the session records nothing.
@@ -63,6 +66,11 @@ struct StateSnapshot {
   /// read); < 0: none.
   int64_t estop_ticks = -1;
   int64_t trial_id = -1;             ///< the trial being recorded (-1: none)
+  bool ball = false;                 ///< the ball game runs: the four values below hold
+  double ball_z_m = 0.0;             ///< the ball's height in the game [m]
+  double paddle_z_m = 0.0;           ///< the paddle's height in the game [m]
+  double ball_last_apex_m = 0.0;     ///< the height the ball reaches after the last hit [m]
+  int32_t ball_impacts = 0;          ///< hits so far (impacts sending the ball 2 cm or more up)
   double x[kMaxTask] = {};           ///< the handle, forward kinematics of the encoders [m]
   double x_des[kMaxTask] = {};       ///< the reference [m]
   double x_patient[kMaxTask] = {};   ///< the person's intended hand position [m]
@@ -77,6 +85,10 @@ struct SessionOptions {
   std::string db_path;  ///< session database; empty: record nothing
   std::string subject = "sim";
   nlohmann::ordered_json command_line = nlohmann::ordered_json::array();
+  /// The control thread asks for SCHED_FIFO (at `priority`) and mlockall; refused, it runs
+  /// anyway with one warning on stderr (runtime::RtLoopOptions::realtime).
+  bool realtime = true;
+  int priority = 80;
 };
 
 /// What a command led to, once the tick applied it: 200, or 409 (refused in this state: a fault
