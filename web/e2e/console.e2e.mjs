@@ -5,7 +5,8 @@
 // move along the path, drags as the patient and sees the force chart respond, presses the
 // emergency stop and sees the page and GET /api/state report the fault with torque off, checks
 // that malformed, out-of-range and foreign-origin commands are refused and change nothing,
-// resets, runs circle tracking, and opens the finished trials in the session browser. The only
+// resets, runs circle tracking and the ball game, and opens the finished trials in the session
+// browser. The only
 // timed figures are the issue's: the page shows a running exercise within 2 s of opening it,
 // the displayed state is never more than 100 ms behind the simulation (from the tick's publish
 // time stamp to the moment the page drew it), and the emergency stop reaches the supervisor
@@ -227,7 +228,29 @@ async function run() {
   await screenshot(page, { path: path.join(shots, "console-circle.png") });
   await page.click("#stop");
   await page.waitForSelector('#run-state[data-running="false"]');
-  await waitFor("both trials stored", async () => (await api(base, "/api/state")).body.trials_saved >= 2, 10_000);
+
+  // --- the ball game: the patient bounces the ball with the handle -----------------------------
+  await page.selectOption("#exercise", "ball");
+  await page.click("#start");
+  await page.waitForSelector('#run-state[data-exercise="ball"][data-running="true"]');
+  await waitFor("the game under way", async () => (await api(base, "/api/state")).body.ball !== null, 15_000);
+  const centre = info.ball.centre;
+  const low = await page.evaluate((x) => window.__console.world_to_client(x), [centre[0], centre[1] - 0.02]);
+  const high = await page.evaluate((x) => window.__console.world_to_client(x), [centre[0], centre[1] + 0.06]);
+  await page.mouse.move(low[0], low[1]);
+  await page.mouse.down();
+  for (let k = 0; k < 12; ++k) {
+    const [x, y] = k % 2 ? low : high;
+    await page.mouse.move(x, y, { steps: 4 });
+    await page.waitForTimeout(200);
+  }
+  const game = (await api(base, "/api/state")).body.ball;
+  await screenshot(page, { path: path.join(shots, "console-ball.png") });
+  await page.mouse.up();
+  check(game.impacts >= 1, `the ball game runs: ${game.impacts} hits, last apex ${game.last_apex_m.toFixed(2)} m`);
+  await page.click("#stop");
+  await page.waitForSelector('#run-state[data-running="false"]');
+  await waitFor("three trials stored", async () => (await api(base, "/api/state")).body.trials_saved >= 3, 10_000);
 
   // --- latency over everything displayed so far ------------------------------------------------
   const stats = await page.evaluate(() => window.__console);
@@ -244,7 +267,7 @@ async function run() {
   await page.click("#tab-sessions");
   await page.waitForSelector("tr.trial-row");
   const rows = await page.$$eval("tr.trial-row", (trs) => trs.map((tr) => [...tr.children].map((td) => td.textContent)));
-  check(rows.length >= 2, `the session browser lists ${rows.length} trials`);
+  check(rows.length >= 3, `the session browser lists ${rows.length} trials`);
   const faultRow = rows.find((r) => r[3] === "serve clock");
   check(faultRow && faultRow[5] === "safety-stop", "the clock trial ended by the e-stop is stored as safety-stop");
   const circleRow = rows.find((r) => r[3] === "serve circle");

@@ -21,6 +21,7 @@ export interface State {
   force_true_n: Vec; // hand force, simulation truth (display only) [N]
   x_des: Vec; // reference [m]
   x_patient: Vec | null; // the simulated person's intended hand position [m]
+  ball: { z_m: number; paddle_m: number; last_apex_m: number; impacts: number } | null; // game heights
   error_m: number;
   controller: string;
   kp: number;
@@ -54,6 +55,8 @@ export interface Info {
   workspace: { min: Vec; max: Vec };
   clock: { centre: Vec; radius: number; points: Vec[] };
   circle: { centre: Vec; radius: number };
+  /** The ball game: game height = (handle height - centre) x scale. */
+  ball: { centre: Vec; scale: number; target_height_m: number; drop_height_m: number };
   exercises: { name: string; duration_s: number }[];
   controllers: { name: string; law: string }[];
   kp: Range;

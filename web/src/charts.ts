@@ -30,7 +30,8 @@ function options(width: number, height: number, series: SeriesSpec[], x_label: s
   };
 }
 
-/** The last `window_s` seconds of the stream, redrawn at most every `redraw_ms`. */
+/** The last `window_s` seconds of the stream: push() takes every state, render() redraws at most
+ * every `redraw_ms` (after the exercise view, so the charts never hold the view back). */
 export class RollingChart {
   private readonly plot: uPlot;
   private readonly data: number[][];
@@ -57,12 +58,15 @@ export class RollingChart {
     values.forEach((v, i) => this.data[i + 1].push(v));
     while (this.data[0].length > 0 && this.data[0][0] < t - this.window_s)
       this.data.forEach((d) => d.shift());
-    const now = performance.now();
-    if (now - this.last_draw >= this.redraw_ms) {
-      this.last_draw = now;
-      this.plot.setData(this.data as uPlot.AlignedData);
-    }
     this.el.dataset.points = String(this.data[0].length);
+  }
+
+  /** Redraws with the data pushed so far, at most every redraw_ms. */
+  render(): void {
+    const now = performance.now();
+    if (now - this.last_draw < this.redraw_ms) return;
+    this.last_draw = now;
+    this.plot.setData(this.data as uPlot.AlignedData);
   }
 
   /** Largest |value| of series `i` within the last `seconds` of the window. */

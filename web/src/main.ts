@@ -96,6 +96,7 @@ function redraw(): void {
       scale,
       state,
       trail.map((p) => p.x),
+      info,
     );
     canvas.dataset.cursorX = state.x[0].toFixed(5);
     canvas.dataset.cursorY = state.x[1].toFixed(5);
@@ -105,6 +106,7 @@ function redraw(): void {
 
 let pending: State | null = null;
 let frame_requested = false;
+let frames_drawn = 0;
 
 /** A state from the stream or a command's answer: into the charts now, onto the screen at the
  * next animation frame (only the newest one, so a stalled page catches up at once). */
@@ -120,6 +122,9 @@ function show(s: State): void {
       frame_requested = false;
       if (pending) draw(pending);
       pending = null;
+      // One chart per frame at most, so no frame carries three redraws.
+      const all = [charts.error, charts.force, charts.command];
+      all[frames_drawn++ % all.length].render();
     });
   }
 }

@@ -82,6 +82,12 @@ export function drawGrid(ctx: CanvasRenderingContext2D, s: Scale): void {
 }
 
 /** The exercise's fixed layout: the clock's targets and spokes, or the tracking circle. */
+/** A game height [m] where it is drawn: over the handle's frame, game heights divided by the
+ * game's scale, so the paddle sits at the handle. */
+function gameY(info: Info, z: number): number {
+  return info.ball.centre[1] + z / info.ball.scale;
+}
+
 export function drawExercise(
   ctx: CanvasRenderingContext2D,
   s: Scale,
@@ -90,6 +96,30 @@ export function drawExercise(
 ): void {
   ctx.lineWidth = 3;
   ctx.strokeStyle = COLORS.path;
+  if (exercise === "ball") {
+    const c = info.ball.centre;
+    const [x0, yt] = s.px([c[0] - 0.12, gameY(info, info.ball.target_height_m)]);
+    const [x1, yr] = s.px([c[0] + 0.12, gameY(info, 0)]);
+    ctx.setLineDash([8, 5]);
+    ctx.strokeStyle = COLORS.ref;
+    ctx.beginPath();
+    ctx.moveTo(x0, yt);
+    ctx.lineTo(x1, yt);
+    ctx.stroke();
+    ctx.setLineDash([]);
+    ctx.strokeStyle = COLORS.path;
+    ctx.beginPath();
+    ctx.moveTo(x0, yr);
+    ctx.lineTo(x1, yr);
+    ctx.stroke();
+    ctx.fillStyle = COLORS.target;
+    ctx.font = "12px sans-serif";
+    ctx.fillText(`target ${info.ball.target_height_m} m (game)`, x1 + 6, yt + 4);
+    ctx.fillText("paddle at rest", x1 + 6, yr + 4);
+    const [lx, ly] = s.px([c[0] - 0.12, s.min[1] + 0.04]);
+    ctx.fillText(`paddle height = ${info.ball.scale} x the handle's height above the centre`, lx, ly);
+    return;
+  }
   if (exercise === "circle") {
     const [cx, cy] = s.px(info.circle.centre);
     ctx.beginPath();
@@ -127,7 +157,27 @@ export function drawLive(
   s: Scale,
   state: State,
   trail: Vec[],
+  info: Info,
 ): void {
+  if (state.ball) {
+    const c = info.ball.centre;
+    const [bx, by] = s.px([c[0], gameY(info, state.ball.z_m)]);
+    const [p0, py] = s.px([c[0] - 0.04, gameY(info, state.ball.paddle_m)]);
+    const [p1] = s.px([c[0] + 0.04, 0]);
+    ctx.fillStyle = "#495057";
+    ctx.fillRect(p0, py - 3, p1 - p0, 6); // the paddle
+    ctx.fillStyle = COLORS.patient;
+    ctx.beginPath();
+    ctx.arc(bx, by - 9, 9, 0, 2 * Math.PI); // the ball, resting on the paddle at z = paddle
+    ctx.fill();
+    ctx.fillStyle = COLORS.target;
+    ctx.font = "13px sans-serif";
+    ctx.fillText(
+      `hits ${state.ball.impacts}, last apex ${state.ball.last_apex_m.toFixed(2)} m`,
+      s.px([c[0] - 0.12, 0])[0],
+      s.px([0, gameY(info, info.ball.target_height_m)])[1] - 12,
+    );
+  }
   ctx.strokeStyle = COLORS.trail;
   ctx.lineWidth = 2;
   ctx.beginPath();
