@@ -127,6 +127,9 @@ TEST(ConsoleSession, ATrialStartedThroughTheRouteIsStoredWithItsSeriesAndMetrics
   test::TempDir dir("rehab_console_");
   SessionOptions opt;
   opt.db_path = (dir.path / "sessions.db").string();
+  // Normal scheduling: this test is about the records, and a SCHED_FIFO thread here would take
+  // time from the real-time loop's timing tests that CTest runs beside it.
+  opt.realtime = false;
   ConsoleSession s(motus(), calibration(), opt);
   s.start_threads();
   const auto o = s.start(clock_start());
