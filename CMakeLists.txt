@@ -25,6 +25,8 @@ pkg_check_modules(matio REQUIRED IMPORTED_TARGET matio)  # --format mat (io/outp
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 option(REHAB_PYTHON "Build the Python bindings (python/, pybind11)" ON)
+# The therapist console's HTTP server (console/server.cpp, Debian's libcpp-httplib-dev).
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 # GCC 12 reports known false positives of -Wrestrict/-Warray-bounds inside libstdc++ and Eigen.
 set(REHAB_WARNINGS -Wall -Wextra -Werror -Wno-maybe-uninitialized -Wno-restrict -Wno-array-bounds
@@ -57,6 +59,11 @@ target_link_libraries(rehab_lib PUBLIC Eigen3::Eigen mujoco::mujoco nlohmann_jso
 set(REHAB_PREFIX_MAP -ffile-prefix-map=${CMAKE_SOURCE_DIR}/=
   -ffile-prefix-map=${CMAKE_BINARY_DIR}/=)
 target_compile_options(rehab_lib PRIVATE ${REHAB_WARNINGS} ${REHAB_PREFIX_MAP})
+# httplib's flags (its OpenSSL/zlib/brotli switches) on the one file that includes it, so the rest
+# of the library keeps its flags and its precompiled header.
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/console/server.cpp PROPERTIES
+  COMPILE_OPTIONS "${HTTPLIB_CFLAGS}" SKIP_PRECOMPILE_HEADERS ON)
+target_link_libraries(rehab_lib PUBLIC ${HTTPLIB_LINK_LIBRARIES})
 # Precompiled headers: the third-party headers nearly every file parses (Eigen, nlohmann/json,
 # CLI11, GoogleTest) are parsed once per target instead of once per file. CLI11 alone costs each
 # command's file about 10 s; this keeps CI's build inside its time budget. System headers only,
@@ -90,6 +97,8 @@ install(TARGETS rehab RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS rehab_lib EXPORT rehabTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY ${CMAKE_SOURCE_DIR}/include/rehab DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY ${CMAKE_SOURCE_DIR}/devices/ DESTINATION ${CMAKE_INSTALL_DATADIR}/rehab/devices)
+# The console's page as `vite build` wrote it into the build tree (rehab serve finds it there).
+install(DIRECTORY ${CMAKE_BINARY_DIR}/share/rehab/web/ DESTINATION ${CMAKE_INSTALL_DATADIR}/rehab/web)
 install(FILES ${CMAKE_SOURCE_DIR}/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(DIRECTORY ${CMAKE_SOURCE_DIR}/docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR})
 set(REHAB_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/rehab)
@@ -116,6 +125,8 @@ target_compile_definitions(rehab_tests PRIVATE
   REHAB_TEST_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data"
   REHAB_CLI_PATH="$<TARGET_FILE:rehab>")
 add_dependencies(rehab_tests rehab)
+set_source_files_properties(${CMAKE_SOURCE_DIR}/tests/console/test_server.cpp PROPERTIES
+  COMPILE_OPTIONS "${HTTPLIB_CFLAGS}" SKIP_PRECOMPILE_HEADERS ON)
 target_precompile_headers(rehab_tests PRIVATE ${REHAB_PCH} <gtest/gtest.h>)
 gtest_discover_tests(rehab_tests DISCOVERY_TIMEOUT 60)
 
@@ -132,3 +143,37 @@ endif()
 add_test(NAME install.example_and_relocated_cli
   COMMAND ${CMAKE_SOURCE_DIR}/examples/test_install.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
 set_tests_properties(install.example_and_relocated_cli PROPERTIES TIMEOUT 300)
+
+# The therapist console's page (web/, docs/CONSOLE.md): `npm ci` when web/package-lock.json
+# changed (a stamp file), then the TypeScript check and `vite build` into share/rehab/web of the
+# build tree, where `rehab serve` finds it beside bin/ (the install layout as well).
+find_program(REHAB_NPM npm REQUIRED)
+find_program(REHAB_NODE node REQUIRED)
+set(REHAB_WEB_DIR ${CMAKE_SOURCE_DIR}/web)
+set(REHAB_WEB_OUT ${CMAKE_BINARY_DIR}/share/rehab/web)
+set(REHAB_NPM_STAMP ${CMAKE_BINARY_DIR}/web-npm-ci.stamp)
+file(GLOB_RECURSE REHAB_WEB_SOURCES CONFIGURE_DEPENDS ${REHAB_WEB_DIR}/src/*)
+add_custom_command(OUTPUT ${REHAB_NPM_STAMP}
+  COMMAND ${REHAB_NPM} ci --no-audit --no-fund --loglevel=error
+  COMMAND ${CMAKE_COMMAND} -E touch ${REHAB_NPM_STAMP}
+  WORKING_DIRECTORY ${REHAB_WEB_DIR}
+  DEPENDS ${REHAB_WEB_DIR}/package.json ${REHAB_WEB_DIR}/package-lock.json
+  COMMENT "npm ci (web/package-lock.json changed)" VERBATIM)
+add_custom_command(OUTPUT ${REHAB_WEB_OUT}/index.html
+  COMMAND ${REHAB_WEB_DIR}/node_modules/.bin/tsc --noEmit -p ${REHAB_WEB_DIR}/tsconfig.json
+  COMMAND ${REHAB_WEB_DIR}/node_modules/.bin/vite build --logLevel warn --outDir ${REHAB_WEB_OUT}
+    --emptyOutDir
+  WORKING_DIRECTORY ${REHAB_WEB_DIR}
+  DEPENDS ${REHAB_NPM_STAMP} ${REHAB_WEB_SOURCES} ${REHAB_WEB_DIR}/index.html
+    ${REHAB_WEB_DIR}/vite.config.ts ${REHAB_WEB_DIR}/tsconfig.json
+  COMMENT "tsc --noEmit and vite build: the console page -> share/rehab/web" VERBATIM)
+add_custom_target(web ALL DEPENDS ${REHAB_WEB_OUT}/index.html)
+
+# End-to-end test of the console in headless Chromium (web/e2e/console.e2e.mjs): it starts
+# `rehab serve --port 0` with its own database, drives the page and stops the server.
+add_test(NAME console_e2e
+  COMMAND ${REHAB_NODE} ${REHAB_WEB_DIR}/e2e/console.e2e.mjs --rehab $<TARGET_FILE:rehab>
+    --work ${CMAKE_BINARY_DIR}/e2e)
+# Alone (RUN_SERIAL): its latency figures are the page's, not those of a browser starved by the
+# other tests running beside it; it takes about 25 s.
+set_tests_properties(console_e2e PROPERTIES TIMEOUT 240 RUN_SERIAL TRUE)

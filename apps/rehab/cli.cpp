@@ -43,6 +43,7 @@ void build_app(CLI::App& app) {
   register_sim_server(app);
   register_faults(app);
   register_bench(app);
+  register_serve(app);
 }
 
 /// Ends the session record's trial (if any) with `end`; a failure to write it is reported and
