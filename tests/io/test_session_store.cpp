@@ -49,6 +49,9 @@ std::string query(const std::string& path, const std::string& sql) {
   sqlite3* db = nullptr;
   EXPECT_EQ(sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr),
             SQLITE_OK);
+  // A writer in another process may hold the lock for a moment (the crash test polls while its
+  // child appends): wait for it as any reader would, rather than fail on SQLITE_BUSY.
+  sqlite3_busy_timeout(db, 10000);
   sqlite3_stmt* s = nullptr;
   std::string r;
   if (sqlite3_prepare_v2(db, sql.c_str(), -1, &s, nullptr) == SQLITE_OK) {
