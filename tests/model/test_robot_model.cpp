@@ -57,6 +57,27 @@ model::Device two_link() {
   return model::load_device(test::data_path("two-link"));
 }
 
+/// A configuration drawn uniformly within the device's joint range.
+VecJ random_pose(const model::DeviceConfig& cfg, core::RandomStream& rng) {
+  VecJ q(cfg.dofs);
+  for (int j = 0; j < cfg.dofs; ++j) {
+    const double lo = cfg.safety.joint_position_min[j], hi = cfg.safety.joint_position_max[j];
+    q[j] = lo + (hi - lo) * rng.uniform();
+  }
+  return q;
+}
+
+/// A state drawn uniformly within the device's joint range and velocity limits.
+void random_state(const model::DeviceConfig& cfg, core::RandomStream& rng, VecJ& q, VecJ& qd) {
+  q.resize(cfg.dofs);
+  qd.resize(cfg.dofs);
+  for (int j = 0; j < cfg.dofs; ++j) {
+    const double lo = cfg.safety.joint_position_min[j], hi = cfg.safety.joint_position_max[j];
+    q[j] = lo + (hi - lo) * rng.uniform();
+    qd[j] = cfg.safety.max_joint_velocity[j] * rng.symmetric();
+  }
+}
+
 }  // namespace
 
 TEST(RobotModel, TwoLinkTermsMatchClosedForm) {
@@ -199,12 +220,8 @@ TEST(RobotModel, JdotQdotMatchesACentralDifferenceOfTheJacobian) {
     model::RobotModel m(cfg), fd(cfg);
     core::RandomStream rng(11, 3);
     for (int k = 0; k < 20; ++k) {
-      VecJ q(cfg.dofs), qd(cfg.dofs);
-      for (int j = 0; j < cfg.dofs; ++j) {
-        const double lo = cfg.safety.joint_position_min[j], hi = cfg.safety.joint_position_max[j];
-        q[j] = lo + (hi - lo) * rng.uniform();
-        qd[j] = cfg.safety.max_joint_velocity[j] * rng.symmetric();
-      }
+      VecJ q, qd;
+      random_state(cfg, rng, q, qd);
       m.update(q, qd);
       if (k % 2) {  // the scratch state moved: it must be restored first
         VecT x;
@@ -238,12 +255,8 @@ TEST(RobotModel, GravityBySubtreesIsTheBiasAtRestOnEveryDevice) {
     model::RobotModel m(cfg);
     core::RandomStream rng(5, 7);
     for (int k = 0; k < 20; ++k) {
-      VecJ q(cfg.dofs), qd(cfg.dofs);
-      for (int j = 0; j < cfg.dofs; ++j) {
-        const double lo = cfg.safety.joint_position_min[j], hi = cfg.safety.joint_position_max[j];
-        q[j] = lo + (hi - lo) * rng.uniform();
-        qd[j] = cfg.safety.max_joint_velocity[j] * rng.symmetric();
-      }
+      VecJ q, qd;
+      random_state(cfg, rng, q, qd);
       m.update(q, VecJ::Zero(cfg.dofs));
       const VecJ g = m.gravity();
       const double scale = std::max(1.0, g.cwiseAbs().maxCoeff());
@@ -260,48 +273,24 @@ TEST(RobotModel, GravityBySubtreesIsTheBiasAtRestOnEveryDevice) {
   }
 }
 
-TEST(RobotModel, SiteOnlyKinematicsGiveMujocosBitsOnEveryDevice) {
-  // ee_position_at / ee_frame_at walk only the chain from the world to the `ee` site; a full
-  // update (mj_kinematics over every body, as MuJoCo does it) at the same q must give the same
-  // numbers bit for bit, the rotation included.
-  for (const auto& name : model::builtin_device_names()) {
-    const auto dev = model::load_device(name);
-    const auto& cfg = dev.config;
-    model::RobotModel chain(cfg), full(cfg);
-    core::RandomStream rng(17, 2);
-    for (int k = 0; k < 50; ++k) {
-      VecJ q(cfg.dofs);
-      for (int j = 0; j < cfg.dofs; ++j) {
-        const double lo = cfg.safety.joint_position_min[j], hi = cfg.safety.joint_position_max[j];
-        q[j] = lo + (hi - lo) * rng.uniform();
-      }
-      VecT x;
-      Eigen::Matrix3d R;
-      chain.ee_frame_at(q, x, R);
-      full.update_kinematics(q);
-      EXPECT_EQ(x, full.ee_position()) << name << " pose " << k;
-      EXPECT_EQ(R, full.ee_rotation()) << name << " pose " << k;
-    }
-  }
-}
-
 TEST(RobotModel, KinematicsAloneAgreeWithTheFullUpdateOnEveryDevice) {
-  // update_kinematics walks the chain to the site and builds J from the joints' frames;
-  // update() runs MuJoCo's full pass and mj_jacSite. Position and rotation: the same bits; the
-  // Jacobians: the same to rounding.
+  // update_kinematics and ee_frame_at walk the chain to the site alone (J from the joints'
+  // frames); update() runs MuJoCo's full pass (mj_kinematics over every body) and mj_jacSite.
+  // Position and rotation: the same bits; the Jacobians: the same to rounding.
   for (const auto& name : model::builtin_device_names()) {
     const auto dev = model::load_device(name);
     const auto& cfg = dev.config;
-    model::RobotModel chain(cfg), full(cfg);
+    model::RobotModel chain(cfg), frame(cfg), full(cfg);
     core::RandomStream rng(23, 4);
     for (int k = 0; k < 50; ++k) {
-      VecJ q(cfg.dofs);
-      for (int j = 0; j < cfg.dofs; ++j) {
-        const double lo = cfg.safety.joint_position_min[j], hi = cfg.safety.joint_position_max[j];
-        q[j] = lo + (hi - lo) * rng.uniform();
-      }
+      const VecJ q = random_pose(cfg, rng);
       chain.update_kinematics(q);
+      VecT x;
+      Eigen::Matrix3d R;
+      frame.ee_frame_at(q, x, R);  // a fresh model first: its world frame must be set too
       full.update(q, VecJ::Zero(cfg.dofs));
+      EXPECT_EQ(x, full.ee_position()) << name << " pose " << k;
+      EXPECT_EQ(R, full.ee_rotation()) << name << " pose " << k;
       EXPECT_EQ(chain.ee_position(), full.ee_position()) << name << " pose " << k;
       EXPECT_EQ(chain.ee_rotation(), full.ee_rotation()) << name << " pose " << k;
       EXPECT_LT((chain.jacobian() - full.jacobian()).cwiseAbs().maxCoeff(), 1e-14)
