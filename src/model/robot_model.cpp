@@ -30,7 +30,7 @@ void RobotModel::kinematics(const VecJ& q) {
 }
 
 void RobotModel::site_jacobian(MatTJ& J) {
-  mj_jacSite(m_.get(), d_.get(), jacp_, jacr_, site_);
+  // The task rows of the site Jacobian held in jacp_ (mj_jacSite's or the chain's).
   for (int r = 0; r < m_task_; ++r)
     for (int c = 0; c < n_; ++c) J(r, c) = jacp_[cfg_.task_axes[r] * n_ + c];
 }
@@ -50,6 +50,7 @@ void RobotModel::orientation() {
 void RobotModel::evaluate_kinematics(const VecJ& q) {
   kinematics(q);
   for (int r = 0; r < m_task_; ++r) x_[r] = d_->site_xpos[3 * site_ + cfg_.task_axes[r]];
+  mj_jacSite(m_.get(), d_.get(), jacp_, jacr_, site_);
   site_jacobian(J_);
   orientation();
   kin_q_ = q;
@@ -149,13 +150,9 @@ void RobotModel::update_kinematics(const VecJ& q) {
   // The chain to the site alone: the position and rotation are mj_kinematics' bits, J and the
   // angular Jacobian mj_jacSite's to rounding. update() runs the full pass, which the dynamics
   // terms need (com positions, motion axes).
-  scratch_at_update_ = false;
-  for (int i = 0; i < n_; ++i) d_->qpos[m_->jnt_qposadr[i]] = q[i];
-  site_kinematics(m_.get(), d_.get(), site_);
+  ee_position_at(q, x_);
   chain_jacobian(m_.get(), d_.get(), site_, jacp_, jacr_);
-  for (int r = 0; r < m_task_; ++r) x_[r] = d_->site_xpos[3 * site_ + cfg_.task_axes[r]];
-  for (int r = 0; r < m_task_; ++r)
-    for (int c = 0; c < n_; ++c) J_(r, c) = jacp_[cfg_.task_axes[r] * n_ + c];
+  site_jacobian(J_);
   orientation();
   kin_q_ = q;
   kin_valid_ = true;
