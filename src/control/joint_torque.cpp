@@ -222,6 +222,9 @@ const Command& JointTorqueController::update(const RobotState& s, const Referenc
   map_.to_command(tau_m_, cmd_);
   map_.limit_rate(cmd_);
   map_.effort_of(cmd_, tau_applied_);
+  saturated_ = 0;
+  for (int j = 0; j < n_; ++j)
+    if (std::abs(tau_applied_[j] - tau_m_[j]) > 1e-6 * (1.0 + std::abs(tau_m_[j]))) ++saturated_;
   u_prev_ = tau_applied_ - g;
   gravity_prev_ = g;
   started_ = true;

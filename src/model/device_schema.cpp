@@ -661,6 +661,9 @@ std::vector<KeySpec> build_keys() {
               "T3, T4: the peak force the experimenter aims at when striking"),
       bounded(wa + "strike_rise_s", WL, 2, 2, Range::closed(0.02, 5.0), "s",
               "T3, T4: the press-in time of a strike (sets the force's slope)"),
+      number(wa + "strike_start_m", WL, Range::closed(0.0, 0.1), "m",
+             "T3, T4: how far outside the wall the intended path starts each strike (0: the "
+             "hand rests on the surface and pushes; larger: it arrives with speed)"),
   };
   k.insert(k.end(), wk.begin(), wk.end());
 

@@ -23,6 +23,7 @@
 #include "rehab/core/random.hpp"
 #include "rehab/experiments/rehab_exos/crosstalk.hpp"
 #include "rehab/experiments/rehab_exos/exos_common.hpp"
+#include "rehab/experiments/rehab_exos/haptic_rendering.hpp"
 #include "rehab/experiments/rehab_exos/natural_frequencies.hpp"
 #include "rehab/sim/plant_truth.hpp"
 #include "rehab/sim/simulated_robot.hpp"
@@ -219,6 +220,42 @@ TEST(RehabExos, WallRendersTheSoftWallStably) {
   EXPECT_TRUE(test::near(j["trials"]["T2"]["mean_normal_force_n"].get<double>(), 55.0, 0.0, 0.15));
 }
 
+TEST(RehabExos, AFasterStrikeMeetsTheWallFasterAndDrivesTheMotorsIntoTheirLimits) {
+  // The 40 kN/m wall's strikes (T3, T4) begun on the surface and 2 cm above it (the intent's
+  // start, exercise.wall.strike_start_m), on the same unit and experimenter. Physics, not the
+  // code's numbers: a start farther out gives the handle more speed where it meets the plane,
+  // and stopping the reflected motor inertia (3.7 kg m^2 per joint) in a few millimetres asks for
+  // more than the 150 N m drives give, so more of the contact runs with cut commands. Raw sensor
+  // readings (no crosstalk networks) keep the test short; the contrast does not depend on them.
+  const experiments::CrosstalkCalibration raw;
+  auto run = [&](double start_m) {
+    const auto dev = model::load_device(
+        "rehab-exos", {"exercise.wall.strike_start_m=" + std::to_string(start_m)});
+    return experiments::run_wall(dev, 3, control::TorqueLaw::kJtfc1, 40000.0, 10.0, raw);
+  };
+  const auto near = run(0.0), far = run(0.02);
+  ASSERT_EQ(near.trials.size(), 4u);
+  ASSERT_EQ(far.trials.size(), 4u);
+  for (size_t i = 2; i < 4; ++i) {  // T3, T4
+    const auto &a = near.trials[i], &b = far.trials[i];
+    ASSERT_TRUE(a.completed && b.completed) << a.name;
+    EXPECT_GT(b.contact_speed_m_s, a.contact_speed_m_s) << a.name;
+    EXPECT_GT(b.saturated_fraction, a.saturated_fraction) << a.name;
+    for (double f : {a.saturated_fraction, b.saturated_fraction}) {
+      EXPECT_GE(f, 0.0);
+      EXPECT_LE(f, 1.0);
+    }
+  }
+  // T4's press-in (0.22 s) from 2 cm out: at least 0.1 m/s faster than from the surface.
+  EXPECT_GT(far.trials[3].contact_speed_m_s, near.trials[3].contact_speed_m_s + 0.1);
+  // The slides (T1, T2) do not depend on the strikes' start: the same runs bit for bit.
+  EXPECT_EQ(near.trials[0].force_error_norm_n, far.trials[0].force_error_norm_n);
+  EXPECT_EQ(near.trials[1].saturated_fraction, far.trials[1].saturated_fraction);
+  // The rendering's error grows with the arrival speed (docs/REHAB_EXOS.md, the strike's
+  // approach).
+  EXPECT_GT(far.trials[3].force_error_norm_n, near.trials[3].force_error_norm_n);
+}
+
 TEST(RehabExos, DynamicsCompensationLowersTheSineTestTorque) {
   // Eq. (18): with alpha > 0 the person moving the joints in sines pays less of the links'
   // inertia than with alpha = 0, on every moved joint (J1, J2, J4) (seed 1's numbers are in
@@ -232,6 +269,47 @@ TEST(RehabExos, DynamicsCompensationLowersTheSineTestTorque) {
                 j["mean_torque_alpha0_nm"][joint].get<double>())
           << "seed " << seed << " joint " << joint;
   }
+}
+
+TEST(RehabExos, TheControllerReportsTheJointsWhoseCommandTheDrivesCut) {
+  // At rest with nothing to render no command reaches a limit; a wall 10 cm deep at 40 kN/m
+  // asks for 4 kN, far beyond the 150 N m drives, and the cut joints are reported.
+  const auto dev = model::load_device("rehab-exos");
+  const auto& cfg = dev.config;
+  VecJ q(4);
+  q << 0.0, 24.8, 0.0, 89.2;
+  q *= kPi / 180.0;
+  auto saturated_after = [&](bool deep_wall) {
+    sim::SimulatedRobot plant(cfg, sim::draw_unit(dev, 0), 0);
+    plant.reset(q);
+    model::RobotModel model(cfg);
+    control::JointTorqueController ctl(
+        cfg, model, experiments::jtfc_options(dev, control::TorqueLaw::kJtfc1, 0.0));
+    model.update_kinematics(q);
+    VecT n(3);
+    n << 0.5, 0.0, -0.866;
+    const VecT x = model.ee_position();
+    control::VirtualWall wall(x - 0.1 * n, n, 40000.0, 10.0);
+    if (deep_wall) ctl.set_task_force(&wall);
+    control::Reference ref;
+    ref.joint_space = true;
+    ref.q = q;
+    ref.qd.setZero(4);
+    ref.qdd.setZero(4);
+    control::RobotState st;
+    for (int k = 0; k < 100; ++k) {  // past the bumpless start
+      const auto& m = plant.read();
+      st.t = m.t;
+      st.q = m.q;
+      st.qd.setZero(4);
+      st.meas = &m;
+      plant.write(ctl.update(st, ref));
+      for (int i = 0; i < plant.substeps(); ++i) plant.step();
+    }
+    return ctl.saturated_joints();
+  };
+  EXPECT_EQ(saturated_after(false), 0);
+  EXPECT_GE(saturated_after(true), 1);
 }
 
 TEST(RehabExos, JointTorqueControllerAndElasticPlantAllocateNothing) {

@@ -149,6 +149,9 @@ class JointTorqueController final : public Controller {
   double kd(int j) const { return kd_[j]; }
   double desired_inertia(int j) const { return i_theta_[j]; }
   double link_inertia(int j) const { return m_bar_[j]; }
+  /// Joints whose last command the drive's limits cut (effort or slew, ActuatorMap): the law
+  /// asked for more than the actuator gives, and the loop ran open there.
+  int saturated_joints() const { return saturated_; }
 
  private:
   const model::DeviceConfig& cfg_;
@@ -165,6 +168,7 @@ class JointTorqueController final : public Controller {
       tau_dyn_, qdd_, qd_hat_, reading_;
   VecT h_des_, x_, xd_;
   bool started_ = false;
+  int saturated_ = 0;
   double t_start_ = 0.0;  ///< time of the first update after reset() [s]
   VecJ tau_start_;        ///< the joints' measured torque then [N m]
   Command cmd_;

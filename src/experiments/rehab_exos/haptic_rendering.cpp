@@ -23,8 +23,8 @@ constexpr double kContactForce = 2.0;    ///< [N] F^D above this: in contact
 constexpr double kMaxForce = 400.0;      ///< [N] beyond this the rendering has failed
 constexpr double kVibrationHz = 15.0;    ///< content above this is vibration
 constexpr double kVibrationFloor = 3.0;  ///< [N]
+constexpr double kApproachS = 0.1;       ///< [s] outside the plane before a new arrival
 constexpr double kOutside = 0.03;        ///< [m] a slide starts this far outside the wall
-constexpr double kStrikeOutside = 0.01;  ///< [m] a strike starts this far out
 
 /// A smooth 0 -> 1 over [t0, t0 + T] (minimum jerk).
 double blend(double t, double t0, double T) {
@@ -48,6 +48,36 @@ struct TrialPlan {
   double slide_amp = 0.0, slide_hz = 0.0;
   double hold_s = 0.3, out_s = 0.6, pause_s = 0.6;
 };
+
+/// Mean loading slope of a force record [N/s]: per press, from the force's rise through the
+/// contact threshold to its peak, (F_peak - F_0) / (t_peak - t_0); a press ends when the force
+/// falls back below half its peak. Mean over the presses (0 without any).
+double mean_press_slope(const std::vector<double>& t, const std::vector<double>& f) {
+  double slope_sum = 0.0;
+  int presses = 0;
+  bool in = false;
+  size_t k0 = 0, kmax = 0;
+  auto close = [&] {
+    if (kmax > k0 && t[kmax] > t[k0]) {
+      slope_sum += (f[kmax] - f[k0]) / (t[kmax] - t[k0]);
+      ++presses;
+    }
+  };
+  for (size_t k = 1; k < f.size(); ++k) {
+    if (!in && f[k] > kContactForce && f[k - 1] <= kContactForce) {
+      in = true;
+      k0 = kmax = k;
+    } else if (in) {
+      if (f[k] > f[kmax]) kmax = k;
+      if (f[k] < 0.5 * f[kmax]) {
+        close();
+        in = false;
+      }
+    }
+  }
+  if (in) close();
+  return presses ? slope_sum / presses : 0.0;
+}
 
 double mean(const std::vector<double>& v) {
   double s = 0.0;
@@ -80,6 +110,7 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
   const auto slide_force = p.numbers(b + "slide_force_n", 2);
   const auto strike_force = p.numbers(b + "strike_force_n", 2);
   const auto strike_rise = p.numbers(b + "strike_rise_s", 2);
+  const double strike_start = p.non_negative(b + "strike_start_m");
   std::vector<TrialPlan> plans(4);
   for (int i = 0; i < 2; ++i) {
     auto& s = plans[i];
@@ -112,7 +143,7 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
   // (at the true handle).
   control::VirtualWall wall(point, normal, stiffness, damping);
   double sum_norm = 0.0, sum_normal = 0.0, sum_angle = 0.0, sum_norm_t = 0.0, sum_normal_t = 0.0;
-  int samples = 0;
+  int samples = 0, saturated_total = 0;
   for (size_t i = 0; i < plans.size(); ++i) {
     const TrialPlan& plan = plans[i];
     // Depth of the intent at the target force: the hand's compliance plus the wall's.
@@ -129,13 +160,13 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
       }
       const double cycle = plan.rise_s + plan.hold_s + plan.out_s + plan.pause_s;
       const double tc = t - 0.5;
-      if (tc < 0.0 || tc >= plan.strikes * cycle) return -kStrikeOutside;
+      if (tc < 0.0 || tc >= plan.strikes * cycle) return -strike_start;
       const double u = std::fmod(tc, cycle);
       const double in =
           blend(u, 0.0, plan.rise_s) - blend(u, plan.rise_s + plan.hold_s, plan.out_s);
-      rate = (depth + kStrikeOutside) * (blend_rate(u, 0.0, plan.rise_s) -
-                                         blend_rate(u, plan.rise_s + plan.hold_s, plan.out_s));
-      return -kStrikeOutside + (depth + kStrikeOutside) * in;
+      rate = (depth + strike_start) * (blend_rate(u, 0.0, plan.rise_s) -
+                                       blend_rate(u, plan.rise_s + plan.hold_s, plan.out_s));
+      return -strike_start + (depth + strike_start) * in;
     };
     auto slide_of = [&](double t, double& rate) {
       rate = 0.0;
@@ -176,6 +207,10 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
     const size_t ticks = static_cast<size_t>(plan.duration / cfg.control_period_s) + 4;
     for (auto* v : {&fd_t, &fd_n, &f_n, &fd_tr_n, &f_mag, &f_tan}) v->reserve(ticks);
     VecT h_truth(3), F(3);
+    // The handle's speed into the wall where it meets the plane (each press), and the contact
+    // ticks on which a drive's limit cut the controller's command.
+    double speed_sum = 0.0, last_depth = -1.0, left_at = -1e9;
+    int arrivals = 0, saturated_ticks = 0;
     opt.on_tick = [&](const control::RobotState& s) {
       const auto& truth = plant.truth();
       // What the palm exerts on the handle: the arm's force on the hand minus the hand's own
@@ -189,7 +224,18 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
       fd_tr_n.push_back(h_truth.dot(normal));
       f_mag.push_back(F.norm());
       f_tan.push_back((F - F.dot(normal) * normal).norm());
+      // An arrival: the handle meets the plane after at least kApproachS outside it (a bounce
+      // off the wall and back is not a new arrival).
+      const double depth_now = (truth.ee_position - point).dot(normal);
+      if (depth_now < 0.0) {
+        if (last_depth >= 0.0) left_at = s.t;
+      } else if (last_depth < 0.0 && s.t - left_at >= kApproachS) {
+        speed_sum += truth.ee_velocity.dot(normal);
+        ++arrivals;
+      }
+      last_depth = depth_now;
       if (FD.norm() > kContactForce) {
+        if (ctl.saturated_joints() > 0) ++saturated_ticks;
         const VecT e = F - FD;
         err_norm.push_back(e.norm());
         err_normal.push_back(std::abs(e.dot(normal)));
@@ -204,6 +250,10 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
     tr.completed = ep.completed;
     if (!ep.completed) tr.stop_reason = ep.trip.describe(cfg);
     tr.contact_samples = static_cast<int>(err_norm.size());
+    tr.contact_speed_m_s = arrivals ? speed_sum / arrivals : 0.0;
+    tr.saturated_fraction =
+        err_norm.empty() ? 0.0 : static_cast<double>(saturated_ticks) / err_norm.size();
+    saturated_total += saturated_ticks;
     tr.force_error_norm_n = mean(err_norm);
     tr.normal_error_n = mean(err_normal);
     tr.angle_error_deg = mean(err_angle);
@@ -233,35 +283,10 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
     for (size_t k = w; k < f_n.size(); ++k)
       tr.peak_slope_n_per_s =
           std::max(tr.peak_slope_n_per_s, (f_n[k] - f_n[k - w]) / (fd_t[k] - fd_t[k - w]));
-    // Mean loading slope (Table VIII's "average slope"): per press, from the rendered normal
-    // force's rise through the contact threshold to its peak, (F_peak - F_0) / (t_peak - t_0);
-    // a press ends when the force falls back below half its peak. Mean over the presses.
-    {
-      double slope_sum = 0.0;
-      int presses = 0;
-      bool in = false;
-      size_t k0 = 0, kmax = 0;
-      auto close = [&] {
-        if (kmax > k0 && fd_t[kmax] > fd_t[k0]) {
-          slope_sum += (f_n[kmax] - f_n[k0]) / (fd_t[kmax] - fd_t[k0]);
-          ++presses;
-        }
-      };
-      for (size_t k = 1; k < f_n.size(); ++k) {
-        if (!in && f_n[k] > kContactForce && f_n[k - 1] <= kContactForce) {
-          in = true;
-          k0 = kmax = k;
-        } else if (in) {
-          if (f_n[k] > f_n[kmax]) kmax = k;
-          if (f_n[k] < 0.5 * f_n[kmax]) {
-            close();
-            in = false;
-          }
-        }
-      }
-      if (in) close();
-      tr.mean_slope_n_per_s = presses ? slope_sum / presses : 0.0;
-    }
+    // Table VIII's "average slope" (sec. V-B: "the average slope of the desired force
+    // profiles"), of the rendered and of the desired normal force.
+    tr.mean_slope_n_per_s = mean_press_slope(fd_t, f_n);
+    tr.desired_mean_slope_n_per_s = mean_press_slope(fd_t, fd_n);
     tr.stable = tr.completed && std::isfinite(tr.force_error_norm_n) &&
                 tr.max_force_n < kMaxForce &&
                 tr.vibration_rms_n < std::max(kVibrationFloor, 0.1 * tr.mean_normal_force_n);
@@ -291,6 +316,7 @@ WallResult run_wall(const model::Device& dev, uint64_t seed, control::TorqueLaw 
     res.angle_error_deg = sum_angle / samples;
     res.force_error_norm_truth_n = sum_norm_t / samples;
     res.normal_error_truth_n = sum_normal_t / samples;
+    res.saturated_fraction = static_cast<double>(saturated_total) / samples;
   } else {
     res.stable = false;
   }
@@ -308,6 +334,7 @@ nlohmann::ordered_json wall_json(const WallResult& r) {
   j["angle_error_deg"] = r.angle_error_deg;
   j["force_error_norm_truth_n"] = r.force_error_norm_truth_n;
   j["normal_error_truth_n"] = r.normal_error_truth_n;
+  j["saturated_fraction"] = r.saturated_fraction;
   nlohmann::ordered_json trials;
   for (const auto& t : r.trials)
     trials[t.name] = {{"stable", t.stable},
@@ -320,12 +347,19 @@ nlohmann::ordered_json wall_json(const WallResult& r) {
                       {"peak_normal_force_n", t.peak_normal_force_n},
                       {"peak_slope_n_per_s", t.peak_slope_n_per_s},
                       {"mean_slope_n_per_s", t.mean_slope_n_per_s},
+                      {"desired_mean_slope_n_per_s", t.desired_mean_slope_n_per_s},
                       {"vibration_rms_n", t.vibration_rms_n},
                       {"max_force_n", t.max_force_n},
                       {"contact_samples", t.contact_samples},
+                      {"contact_speed_m_s", t.contact_speed_m_s},
+                      {"saturated_fraction", t.saturated_fraction},
                       {"stop_reason", t.stop_reason}};
   j["trials"] = trials;
-  j["units"] = {{"force", "N"}, {"angle", "deg"}, {"slope", "N/s"}};
+  j["units"] = {{"force", "N"},
+                {"angle", "deg"},
+                {"slope", "N/s"},
+                {"speed", "m/s"},
+                {"saturated_fraction", "- (contact ticks)"}};
   return j;
 }
 

@@ -210,8 +210,8 @@ void reproduce_rehab_exos(ReproduceContext& ctx) {
         "(norm) and 5 N (normal component) at every wall, stable throughout.\n\n"
      << "| wall | controller | stable | force-error norm [N] | normal error [N] | angle [deg] | "
         "T1 / T2 mean normal [N] (paper) | T3 / T4 peak [N] (paper) | T3 / T4 mean slope [N/s] "
-        "(paper) |\n"
-     << "|---|---|---|---|---|---|---|---|---|\n";
+        "(paper) | T4 arrival [m/s] | T4 commands cut [%] |\n"
+     << "|---|---|---|---|---|---|---|---|---|---|---|\n";
   const double paper_t[3][4] = {
       {22.22, 50.79, 83.33, 112.33}, {22.81, 66.14, 103.97, 136.97}, {24.98, 59.37, 88.32, 126.20}};
   const double paper_slope[3][2] = {{127.28, 518.49}, {159.25, 550.99}, {120.39, 616.03}};
@@ -230,14 +230,57 @@ void reproduce_rehab_exos(ReproduceContext& ctx) {
          << fixed(t[2].peak_normal_force_n, 0) << " / " << fixed(t[3].peak_normal_force_n, 0)
          << " (" << fixed(paper_t[w][2], 0) << " / " << fixed(paper_t[w][3], 0) << ") | "
          << fixed(t[2].mean_slope_n_per_s, 0) << " / " << fixed(t[3].mean_slope_n_per_s, 0) << " ("
-         << fixed(paper_slope[w][0], 0) << " / " << fixed(paper_slope[w][1], 0) << ") |\n";
+         << fixed(paper_slope[w][0], 0) << " / " << fixed(paper_slope[w][1], 0) << ") | "
+         << fixed(t[3].contact_speed_m_s, 2) << " | " << fixed(100.0 * t[3].saturated_fraction, 0)
+         << " |\n";
     else
-      md << " | | |\n";
+      md << " | | | | |\n";
     walls_json.push_back(wall_json(r));
   }
   md << "\n![wall indices](fig/rehab_exos_fig16_wall.png)\n\n"
      << "![wall, JTFC1 at 40 kN/m](fig/rehab_exos_fig15_wall_jtfc1_40k.png)\n\n";
   summary["wall"] = walls_json;
+
+  // What the 40 kN/m error hangs on: the strike's approach (the paper gives no speed) and the
+  // drives' peak torque (the paper's 150 N m).
+  const double default_start = dev.params.number("exercise.wall.strike_start_m");
+  md << "JTFC1 at 40 kN/m, 10 N s/m, the same unit and experimenter, varying what the paper does "
+        "not state (where each strike's intent starts; the default is "
+     << fixed(1000.0 * default_start, 0)
+     << " mm outside) and, as a counterfactual, the drives' peak torque (docs/REHAB_EXOS.md, "
+        "the strike's approach):\n\n"
+     << "| strike starts [mm outside] | drives' peak | force-error norm [N] | normal error [N] | "
+        "T4 error [N] | T4 arrival [m/s] | T4 commands cut [%] |\n|---|---|---|---|---|---|---|\n";
+  nlohmann::ordered_json approach = nlohmann::ordered_json::array();
+  struct Variant {
+    double start_m;
+    bool double_peak;
+  };
+  for (const Variant v : {Variant{0.0, false}, Variant{0.005, false}, Variant{0.01, false},
+                          Variant{0.02, false}, Variant{0.01, true}}) {
+    std::vector<std::string> overrides = {"exercise.wall.strike_start_m=" + fixed(v.start_m, 3)};
+    if (v.double_peak) {
+      // Twice the peak torque, and the supervisor's trip level and slew rate with it (else it
+      // would trip the stronger drives), for the counterfactual only.
+      overrides.push_back("actuation.peak_torque_nm=[3.0,3.0,6.0,3.0]");
+      overrides.push_back("safety.max_torque_nm=290");
+      overrides.push_back("safety.max_effort_rate=[1.0e7,1.0e7,1.0e7,1.0e7]");
+    }
+    const auto dv = model::load_device("rehab-exos", overrides);
+    const auto r = run_wall(dv, ctx.seed, control::TorqueLaw::kJtfc1, 40000.0, 10.0, cal);
+    md << "| " << fixed(1000.0 * v.start_m, 0) << " | "
+       << (v.double_peak ? "2 x (300 N m), no slew limit" : "150 N m [R]") << " | "
+       << fixed(r.force_error_norm_n, 1) << " | " << fixed(r.normal_error_n, 1) << " | "
+       << fixed(r.trials.size() == 4 ? r.trials[3].force_error_norm_n : 0.0, 1) << " | "
+       << fixed(r.trials.size() == 4 ? r.trials[3].contact_speed_m_s : 0.0, 2) << " | "
+       << fixed(r.trials.size() == 4 ? 100.0 * r.trials[3].saturated_fraction : 0.0, 0) << " |\n";
+    auto j = wall_json(r);
+    j["strike_start_m"] = v.start_m;
+    j["double_peak_torque"] = v.double_peak;
+    approach.push_back(j);
+  }
+  md << "\n";
+  summary["wall_approach"] = approach;
   ctx.summary["rehab_exos"] = summary;
 }
 

@@ -19,6 +19,10 @@
 // the paper names eq. (23), (27), (28) as the inner loops of the rendering (sec. V-B) and uses
 // alpha in the transparency trials (sec. V-A1, Fig. 9); in contact the link's acceleration is the
 // wall's doing, and compensating it (alpha 0.7) took JTFC1's force error to 86-178 N.
+// Diagnostics: per trial the handle's mean speed into the wall where it meets the plane
+// (contact_speed_m_s) and the fraction of contact ticks on which a drive's limit (peak effort or
+// slew, ActuatorMap) cut the controller's command (saturated_fraction): at 40 kN/m a 0.5 m/s
+// arrival asks J4's motor for some 100 x its peak torque (docs/REHAB_EXOS.md).
 // Stable: every trial completes without a safety stop, the force stays below 400 N, and the
 // contact force's content above 15 Hz (minus its zero-phase 15 Hz low-pass) has an RMS below
 // max(3 N, 10 % of the mean contact force): no chatter or sustained vibration.
@@ -41,7 +45,10 @@ struct WallTrial {
   double force_error_norm_truth_n = 0.0, normal_error_truth_n = 0.0;
   double mean_normal_force_n = 0.0, peak_normal_force_n = 0.0, peak_slope_n_per_s = 0.0;
   double mean_slope_n_per_s = 0.0;  ///< loading rate per press, contact to peak (Table VIII)
+  double desired_mean_slope_n_per_s = 0.0;  ///< the same of the desired normal force F^D . n
   double vibration_rms_n = 0.0, max_force_n = 0.0;
+  double contact_speed_m_s = 0.0;   ///< the handle's normal speed where it meets the plane
+  double saturated_fraction = 0.0;  ///< contact ticks on which a drive's limit cut the command
   int contact_samples = 0;
   std::string stop_reason;
   // Traces (Fig. 15): time, desired normal force, rendered normal force, tangential norm.
@@ -54,7 +61,8 @@ struct WallResult {
   bool stable = false;
   double force_error_norm_n = 0.0, normal_error_n = 0.0, angle_error_deg = 0.0;
   double force_error_norm_truth_n = 0.0, normal_error_truth_n = 0.0;
-  std::vector<WallTrial> trials;  ///< T1..T4
+  double saturated_fraction = 0.0;  ///< over every contact tick of the four trials
+  std::vector<WallTrial> trials;    ///< T1..T4
 };
 
 /// The four trials on the unit and experimenter that `seed` draws. stiffness [N/m], damping
