@@ -185,9 +185,9 @@ exercise:
     strike_force_n: [90.0, 125.0]      # Table VIII: T3 peaks ~83-104 N, T4 ~112-137 N
     strike_rise_s: [0.7, 0.22]         # [A] giving Table VIII's slopes (~120-160, ~520-620 N/s)
     # [A] each strike's intent starts 1 cm outside the plane ("collision with a surface", sec.
-    # V-B): the handle meets the wall at 0.3-0.5 m/s in T4. The paper also says the experimenter
-    # "pushed the end-effector on the surface" and gives no approach speed; at 40 kN/m the result
-    # hinges on it (docs/REHAB_EXOS.md, "the strike's approach").
+    # V-B): the handle meets the wall at about 0.4 m/s in T4 and 0.15 m/s in T3. The paper also
+    # says the experimenter "pushed the end-effector on the surface" and gives no approach
+    # speed; at 40 kN/m the result hinges on it (docs/REHAB_EXOS.md, "the strike's approach").
     strike_start_m: 0.01
 
 identification:

@@ -21,7 +21,7 @@
 // wall's doing, and compensating it (alpha 0.7) took JTFC1's force error to 86-178 N.
 // Diagnostics: per trial the handle's mean speed into the wall where it meets the plane
 // (contact_speed_m_s) and the fraction of contact ticks on which a drive's limit (peak effort or
-// slew, ActuatorMap) cut the controller's command (saturated_fraction): at 40 kN/m a 0.5 m/s
+// slew, ActuatorMap) cut the controller's command (saturated_fraction): at 40 kN/m T4's 0.4 m/s
 // arrival asks J4's motor for some 100 x its peak torque (docs/REHAB_EXOS.md).
 // Stable: every trial completes without a safety stop, the force stays below 400 N, and the
 // contact force's content above 15 Hz (minus its zero-phase 15 Hz low-pass) has an RMS below
