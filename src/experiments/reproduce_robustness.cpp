@@ -100,6 +100,10 @@ void reproduce_robustness(ReproduceContext& ctx) {
        {"assist", "--device", "tti-exo", "--mode", "gravity", "--load-kg", "5"}},
       {"assist_5_noexo", {"assist", "--device", "tti-exo", "--mode", "no-exo", "--load-kg", "5"}},
       {"bounce", {"bounce", "--device", "youbot-planar", "--duration", "120"}},
+      {"exos_frequencies", {"natural-frequencies", "--device", "rehab-exos"}},
+      {"exos_wall_40k",
+       {"wall", "--device", "rehab-exos", "--controller", "jtfc1", "--stiffness", "40000",
+        "--damping", "10"}},
       {"assist_5_paper",
        {"assist", "--device", "tti-exo", "--mode", "full", "--load-kg", "5", "--set",
         "exercise.assist.full_carries_arm_weight=false"}},
@@ -474,6 +478,49 @@ void reproduce_robustness(ReproduceContext& ctx) {
        0.9,
        false,
        2},
+      {"Rehab-Exos",
+       "natural frequency against Table V, worst of J1, J2, J4 [%]",
+       "19.39 / 18.35 / 39.68 Hz",
+       "p95 ≤ 5",
+       {"exos_frequencies"},
+       [](const std::vector<const Json*>& j) {
+         double w = 0.0;
+         for (const auto& f : (*j[0])["joints"])
+           w = std::max(w, std::abs(f["error_percent"].get<double>()));
+         return w;
+       },
+       5.0,
+       true,
+       1},
+      {"Rehab-Exos",
+       "virtual wall 40 kN/m, 10 N s/m, JTFC1: force-error norm [N]",
+       "≈ 10 (Fig. 16)",
+       "p95 ≤ 10",
+       {"exos_wall_40k"},
+       field("force_error_norm_n"),
+       10.0,
+       true,
+       1},
+      {"Rehab-Exos",
+       "the same: normal component [N]",
+       "≈ 5 (Fig. 16)",
+       "",
+       {"exos_wall_40k"},
+       field("normal_error_n"),
+       nan,
+       true,
+       1},
+      {"Rehab-Exos",
+       "the same: contact ticks whose commands the drives cut [%]",
+       "—",
+       "",
+       {"exos_wall_40k"},
+       [](const std::vector<const Json*>& j) {
+         return 100.0 * (*j[0])["saturated_fraction"].get<double>();
+       },
+       nan,
+       true,
+       1},
   };
 
   auto& md = ctx.md;
