@@ -31,6 +31,35 @@
 using namespace rehab;
 using rehab::test::cli_json;
 
+namespace {
+
+/// A controller closing the loop on the elastic plant around a held joint-space reference:
+/// tick() reads the measurements, updates the controller, writes its command and steps the
+/// physics for one control period (no allocation after the first).
+struct HeldLoop {
+  sim::SimulatedRobot& plant;
+  control::Controller& ctl;
+  control::Reference ref;
+  control::RobotState st;
+  HeldLoop(sim::SimulatedRobot& p, control::Controller& c, const VecJ& q) : plant(p), ctl(c) {
+    ref.joint_space = true;
+    ref.q = q;
+    ref.qd.setZero(q.size());
+    ref.qdd.setZero(q.size());
+  }
+  void tick() {
+    const auto& m = plant.read();
+    st.t = m.t;
+    st.q = m.q;
+    st.qd.setZero(m.q.size());
+    st.meas = &m;
+    plant.write(ctl.update(st, ref));
+    for (int k = 0; k < plant.substeps(); ++k) plant.step();
+  }
+};
+
+}  // namespace
+
 TEST(RehabExos, SpokeSensorStiffnessByHand) {
   // Table I: r = 38 mm, L = 24 mm, a = 4 mm; E = 196 GPa. Q = (3r + L)/(6r + 3L) = 138/300.
   double q = 0.0;
@@ -276,9 +305,7 @@ TEST(RehabExos, TheControllerReportsTheJointsWhoseCommandTheDrivesCut) {
   // asks for 4 kN, far beyond the 150 N m drives, and the cut joints are reported.
   const auto dev = model::load_device("rehab-exos");
   const auto& cfg = dev.config;
-  VecJ q(4);
-  q << 0.0, 24.8, 0.0, 89.2;
-  q *= kPi / 180.0;
+  const VecJ q = experiments::reference_pose(dev);
   auto saturated_after = [&](bool deep_wall) {
     sim::SimulatedRobot plant(cfg, sim::draw_unit(dev, 0), 0);
     plant.reset(q);
@@ -291,21 +318,8 @@ TEST(RehabExos, TheControllerReportsTheJointsWhoseCommandTheDrivesCut) {
     const VecT x = model.ee_position();
     control::VirtualWall wall(x - 0.1 * n, n, 40000.0, 10.0);
     if (deep_wall) ctl.set_task_force(&wall);
-    control::Reference ref;
-    ref.joint_space = true;
-    ref.q = q;
-    ref.qd.setZero(4);
-    ref.qdd.setZero(4);
-    control::RobotState st;
-    for (int k = 0; k < 100; ++k) {  // past the bumpless start
-      const auto& m = plant.read();
-      st.t = m.t;
-      st.q = m.q;
-      st.qd.setZero(4);
-      st.meas = &m;
-      plant.write(ctl.update(st, ref));
-      for (int i = 0; i < plant.substeps(); ++i) plant.step();
-    }
+    HeldLoop loop(plant, ctl, q);
+    for (int k = 0; k < 100; ++k) loop.tick();  // past the bumpless start
     return ctl.saturated_joints();
   };
   EXPECT_EQ(saturated_after(false), 0);
@@ -318,9 +332,7 @@ TEST(RehabExos, JointTorqueControllerAndElasticPlantAllocateNothing) {
   const auto dev = model::load_device("rehab-exos");
   const auto& cfg = dev.config;
   sim::SimulatedRobot plant(cfg, sim::draw_unit(dev, 2), 2);
-  VecJ q(4);
-  q << 0.0, 24.8, 0.0, 89.2;
-  q *= kPi / 180.0;
+  const VecJ q = experiments::reference_pose(dev);
   plant.reset(q);
   model::RobotModel model(cfg);
   for (auto law :
@@ -334,24 +346,10 @@ TEST(RehabExos, JointTorqueControllerAndElasticPlantAllocateNothing) {
     n << 0.5, 0.0, -0.866;
     control::VirtualWall wall(p, n, 40000.0, 10.0);
     ctl.set_task_force(&wall);
-    control::Reference ref;
-    ref.joint_space = true;
-    ref.q = q;
-    ref.qd.setZero(4);
-    ref.qdd.setZero(4);
-    control::RobotState st;
-    auto tick = [&] {
-      const auto& m = plant.read();
-      st.t = m.t;
-      st.q = m.q;
-      st.qd.setZero(4);
-      st.meas = &m;
-      plant.write(ctl.update(st, ref));
-      for (int k = 0; k < plant.substeps(); ++k) plant.step();
-    };
-    tick();
+    HeldLoop loop(plant, ctl, q);
+    loop.tick();
     EXPECT_EQ(test::count_allocations([&] {
-                for (int k = 0; k < 200; ++k) tick();
+                for (int k = 0; k < 200; ++k) loop.tick();
               }),
               0)
         << control::torque_law_name(law);
