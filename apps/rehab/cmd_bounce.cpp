@@ -14,8 +14,9 @@ void register_bounce(CLI::App& app) {
       "bounce",
       "Ball bouncing with the admittance-controlled arm (Fortineau 2020): a simulated person "
       "holds the handle and bounces the virtual ball to the target height (paddle = handle "
-      "height x exercise.bounce.paddle_scale); 4 N perturbations of 40 ms (random sign, "
-      "pseudo-random instants) bypass the velocity loops; afterwards K, B, I of the person's "
+      "height x exercise.bounce.paddle_scale); perturbations of exercise.bounce.perturbation.* "
+      "(4 N for 45 ms by default, random sign, pseudo-random gaps, each 0.2-0.5 s after a "
+      "stroke's impact) bypass the velocity loops; afterwards K, B, I of the person's "
       "vertical endpoint impedance are estimated from the F/T force and the 120 Hz motion "
       "capture (zero-phase Butterworth at exercise.bounce.estimation.filter_hz, 7 Hz by "
       "default against the paper's 25 Hz; the virtual trajectory a polynomial through 0.5 s "

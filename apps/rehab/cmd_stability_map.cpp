@@ -14,9 +14,11 @@ void register_stability_map(CLI::App& app) {
       "stability-map",
       "Stability map of the admittance gains (Fortineau 2020 sec. IV-B, Fig. 4a): for each (Kp, "
       "Ki) of a 9 x 7 grid (Kp 0.001-0.02 (m/s)/N, Ki 0.02-0.3 (m/s)/(N s)) the simulated person "
-      "moves the handle in rhythm at nominal and at high co-contraction; a 4 N, 40 ms "
-      "perturbation at 3 s excites the loop and the force response is sorted into unstable, "
-      "critical, badly-damped and well-damped by its decay (docs/BALL_BOUNCING.md)");
+      "moves the handle in rhythm at nominal and at high co-contraction; the device's "
+      "perturbation (exercise.bounce.perturbation.*: 4 N for 45 ms by default) at 3 s excites "
+      "the loop; the response's least damped mode (the handle's slow one, the F/T force's fast "
+      "one) sorts the cell into unstable, critical, badly-damped and well-damped "
+      "(docs/BALL_BOUNCING.md)");
   auto o = std::make_shared<CommonOptions>();
   o->device = "youbot-planar";
   add_common(sub, *o);

@@ -189,8 +189,12 @@ exercise:
       # Ours, not [F]'s 25 Hz: at 25 Hz the 120 Hz mocap's 0.2 mm noise becomes ~1 m/s^2 of
       # acceleration noise, as large as a 4 N perturbation's own; both signals pass the same
       # filter, so eq. (7) still holds at 7 Hz (identification/kbi_estimation.hpp; docs/
-      # BALL_BOUNCING.md has the sweep over 6-12 Hz).
+      # BALL_BOUNCING.md has the sweep over 5-12 Hz).
       filter_hz: 7.0
+      # Ours: a perturbed window is used only if its deviation's RMS is at least this quantile
+      # of the session's unperturbed windows' (a detection test at a 10 % false-alarm rate);
+      # 0 uses every window. [F] also kept only some of its perturbations (sec. V-B1).
+      detection_quantile: 0.9
 
 # The simulated person: endpoint impedance around a rhythmic intent (docs/BALL_BOUNCING.md).
 subject:

@@ -132,6 +132,16 @@ const Command& AdmittanceController::update(const RobotState& s, const Reference
     for (int k = 0; k < have; ++k) i0_ += current_history_[k];
     if (have > 0) i0_ /= static_cast<double>(have);
   }
+  // Admittance along z: PI on the filtered vertical force (its integral leaking at a when a > 0),
+  // |zd| <= max_speed. The integral runs on through a perturbation, whose ticks only hold the
+  // PI's output back: held, it would resume 45 ms of Ki int(F) behind and push the handle for a
+  // few hundred milliseconds after the pulse, the same way whatever the pulse's sign, into the
+  // data the estimation takes as unperturbed (docs/BALL_BOUNCING.md).
+  const double prop = p_.kp * fz_filtered_;
+  const double next = integral_ + (p_.ki * fz_filtered_ - p_.integral_leak * integral_) * period_;
+  if (std::abs(prop + next) <= p_.max_speed || std::abs(next) < std::abs(integral_))
+    integral_ = next;
+
   if (perturb_ticks_left_ > 0) {
     --perturb_ticks_left_;
     // tau = tau_0 + J^T f_p, tau_0 from the drives' last currents (datasheet Kt N), sent as
@@ -142,13 +152,6 @@ const Command& AdmittanceController::update(const RobotState& s, const Reference
     return cmd_;
   }
   effort_.setZero();
-
-  // Admittance along z: PI on the filtered vertical force (its integral leaking at a when a > 0),
-  // |zd| <= max_speed.
-  const double prop = p_.kp * fz_filtered_;
-  const double next = integral_ + (p_.ki * fz_filtered_ - p_.integral_leak * integral_) * period_;
-  if (std::abs(prop + next) <= p_.max_speed || std::abs(next) < std::abs(integral_))
-    integral_ = next;
   zd_ref_ = std::clamp(prop + integral_, -p_.max_speed, p_.max_speed);
   const double xd_ref = p_.kx * (r.x[axis_x_] - model_.ee_position()[axis_x_]);
 

@@ -286,6 +286,39 @@ std::vector<double> control_onsets(std::vector<double> perturbation_onsets_s,
   return out;
 }
 
+double deviation_rms(const KbiWindow& w) {
+  if (w.dz.empty()) return std::numeric_limits<double>::quiet_NaN();
+  double ss = 0.0;
+  for (double v : w.dz) ss += v * v;
+  return std::sqrt(ss / static_cast<double>(w.dz.size()));
+}
+
+double detection_threshold(const std::vector<KbiWindow>& control, double quantile) {
+  if (!(quantile >= 0.0 && quantile <= 1.0))
+    throw std::invalid_argument("KBI: detection quantile outside [0, 1]");
+  std::vector<double> rms;
+  for (const KbiWindow& w : control)
+    if (w.valid && std::isfinite(deviation_rms(w))) rms.push_back(deviation_rms(w));
+  if (quantile == 0.0 || rms.empty()) return 0.0;
+  std::sort(rms.begin(), rms.end());
+  const double pos = quantile * static_cast<double>(rms.size() - 1);
+  const auto lo = static_cast<size_t>(std::floor(pos));
+  const size_t hi = std::min(lo + 1, rms.size() - 1);
+  return rms[lo] + (pos - static_cast<double>(lo)) * (rms[hi] - rms[lo]);
+}
+
+int reject_undetected(std::vector<KbiWindow>& windows, double threshold_m) {
+  int rejected = 0;
+  for (KbiWindow& w : windows) {
+    // A NaN deviation fails the test too (!(x >= t)).
+    if (!w.valid || deviation_rms(w) >= threshold_m) continue;
+    w.valid = false;
+    w.reason = "the deviation does not stand out from the unperturbed windows' (detection test)";
+    ++rejected;
+  }
+  return rejected;
+}
+
 KbiSummary summarize_kbi(const std::vector<KbiWindow>& windows) {
   std::vector<double> k, b, i, r2;
   for (const KbiWindow& w : windows) {

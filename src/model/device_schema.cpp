@@ -540,6 +540,9 @@ std::vector<KeySpec> build_keys() {
              "delta t: the reconstructed interval starts this long before the onset"),
       number(bo + "estimation.filter_hz", B, kFreq, "Hz",
              "zero-phase Butterworth low-pass of force and motion capture"),
+      number(bo + "estimation.detection_quantile", B, Range::closed(0.0, 1.0), "-",
+             "a perturbed window is used if its deviation's RMS reaches this quantile of the "
+             "unperturbed windows' (0: every window)"),
       number("subject.mass_kg", R, Range::non_negative(50.0), "kg",
              "the arm's endpoint mass I of the KBI model"),
       number(rs + "co_contraction_stiffness", R, Range::closed(1.0, 20.0), "-",

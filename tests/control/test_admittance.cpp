@@ -47,8 +47,10 @@ struct ConstantForceRun {
   bool tripped = true, debiased = false;
 };
 
-/// Runs the controller on the rig with a constant vertical force F from t_on until t_end.
-ConstantForceRun run_constant_force(Rig& rig, double F, double t_on, double t_end) {
+/// Runs the controller on the rig with a constant vertical force F from t_on until t_end, and a
+/// 4 N, 45 ms perturbation at t_perturb when that is not negative.
+ConstantForceRun run_constant_force(Rig& rig, double F, double t_on, double t_end,
+                                    double t_perturb = -1.0) {
   control::AdmittanceController ctl(rig.dev.config, rig.model, rig.p);
   ConstantForce hand(F, t_on);
   rig.plant.reset(rig.p.posture);
@@ -62,8 +64,10 @@ ConstantForceRun run_constant_force(Rig& rig, double F, double t_on, double t_en
   runtime::SafetySupervisor safety(rig.dev.config);
   const double T = rig.dev.config.control_period_s;
   ConstantForceRun out;
+  const long k_perturb = t_perturb < 0.0 ? -1 : std::lround(t_perturb / T);
   for (int k = 0; k <= static_cast<int>(std::lround(t_end / T)); ++k) {
     const double t = k * T;
+    if (k == k_perturb) ctl.perturb(4.0, 0.045);
     const Measurements& m = rig.plant.read();
     s.t = t;
     s.q = m.q;
@@ -176,4 +180,25 @@ TEST(Admittance, PerturbationSendsTau0PlusJTransposeFThenReturnsToVelocity) {
     }
   }
   EXPECT_FALSE(ctl.perturbing());
+}
+
+// The admittance's integral runs on through a perturbation (only the PI's output waits): after
+// the pulse the reference is the one the force would have given without it. Held instead, the
+// integral would come back Ki F T_p = 0.1 x 2.5 N x 45 ms = 11 mm/s short, and that deficit
+// would push the handle the same way whatever the pulse's sign. What the pulse itself leaves is
+// the handle's inertia beyond the sensor (m_h dv, about 0.3 mm/s through Ki) and its transient
+// in the proportional path, small 0.3 s later.
+TEST(Admittance, TheIntegralRunsOnThroughAPerturbation) {
+  Rig rig;
+  const double F = 2.5, t_on = 0.6, t_pulse = 0.9, t_end = 1.2;
+  rig.p.debias_s = 0.5;
+  rig.p.integral_leak = 0.0;
+  const auto plain = run_constant_force(rig, F, t_on, t_end);
+  const auto pulsed = run_constant_force(rig, F, t_on, t_end, t_pulse);
+  ASSERT_FALSE(plain.tripped);
+  ASSERT_FALSE(pulsed.tripped);
+  const double held_deficit = rig.p.ki * F * 0.045;
+  EXPECT_LT(std::abs(pulsed.z_velocity_reference - plain.z_velocity_reference), 0.25 * held_deficit)
+      << "with the pulse " << pulsed.z_velocity_reference << ", without "
+      << plain.z_velocity_reference;
 }

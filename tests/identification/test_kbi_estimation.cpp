@@ -351,6 +351,44 @@ TEST(KbiSummary, AveragesValidWindowsOnly) {
   EXPECT_TRUE(std::isnan(none.r2_mean));
 }
 
+// The detection test: the threshold is the quantile (linear interpolation) of the valid control
+// windows' deviation RMS; perturbed windows below it are set aside with a reason, the others kept.
+TEST(KbiDetection, QuantileOfTheControlsThenRejectsWhatDoesNotStandOut) {
+  auto window = [](double dz, bool valid) {  // a constant deviation: its RMS is |dz|
+    id::KbiWindow w;
+    w.dz.assign(200, dz);
+    w.valid = valid;
+    return w;
+  };
+  // Valid controls 1, 2, 3, 4 mm (the 9 mm one is not valid and does not count).
+  const std::vector<id::KbiWindow> controls = {window(4e-3, true), window(1e-3, true),
+                                               window(9e-3, false), window(-3e-3, true),
+                                               window(2e-3, true)};
+  EXPECT_TRUE(near(id::deviation_rms(controls[3]), 3e-3, 1e-15));
+  EXPECT_TRUE(near(id::detection_threshold(controls, 0.0), 0.0, 0.0));
+  EXPECT_TRUE(near(id::detection_threshold(controls, 1.0), 4e-3, 1e-15));
+  EXPECT_TRUE(near(id::detection_threshold(controls, 0.5), 2.5e-3, 1e-15));
+  EXPECT_TRUE(near(id::detection_threshold(controls, 0.9), 3.7e-3, 1e-15));  // 3 + 0.7 x 1
+  EXPECT_TRUE(near(id::detection_threshold({}, 0.9), 0.0, 0.0));             // no controls: no test
+  EXPECT_THROW(id::detection_threshold(controls, 1.5), std::invalid_argument);
+  EXPECT_THROW(id::detection_threshold(controls, std::nan("")), std::invalid_argument);
+
+  std::vector<id::KbiWindow> perturbed = {window(5e-3, true), window(-3.6e-3, true),
+                                          window(3.8e-3, true), window(1e-4, false)};
+  perturbed.push_back(id::KbiWindow{});  // valid but without samples: NaN RMS fails the test
+  perturbed.back().valid = true;
+  EXPECT_EQ(id::reject_undetected(perturbed, id::detection_threshold(controls, 0.9)), 2);
+  EXPECT_TRUE(perturbed[0].valid);
+  EXPECT_FALSE(perturbed[1].valid);  // 3.6 mm < 3.7 mm
+  EXPECT_NE(perturbed[1].reason.find("detection test"), std::string::npos);
+  EXPECT_TRUE(perturbed[2].valid);
+  EXPECT_TRUE(perturbed[3].reason.empty());  // already not valid: left as it was
+  EXPECT_FALSE(perturbed[4].valid);
+  // A threshold of 0 keeps every valid window.
+  std::vector<id::KbiWindow> all = {window(1e-6, true), window(0.0, true)};
+  EXPECT_EQ(id::reject_undetected(all, 0.0), 0);
+}
+
 TEST(KbiControlOnsets, MidpointsOfLongEnoughGaps) {
   const std::vector<double> c = id::control_onsets({6.0, 1.0, 3.5, 3.0}, 0.6);
   ASSERT_EQ(c.size(), 2u);

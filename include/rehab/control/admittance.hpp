@@ -31,7 +31,8 @@
 // Perturbation (sec. III-C1): perturb(f, T) bypasses the velocity loops for T (< 50 ms): the drives
 // get currents i = i0 + (J^T f_p) / (Kt N), i0 the current the drive was giving just before (the
 // mean measured current over the last 5 ticks: the "last torque input tau_0"), f_p = (0, f) in
-// (x, z). The outer loops hold their state meanwhile (their response time exceeds 50 ms).
+// (x, z). The outer loops' output is held meanwhile (their response time exceeds 50 ms); the
+// admittance's integral runs on, so that the loop resumes where the force has brought it.
 //
 // Before the debias is complete the controller commands zero velocity (the arm holds still).
 // Real-time safe: update() allocates nothing and does not throw.

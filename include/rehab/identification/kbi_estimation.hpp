@@ -150,6 +150,20 @@ KbiWindow estimate_kbi_window(const KbiSignals& signals, double onset_s,
 std::vector<double> control_onsets(std::vector<double> perturbation_onsets_s,
                                    double min_separation_s);
 
+/// The deviation's RMS over the window, sqrt(mean dz^2) [m]; NaN for a window without samples.
+double deviation_rms(const KbiWindow& window);
+
+/// Detection test (ours): the `quantile` (linear interpolation, in [0, 1]) of the valid control
+/// windows' deviation RMS, i.e. what the reconstruction leaves with no perturbation [m]; 0 when
+/// `quantile` is 0 or no control window is valid. A perturbed window below it does not stand
+/// out from an unperturbed one at a false-alarm rate of 1 - quantile. Throws
+/// std::invalid_argument for a quantile outside [0, 1].
+double detection_threshold(const std::vector<KbiWindow>& control_windows, double quantile);
+
+/// Marks the valid windows whose deviation RMS is below `threshold_m` invalid (with a reason);
+/// returns how many.
+int reject_undetected(std::vector<KbiWindow>& windows, double threshold_m);
+
 struct KbiSummary {
   int windows = 0;  ///< valid windows averaged
   double stiffness_mean = 0.0, damping_mean = 0.0, mass_mean = 0.0;

@@ -254,6 +254,7 @@ BounceResult run_bounce(const model::Device& dev, uint64_t seed, double duration
   r.kbi.window_s = p.positive("exercise.bounce.estimation.window_s");
   r.kbi.delay_s = p.non_negative("exercise.bounce.estimation.delay_s");
   r.kbi.filter_hz = p.positive("exercise.bounce.estimation.filter_hz");
+  r.detection_quantile = p.non_negative("exercise.bounce.estimation.detection_quantile");
   r.kbi.sample_period_s = dev.config.control_period_s;
   r.perturbations_applied = static_cast<int>(s.perturbation_t.size());
 
@@ -298,6 +299,12 @@ BounceResult run_bounce(const model::Device& dev, uint64_t seed, double duration
     for (double tc : banded_control_onsets(s.perturbation_t, strokes, s.after_impact_min_s,
                                            s.after_impact_max_s, kControlSeparation))
       r.control_windows.push_back(identification::estimate_kbi_window(sig, tc, r.kbi));
+    // The detection test: a pulse whose deviation does not stand out from what the
+    // reconstruction leaves without one (the control windows, same session) tells nothing of K.
+    r.detection_threshold_m =
+        identification::detection_threshold(r.control_windows, r.detection_quantile);
+    r.perturbations_undetected =
+        identification::reject_undetected(r.windows, r.detection_threshold_m);
   }
   r.estimate = identification::summarize_kbi(r.windows);
   r.control = identification::summarize_kbi(r.control_windows);
@@ -319,6 +326,7 @@ nlohmann::ordered_json bounce_json(const BounceResult& r) {
   j["cycles"] = r.cycles;
   j["perturbations_applied"] = r.perturbations_applied;
   j["perturbations_used"] = r.perturbations_used;
+  j["perturbations_undetected"] = r.perturbations_undetected;
   j["x_deviation_max_m"] = num(r.x_deviation_max_m);
   j["estimate"] = {
       {"stiffness_n_per_m", num(r.estimate.stiffness_mean)},
@@ -339,6 +347,8 @@ nlohmann::ordered_json bounce_json(const BounceResult& r) {
   j["estimation"] = {{"window_s", r.kbi.window_s},
                      {"delay_s", r.kbi.delay_s},
                      {"filter_hz", r.kbi.filter_hz},
+                     {"detection_quantile", r.detection_quantile},
+                     {"detection_threshold_m", r.detection_threshold_m},
                      {"handle_mass_removed_kg", s.handle_mass_stated_kg}};
   j["completed"] = s.completed;
   return j;
@@ -392,12 +402,17 @@ void plot_bounce(const BounceResult& r, const std::string& dir, const std::strin
       break;
     }
   if (!pert) return;
+  // The reconstruction's name as configured: [F] used cubic splines; our default is the
+  // least-squares polynomial over both anchors (kbi_estimation.hpp says why).
+  const bool spline = r.kbi.virtual_fit == identification::KbiVirtual::kCubicSpline;
+  const std::string fit_title = spline ? "cubic splines" : "least-squares polynomial";
+  const std::string fit_legend = spline ? "spline (virtual)" : "polynomial (virtual)";
   {
     std::ostringstream g;
     g << "set terminal pngcairo size 1200,500 font 'Sans,10'\nset output "
       << io::gp(dir + "/bounce_reconstruction.png")
-      << "\nset multiplot layout 1,2 title 'Virtual trajectory by cubic splines (Fortineau Fig. "
-         "6)'\nset grid\nset xlabel 't [s]'\nset ylabel 'handle z [cm]'\n";
+      << "\nset multiplot layout 1,2 title 'Virtual trajectory by " << fit_title
+      << " (Fortineau Fig. 6)'\nset grid\nset xlabel 't [s]'\nset ylabel 'handle z [cm]'\n";
     int idx = 0;
     for (const auto* w : {pert, ctrl}) {
       if (!w) continue;
@@ -411,7 +426,8 @@ void plot_bounce(const BounceResult& r, const std::string& dir, const std::strin
         << " window at %.2f s, R^2 = %.2f', " << w->onset_s << ", " << w->r2 << ")\nplot "
         << io::gp(dat)
         << " using 1:2 with lines lw 2 lc rgb '#1f77b4' title 'measured (mocap, filtered)', '' "
-           "using 1:3 with lines lw 2 dt 2 lc rgb '#ff7f0e' title 'spline (virtual)'\n";
+           "using 1:3 with lines lw 2 dt 2 lc rgb '#ff7f0e' title '"
+        << fit_legend << "'\n";
     }
     g << "unset multiplot\n";
     io::run_gnuplot(g.str(), work_dir + "/bounce_reconstruction.gp");

@@ -26,9 +26,8 @@ void reproduce_fortineau(ReproduceContext& ctx) {
      << fixed(dp.number(pb + "after_impact_min_s"), 1) << "-"
      << fixed(dp.number(pb + "after_impact_max_s"), 1)
      << " s after a stroke's impact (the unperturbed control windows likewise). Issue 10 is not "
-        "resolved: a few units lose the game in their first strokes, the person at 400 N/m "
-        "loses it throughout, and the stability map has no well-damped cell "
-        "(docs/BALL_BOUNCING.md).\n\n"
+        "resolved: the person at 400 N/m loses the game, and the stability map has no "
+        "well-damped cell (docs/BALL_BOUNCING.md).\n\n"
      << "### Table I: the game\n\n| | paper | ours (seed " << ctx.seed << ") |\n|---|---|---|\n"
      << "| frequency [Hz] | 0.9-1.7 | " << fixed(r.frequency_hz, 2) << " |\n"
      << "| target h [m] | 0.8-1.0 | " << fixed(s.target_height, 1) << " (apex RMS error "
@@ -48,11 +47,18 @@ void reproduce_fortineau(ReproduceContext& ctx) {
      << "| I [kg] | | " << fixed(r.estimated_mass_kg, 2) << " | " << fixed(s.mass_kg, 2) << " |\n"
      << "| R^2 perturbed / unperturbed | 0.96 / < 0.6 | " << fixed(r.estimate.r2_mean, 2) << " / "
      << fixed(r.control.r2_mean, 2) << " |  |\n"
-     << "| perturbations used | 11 | " << r.perturbations_used << " | |\n\n"
-     << "The estimator departs from the paper's pipeline in three documented places "
+     << "| perturbations used | 11 | " << r.perturbations_used << " of " << r.perturbations_applied
+     << " (" << r.perturbations_undetected << " below the detection threshold, "
+     << fixed(1000.0 * r.detection_threshold_m, 2) << " mm RMS) | |\n\n"
+     << "The estimator departs from the paper's pipeline in four documented places "
         "(derivatives of z reconstructed like z and F, a least-squares polynomial as the "
         "virtual trajectory, "
-     << fixed(r.kbi.filter_hz, 0) << " Hz instead of 25 Hz: docs/BALL_BOUNCING.md).\n\n"
+     << fixed(r.kbi.filter_hz, 0)
+     << " Hz instead of 25 Hz, and a detection test that drops a perturbed window whose "
+        "deviation does not stand out from the unperturbed windows' at the "
+     << fixed(100.0 * r.detection_quantile, 0)
+     << "th percentile), and the controller in one (the admittance's integral runs on through "
+        "a perturbation): docs/BALL_BOUNCING.md.\n\n"
      << "![reconstruction](fig/bounce_reconstruction.png)\n\n"
      << "![force deviations](fig/bounce_force_deviation.png)\n\n"
      << "The person's vertical stiffness set by `--set subject.stiffness_n_per_m`:\n\n"

@@ -68,6 +68,9 @@ struct BounceResult {
   double frequency_hz = 0.0, apex_rms_error_m = 0.0, x_deviation_max_m = 0.0;
   int cycles = 0;
   int perturbations_applied = 0, perturbations_used = 0;
+  /// Perturbed windows dropped by the detection test, and its threshold [m].
+  int perturbations_undetected = 0;
+  double detection_quantile = 0.0, detection_threshold_m = 0.0;
   std::vector<identification::KbiWindow> windows, control_windows;
   identification::KbiSummary estimate, control;
   double estimated_mass_kg = 0.0;  ///< I of the fit minus the stated handle mass [kg]
