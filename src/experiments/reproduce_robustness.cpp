@@ -100,6 +100,11 @@ void reproduce_robustness(ReproduceContext& ctx) {
        {"assist", "--device", "tti-exo", "--mode", "gravity", "--load-kg", "5"}},
       {"assist_5_noexo", {"assist", "--device", "tti-exo", "--mode", "no-exo", "--load-kg", "5"}},
       {"bounce", {"bounce", "--device", "youbot-planar", "--duration", "120"}},
+      // The issue's stiffness variants (issue 10: "the same accuracy" at 400 and 1200 N/m).
+      {"bounce_k400", plus({"bounce", "--device", "youbot-planar", "--duration", "120"},
+                           "subject.stiffness_n_per_m=400")},
+      {"bounce_k1200", plus({"bounce", "--device", "youbot-planar", "--duration", "120"},
+                            "subject.stiffness_n_per_m=1200")},
       {"exos_frequencies", {"natural-frequencies", "--device", "rehab-exos"}},
       {"exos_wall_40k",
        {"wall", "--device", "rehab-exos", "--controller", "jtfc1", "--stiffness", "40000",
@@ -146,6 +151,15 @@ void reproduce_robustness(ReproduceContext& ctx) {
   auto field = [](const char* key) {
     return [key](const std::vector<const Json*>& j) { return (*j[0])[key].get<double>(); };
   };
+  // An estimate a unit did not give (null in its JSON, e.g. no usable window) counts as the
+  // worst value: +inf for an error, -inf for an R².
+  auto estimate_or = [](const char* key, double missing) {
+    return [key, missing](const std::vector<const Json*>& j) {
+      const Json& v = (*j[0])["estimate"][key];
+      return v.is_number() ? v.get<double>() : missing;
+    };
+  };
+  const double inf = std::numeric_limits<double>::infinity();
   auto worst_of = [](const char* a, const char* b) {
     return [a, b](const std::vector<const Json*>& j) { return worst((*j[0])[a][b]); };
   };
@@ -478,6 +492,54 @@ void reproduce_robustness(ReproduceContext& ctx) {
        0.9,
        false,
        2},
+      {"youbot-planar",
+       "mean R², perturbed minus unperturbed windows [-]",
+       "≥ 0.36 (0.96 against < 0.6)",
+       "",
+       {"bounce"},
+       [](const std::vector<const Json*>& j) {
+         return (*j[0])["estimate"]["r2_mean"].get<double>() -
+                (*j[0])["unperturbed_r2_mean"].get<double>();
+       },
+       nan,
+       false,
+       2},
+      {"youbot-planar",
+       "person at 1200 N/m: stiffness error [%]",
+       "—",
+       "p95 ≤ 15",
+       {"bounce_k1200"},
+       estimate_or("stiffness_error_pct", inf),
+       15.0,
+       true,
+       1},
+      {"youbot-planar",
+       "person at 1200 N/m: mean R² of the perturbed windows [-]",
+       "—",
+       "p5 ≥ 0.9",
+       {"bounce_k1200"},
+       estimate_or("r2_mean", -inf),
+       0.9,
+       false,
+       2},
+      {"youbot-planar",
+       "person at 400 N/m: apex RMS error [m]",
+       "—",
+       "p95 ≤ 0.1",
+       {"bounce_k400"},
+       field("apex_rms_error_m"),
+       0.1,
+       true,
+       3},
+      {"youbot-planar",
+       "person at 400 N/m: stiffness error [%]",
+       "—",
+       "p95 ≤ 15",
+       {"bounce_k400"},
+       estimate_or("stiffness_error_pct", inf),
+       15.0,
+       true,
+       1},
       {"Rehab-Exos",
        "natural frequency against Table V, worst of J1, J2, J4 [%]",
        "19.39 / 18.35 / 39.68 Hz",
