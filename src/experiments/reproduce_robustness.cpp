@@ -67,6 +67,8 @@ void reproduce_robustness(ReproduceContext& ctx) {
     c.push_back(set);
     return c;
   };
+  const std::vector<std::string> bounce = {"bounce", "--device", "youbot-planar", "--duration",
+                                           "120"};
   const std::vector<Study> studies = {
       {"clock", {"clock", "--device", "cbm-motus"}},
       {"clock_latency", {"clock", "--device", "cbm-motus", "--set", "sensing.latency_s=0.01"}},
@@ -99,12 +101,10 @@ void reproduce_robustness(ReproduceContext& ctx) {
       {"assist_5_gravity",
        {"assist", "--device", "tti-exo", "--mode", "gravity", "--load-kg", "5"}},
       {"assist_5_noexo", {"assist", "--device", "tti-exo", "--mode", "no-exo", "--load-kg", "5"}},
-      {"bounce", {"bounce", "--device", "youbot-planar", "--duration", "120"}},
+      {"bounce", bounce},
       // The issue's stiffness variants (issue 10: "the same accuracy" at 400 and 1200 N/m).
-      {"bounce_k400", plus({"bounce", "--device", "youbot-planar", "--duration", "120"},
-                           "subject.stiffness_n_per_m=400")},
-      {"bounce_k1200", plus({"bounce", "--device", "youbot-planar", "--duration", "120"},
-                            "subject.stiffness_n_per_m=1200")},
+      {"bounce_k400", plus(bounce, "subject.stiffness_n_per_m=400")},
+      {"bounce_k1200", plus(bounce, "subject.stiffness_n_per_m=1200")},
       {"exos_frequencies", {"natural-frequencies", "--device", "rehab-exos"}},
       {"exos_wall_40k",
        {"wall", "--device", "rehab-exos", "--controller", "jtfc1", "--stiffness", "40000",

@@ -11,6 +11,7 @@
 #include "rehab/estimation/butterworth.hpp"
 #include "rehab/identification/cubic_spline.hpp"
 #include "rehab/identification/least_squares.hpp"
+#include "rehab/io/sweep.hpp"
 
 namespace rehab::identification {
 
@@ -297,14 +298,13 @@ double detection_threshold(const std::vector<KbiWindow>& control, double quantil
   if (!(quantile >= 0.0 && quantile <= 1.0))
     throw std::invalid_argument("KBI: detection quantile outside [0, 1]");
   std::vector<double> rms;
-  for (const KbiWindow& w : control)
-    if (w.valid && std::isfinite(deviation_rms(w))) rms.push_back(deviation_rms(w));
+  for (const KbiWindow& w : control) {
+    const double r = w.valid ? deviation_rms(w) : std::numeric_limits<double>::quiet_NaN();
+    if (std::isfinite(r)) rms.push_back(r);
+  }
   if (quantile == 0.0 || rms.empty()) return 0.0;
   std::sort(rms.begin(), rms.end());
-  const double pos = quantile * static_cast<double>(rms.size() - 1);
-  const auto lo = static_cast<size_t>(std::floor(pos));
-  const size_t hi = std::min(lo + 1, rms.size() - 1);
-  return rms[lo] + (pos - static_cast<double>(lo)) * (rms[hi] - rms[lo]);
+  return io::quantile_sorted(rms, quantile);
 }
 
 int reject_undetected(std::vector<KbiWindow>& windows, double threshold_m) {
