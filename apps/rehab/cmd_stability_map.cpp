@@ -8,6 +8,9 @@
 #include "rehab/io/output.hpp"
 
 namespace rehab::cli {
+namespace {
+constexpr uint64_t kMaxPersons = 50;  ///< 50 x 126 cells x 2 runs of 5 s: a few minutes
+}  // namespace
 
 void register_stability_map(CLI::App& app) {
   auto* sub = app.add_subcommand(
@@ -22,10 +25,20 @@ void register_stability_map(CLI::App& app) {
   auto o = std::make_shared<CommonOptions>();
   o->device = "youbot-planar";
   add_common(sub, *o);
-  sub->callback([o] {
+  auto persons = std::make_shared<int>(1);
+  sub->add_option_function<std::string>(
+         "--persons",
+         [persons](const std::string& s) {
+           *persons = static_cast<int>(parse_whole("--persons", s, 1, kMaxPersons));
+         },
+         "persons per cell, seeds S .. S+N-1 (S from --seed), 1 to " + std::to_string(kMaxPersons) +
+             " (default 1); each cell shows its worst person, as gains must suit every "
+             "participant, and the JSON counts the persons in each category")
+      ->type_name("N");
+  sub->callback([o, persons] {
     const auto dev = load(*o);
     const auto out = open_output(*o);
-    const auto m = experiments::run_stability_map(dev, o->seed);
+    const auto m = experiments::run_stability_map(dev, o->seed, {}, {}, *persons);
     const auto j = experiments::stability_map_json(m);
     note_result(j);
     if (out) {
@@ -53,6 +66,9 @@ void register_stability_map(CLI::App& app) {
         std::cout << "\n";
       }
     }
+    if (m.persons > 1)
+      std::cout << "each cell: the worst of " << m.persons << " persons (seeds " << o->seed
+                << " to " << o->seed + static_cast<uint64_t>(m.persons) - 1 << ")\n";
     std::cout << "default Kp " << m.default_kp << ", Ki " << m.default_ki << ": "
               << m.default_nominal << " (nominal), " << m.default_co_contracted
               << " (co-contracted)\n";

@@ -191,6 +191,19 @@ void begin_trial(const CommonOptions& o, std::optional<int64_t> calibration_id) 
 
 }  // namespace
 
+/// A whole number in [lo, hi], digits only (so "-3" and "2.5" are refused, not wrapped or cut).
+uint64_t parse_whole(const std::string& name, const std::string& s, uint64_t lo, uint64_t hi) {
+  const std::string range = "expected a whole number from " + std::to_string(lo) + " to " +
+                            std::to_string(hi) + ", got " +
+                            (s.size() <= 60 ? "'" + s + "'" : "'" + s.substr(0, 40) + "...'");
+  if (s.empty() || s.size() > 20 || s.find_first_not_of("0123456789") != std::string::npos)
+    throw CLI::ValidationError(name, range);
+  errno = 0;
+  const unsigned long long v = std::strtoull(s.c_str(), nullptr, 10);
+  if (errno == ERANGE || v < lo || v > hi) throw CLI::ValidationError(name, range);
+  return v;
+}
+
 void add_seed(CLI::App* app, uint64_t& seed) {
   app->add_option_function<std::string>(
          "--seed",

@@ -59,6 +59,9 @@ void add_common(CLI::App* app, CommonOptions& o);
 /// Adds --format csv|mat (the time series' files under --out) to a command that writes time
 /// series; a bad value is exit 2, and --format without --out is refused by open_output().
 void add_series_format(CLI::App* app, CommonOptions& o);
+/// A whole number in [lo, hi], digits only (so "-3" and "2.5" are refused, not wrapped or cut);
+/// throws CLI::ValidationError naming the option (exit 2).
+uint64_t parse_whole(const std::string& name, const std::string& s, uint64_t lo, uint64_t hi);
 /// Adds --seed alone (whole number 0 .. 2^64-1, digits only).
 void add_seed(CLI::App* app, uint64_t& seed);
 /// A number option: when given it must parse whole, be finite and lie in [lo, hi] (exit 2

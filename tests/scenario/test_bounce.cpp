@@ -3,14 +3,16 @@
 // both conditions (the hand's mass through Kp: |L| = Kp I w exceeds 1 beyond the 30 Hz filter's
 // -180 deg, docs/BALL_BOUNCING.md), and the person's truth is the device file's person, scaled
 // by co-contraction. Of the targets, those that held on every one of the 100 units
-// measured are asserted on the first three seeds; the perturbed R^2 >= 0.9 (2 of 100 below), the
+// measured are asserted on the first three seeds; the perturbed R^2 >= 0.9 (1 of 300 below), the
 // 400 N/m person and the stability map are not met (docs/BALL_BOUNCING.md).
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "../test_util.hpp"
@@ -155,4 +157,56 @@ TEST(StabilityMap, HighestKpIsUnstableInBothConditions) {
       }
     }
   }
+}
+
+TEST(StabilityMap, OverSeveralPersonsEachCellIsItsWorstPerson) {
+  // Identity: the cell over persons 1 and 2 is the worse of the two single-person cells (by
+  // category, then zeta), and its counts are theirs.
+  const auto dev = rehab::model::load_device("youbot-planar");
+  using rehab::experiments::category_rank;
+  for (bool co : {false, true}) {
+    const auto a = rehab::experiments::classify_stability(dev, 1, 0.004, 0.05, co);
+    const auto b = rehab::experiments::classify_stability(dev, 2, 0.004, 0.05, co);
+    const auto w = rehab::experiments::classify_stability_worst(dev, 1, 2, 0.004, 0.05, co);
+    const auto& worse = std::make_pair(category_rank(b.category), b.damping_ratio) <
+                                std::make_pair(category_rank(a.category), a.damping_ratio)
+                            ? b
+                            : a;
+    EXPECT_EQ(w.category, worse.category) << co;
+    EXPECT_EQ(w.seed, worse.seed) << co;
+    EXPECT_DOUBLE_EQ(w.damping_ratio, worse.damping_ratio) << co;
+    int total = 0;
+    for (int n : w.category_counts) total += n;
+    EXPECT_EQ(total, 2);
+    EXPECT_GE(w.category_counts[static_cast<size_t>(category_rank(a.category))], 1);
+    EXPECT_GE(w.category_counts[static_cast<size_t>(category_rank(b.category))], 1);
+  }
+  EXPECT_THROW(rehab::experiments::classify_stability_worst(dev, 1, 0, 0.004, 0.05, false),
+               std::invalid_argument);
+}
+
+TEST(StabilityMap, NestingIsReadFromTheCategories) {
+  // The JSON's nesting summary on hand-made maps: nested only when some co-contracted cell is
+  // well damped and none of them lies outside the nominal well-damped set.
+  auto map = [](std::vector<std::string> nominal, std::vector<std::string> co) {
+    rehab::experiments::StabilityMap m;
+    for (size_t k = 0; k < nominal.size(); ++k) {
+      rehab::experiments::StabilityCell n, c;
+      n.category = nominal[k];
+      c.category = co[k];
+      m.nominal.push_back(n);
+      m.co_contracted.push_back(c);
+    }
+    return rehab::experiments::stability_map_json(m)["well_damped_cells"];
+  };
+  const auto inside =
+      map({"well-damped", "well-damped", "critical"}, {"well-damped", "badly-damped", "critical"});
+  EXPECT_TRUE(inside["nested"].get<bool>());
+  EXPECT_EQ(inside["nominal"], 2);
+  EXPECT_EQ(inside["co-contracted"], 1);
+  const auto outside = map({"well-damped", "critical"}, {"well-damped", "well-damped"});
+  EXPECT_FALSE(outside["nested"].get<bool>());
+  EXPECT_EQ(outside["co-contracted_only"], 1);
+  const auto empty = map({"well-damped", "critical"}, {"badly-damped", "critical"});
+  EXPECT_FALSE(empty["nested"].get<bool>());
 }

@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <sstream>
+#include <stdexcept>
+#include <utility>
 
 #include "rehab/estimation/butterworth.hpp"
 #include "rehab/experiments/fortineau/bounce.hpp"
@@ -88,10 +90,13 @@ StabilityCell classify_stability(const model::Device& dev, uint64_t seed, double
   StabilityCell c;
   c.kp = kp;
   c.ki = ki;
+  c.seed = seed;
+  c.category_counts.fill(0);
   c.completed = s.completed && base.completed;
   if (!c.completed || s.perturbation_t.empty() || s.t.size() != base.t.size()) {
     c.category = "unstable";
     c.damping_ratio = std::nan("");
+    c.category_counts[0] = 1;
     return c;
   }
   // A spontaneous oscillation of the loop without any pulse: the force above the rhythm.
@@ -151,12 +156,43 @@ StabilityCell classify_stability(const model::Device& dev, uint64_t seed, double
     c.category = "badly-damped";
   else
     c.category = "well-damped";
+  c.category_counts[static_cast<size_t>(category_rank(c.category))] = 1;
   return c;
 }
 
+int category_rank(const std::string& category) {
+  return category == "unstable"       ? 0
+         : category == "critical"     ? 1
+         : category == "badly-damped" ? 2
+                                      : 3;
+}
+
+StabilityCell classify_stability_worst(const model::Device& dev, uint64_t seed, int persons,
+                                       double kp, double ki, bool co_contracted) {
+  if (persons < 1) throw std::invalid_argument("stability map: persons must be at least 1");
+  StabilityCell worst;
+  std::array<int, 4> counts{};
+  for (int p = 0; p < persons; ++p) {
+    StabilityCell c =
+        classify_stability(dev, seed + static_cast<uint64_t>(p), kp, ki, co_contracted);
+    ++counts[static_cast<size_t>(category_rank(c.category))];
+    // Worse category first; within one, the smaller zeta (NaN, a run that stopped, is worst).
+    const auto key = [](const StabilityCell& x) {
+      return std::make_pair(category_rank(x.category),
+                            std::isfinite(x.damping_ratio) ? x.damping_ratio : -1e9);
+    };
+    if (p == 0 || key(c) < key(worst)) worst = c;
+  }
+  worst.category_counts = counts;
+  return worst;
+}
+
 StabilityMap run_stability_map(const model::Device& dev, uint64_t seed,
-                               std::vector<double> kp_values, std::vector<double> ki_values) {
+                               std::vector<double> kp_values, std::vector<double> ki_values,
+                               int persons) {
+  if (persons < 1) throw std::invalid_argument("stability map: persons must be at least 1");
   StabilityMap m;
+  m.persons = persons;
   if (kp_values.empty())
     kp_values = {0.001, 0.0025, 0.004, 0.006, 0.008, 0.01, 0.0125, 0.015, 0.02};
   if (ki_values.empty()) ki_values = {0.02, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3};
@@ -164,14 +200,15 @@ StabilityMap run_stability_map(const model::Device& dev, uint64_t seed,
   m.ki_values = ki_values;
   for (double kp : kp_values)
     for (double ki : ki_values) {
-      m.nominal.push_back(classify_stability(dev, seed, kp, ki, false));
-      m.co_contracted.push_back(classify_stability(dev, seed, kp, ki, true));
+      m.nominal.push_back(classify_stability_worst(dev, seed, persons, kp, ki, false));
+      m.co_contracted.push_back(classify_stability_worst(dev, seed, persons, kp, ki, true));
     }
   m.default_kp = dev.params.non_negative("controller.admittance.kp_m_per_ns");
   m.default_ki = dev.params.non_negative("controller.admittance.ki_m_per_ns2");
-  m.default_nominal = classify_stability(dev, seed, m.default_kp, m.default_ki, false).category;
+  m.default_nominal =
+      classify_stability_worst(dev, seed, persons, m.default_kp, m.default_ki, false).category;
   m.default_co_contracted =
-      classify_stability(dev, seed, m.default_kp, m.default_ki, true).category;
+      classify_stability_worst(dev, seed, persons, m.default_kp, m.default_ki, true).category;
   return m;
 }
 
@@ -195,10 +232,31 @@ nlohmann::ordered_json stability_map_json(const StabilityMap& m) {
                    {"peak_response_mm", c.peak_response_mm},
                    {"peak_response_n", c.peak_response_n},
                    {"rms_before_n", c.rms_before_n},
-                   {"completed", c.completed}});
+                   {"completed", c.completed},
+                   {"seed", c.seed},
+                   {"persons_by_category",
+                    {{"unstable", c.category_counts[0]},
+                     {"critical", c.category_counts[1]},
+                     {"badly-damped", c.category_counts[2]},
+                     {"well-damped", c.category_counts[3]}}}});
     return a;
   };
+  // The paper's finding (sec. IV-B): the comfortable (well-damped) set at high co-contraction
+  // lies inside the nominal one. Empty sets are reported as such, not as a nesting.
+  int well_nominal = 0, well_co = 0, well_co_outside = 0;
+  for (size_t k = 0; k < m.nominal.size(); ++k) {
+    const bool wn = m.nominal[k].category == "well-damped";
+    const bool wc = m.co_contracted[k].category == "well-damped";
+    well_nominal += wn;
+    well_co += wc;
+    well_co_outside += wc && !wn;
+  }
   nlohmann::ordered_json j;
+  j["persons"] = m.persons;
+  j["well_damped_cells"] = {{"nominal", well_nominal},
+                            {"co-contracted", well_co},
+                            {"co-contracted_only", well_co_outside},
+                            {"nested", well_co > 0 && well_co_outside == 0}};
   j["nominal"] = cells(m.nominal);
   j["co-contracted"] = cells(m.co_contracted);
   j["default"] = {{"kp", m.default_kp},
@@ -228,7 +286,10 @@ void plot_stability_map(const StabilityMap& m, const std::string& png,
   g << "set terminal pngcairo size 1300,550 font 'Sans,10'\nset output " << io::gp(png)
     << "\nset multiplot layout 1,2 title 'Stability map of the admittance gains (Fortineau Fig. "
        "4a): (i) unstable, (ii) critical, (iii) badly damped, (iv) well damped; star: the "
-       "device default'\nset grid\nset xlabel 'Kp [(m/s)/N]'\nset ylabel 'Ki [(m/s)/(N s)]'\n"
+       "device default"
+    << (m.persons > 1 ? "; each cell the worst of " + std::to_string(m.persons) + " persons"
+                      : std::string())
+    << "'\nset grid\nset xlabel 'Kp [(m/s)/N]'\nset ylabel 'Ki [(m/s)/(N s)]'\n"
        "set xrange [0:0.021]\nset yrange [0:0.32]\nset key outside right\n";
   for (int col : {3, 4}) {
     g << "set title '" << (col == 3 ? "nominal co-contraction" : "high co-contraction") << "'\n"

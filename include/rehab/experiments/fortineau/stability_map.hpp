@@ -20,8 +20,13 @@
 //   - critical:     zeta < 0.1 (each half cycle keeps more than 73 %);
 //   - badly damped: zeta < 0.3 (more than 37 %);
 //   - well damped:  zeta >= 0.3.
+// Over several persons (seeds seed, seed + 1, ...: each its own unit, person and noise) a cell
+// takes the worst person's category and modes: the gains must suit every participant (sec.
+// IV-B: "robust enough to remain stable when in contact with a large range of stiffnesses").
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -40,20 +45,32 @@ struct StabilityCell {
   double peak_response_n = 0.0;   ///< the F/T force's largest deviation [N]
   double rms_before_n = 0.0;      ///< E0 [N]
   bool completed = true;
+  uint64_t seed = 0;  ///< the person (seed) whose response this is: over several, the worst
+  /// How many of the persons fell in each category: unstable, critical, badly-damped,
+  /// well-damped.
+  std::array<int, 4> category_counts{};
 };
+
+/// 0 unstable, 1 critical, 2 badly-damped, 3 well-damped (worse is lower).
+int category_rank(const std::string& category);
 
 struct StabilityMap {
   std::vector<double> kp_values, ki_values;
   std::vector<StabilityCell> nominal, co_contracted;
   double default_kp = 0.0, default_ki = 0.0;
   std::string default_nominal, default_co_contracted;  ///< categories of the device's gains
+  int persons = 1;                                     ///< seeds per cell, the worst counts
 };
 
 /// The grid Kp in [0.001, 0.02] (m/s)/N and Ki in [0.02, 0.3] (m/s)/(N s) (Fig. 4a's axes) unless
-/// given; the same person (seed) in both conditions.
+/// given; the same persons (seeds seed .. seed + persons - 1) in both conditions, each cell the
+/// worst of them. Throws std::invalid_argument for persons < 1.
 StabilityMap run_stability_map(const model::Device& dev, uint64_t seed,
                                std::vector<double> kp_values = {},
-                               std::vector<double> ki_values = {});
+                               std::vector<double> ki_values = {}, int persons = 1);
+/// The worst of `persons` persons from `seed` on (category, then zeta), with the counts.
+StabilityCell classify_stability_worst(const model::Device& dev, uint64_t seed, int persons,
+                                       double kp, double ki, bool co_contracted);
 StabilityCell classify_stability(const model::Device& dev, uint64_t seed, double kp, double ki,
                                  bool co_contracted);
 nlohmann::ordered_json stability_map_json(const StabilityMap& m);
