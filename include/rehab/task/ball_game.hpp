@@ -31,6 +31,9 @@ class BallGame {
 
   double ball_height() const { return z_; }
   double ball_velocity() const { return zd_; }
+  /// Collisions since reset. A ball resting on a rising paddle collides on every step, so this
+  /// is not a count of bounces: the ball session counts those from the impacts' times, a re-hit
+  /// closer than 0.2 s to the last one being the same bounce (experiments/fortineau/bounce.cpp).
   int impacts() const { return impacts_; }
   /// Of the last impact: time since reset [s], the ball's velocity just before and after [m/s],
   /// the paddle's velocity and the height the ball will reach, z_k + zd+^2 / (2 g) [m].
