@@ -128,7 +128,12 @@ add_dependencies(rehab_tests rehab)
 set_source_files_properties(${CMAKE_SOURCE_DIR}/tests/console/test_server.cpp PROPERTIES
   COMPILE_OPTIONS "${HTTPLIB_CFLAGS}" SKIP_PRECOMPILE_HEADERS ON)
 target_precompile_headers(rehab_tests PRIVATE ${REHAB_PCH} <gtest/gtest.h>)
-gtest_discover_tests(rehab_tests DISCOVERY_TIMEOUT 60)
+# The UDP transport's tests run a sim-server thread at the control rate against a 50 ms
+# watchdog: beside another test on a 2-core machine, a thread starved for 80 ms trips it (a
+# clean-clone CI did, 2026-12-22). They run alone (RUN_SERIAL), their limits unchanged.
+gtest_discover_tests(rehab_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "-UdpTransport.*")
+gtest_discover_tests(rehab_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "UdpTransport.*"
+  PROPERTIES RUN_SERIAL TRUE)
 
 file(GLOB REHAB_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.cpp)
 add_executable(rehab_bench ${REHAB_BENCH_SOURCES})
