@@ -207,11 +207,13 @@ void RhythmicSubject::act(double t, sim::SimulatedRobot& plant) {
     z_v_ = centre_[1];
     zd_v_ = 0.0;
   }
+  // The intent on each task axis: held at the centre in x, the rhythm in z.
+  auto intent = [&](int a) { return a == 1 ? z_v_ : centre_[a]; };
+  auto intent_velocity = [&](int a) { return a == 1 ? zd_v_ : 0.0; };
   if (!p_.compliant_wrist()) {
-    f_out_[0] =
-        p_.stiffness[0] * (centre_[0] - tr.ee_position[0]) - p_.damping[0] * tr.ee_velocity[0];
-    f_out_[1] +=
-        p_.stiffness[1] * (z_v_ - tr.ee_position[1]) + p_.damping[1] * (zd_v_ - tr.ee_velocity[1]);
+    for (int a = 0; a < m; ++a)
+      f_out_[a] += p_.stiffness[a] * (intent(a) - tr.ee_position[a]) +
+                   p_.damping[a] * (intent_velocity(a) - tr.ee_velocity[a]);
     plant.set_ee_force(f_out_);
     return;
   }
@@ -227,15 +229,17 @@ void RhythmicSubject::act(double t, sim::SimulatedRobot& plant) {
   }
   const double arm_mass = p_.mass - p_.hand_mass;
   for (int a = 0; a < m; ++a) {
-    const double wrist = p_.wrist_stiffness * (arm_x_[a] - tr.ee_position[a]) +
-                         p_.wrist_damping * (arm_v_[a] - tr.ee_velocity[a]);
-    f_out_[a] += wrist;
-    const double xv = a == 1 ? z_v_ : centre_[a], xdv = a == 1 ? zd_v_ : 0.0;
+    // The wrist's force on the handle at x, xd (and its reaction on the arm).
+    auto wrist = [&](double x, double xd) {
+      return p_.wrist_stiffness * (arm_x_[a] - x) + p_.wrist_damping * (arm_v_[a] - xd);
+    };
+    f_out_[a] += wrist(tr.ee_position[a], tr.ee_velocity[a]);
+    const double xv = intent(a), xdv = intent_velocity(a);
     const double h = dt / kWristSubsteps;
     for (int k = 0; k < kWristSubsteps; ++k) {
       const double tau = (k + 0.5) * h;  // the handle, moved on at its velocity
       const double x = tr.ee_position[a] + tr.ee_velocity[a] * tau, xd = tr.ee_velocity[a];
-      const double fw = p_.wrist_stiffness * (arm_x_[a] - x) + p_.wrist_damping * (arm_v_[a] - xd);
+      const double fw = wrist(x, xd);
       const double acc =
           (arm_k_[a] * (xv - arm_x_[a]) + arm_b_[a] * (xdv - arm_v_[a]) - fw) / arm_mass;
       arm_v_[a] += acc * h;

@@ -170,17 +170,17 @@ int category_rank(const std::string& category) {
 StabilityCell classify_stability_worst(const model::Device& dev, uint64_t seed, int persons,
                                        double kp, double ki, bool co_contracted) {
   if (persons < 1) throw std::invalid_argument("stability map: persons must be at least 1");
+  // Worse category first; within one, the smaller zeta (NaN, a run that stopped, is worst).
+  const auto key = [](const StabilityCell& x) {
+    return std::make_pair(category_rank(x.category),
+                          std::isfinite(x.damping_ratio) ? x.damping_ratio : -1e9);
+  };
   StabilityCell worst;
   std::array<int, 4> counts{};
   for (int p = 0; p < persons; ++p) {
     StabilityCell c =
         classify_stability(dev, seed + static_cast<uint64_t>(p), kp, ki, co_contracted);
     ++counts[static_cast<size_t>(category_rank(c.category))];
-    // Worse category first; within one, the smaller zeta (NaN, a run that stopped, is worst).
-    const auto key = [](const StabilityCell& x) {
-      return std::make_pair(category_rank(x.category),
-                            std::isfinite(x.damping_ratio) ? x.damping_ratio : -1e9);
-    };
     if (p == 0 || key(c) < key(worst)) worst = c;
   }
   worst.category_counts = counts;
@@ -190,7 +190,6 @@ StabilityCell classify_stability_worst(const model::Device& dev, uint64_t seed, 
 StabilityMap run_stability_map(const model::Device& dev, uint64_t seed,
                                std::vector<double> kp_values, std::vector<double> ki_values,
                                int persons) {
-  if (persons < 1) throw std::invalid_argument("stability map: persons must be at least 1");
   StabilityMap m;
   m.persons = persons;
   if (kp_values.empty())
@@ -205,6 +204,14 @@ StabilityMap run_stability_map(const model::Device& dev, uint64_t seed,
     }
   m.default_kp = dev.params.non_negative("controller.admittance.kp_m_per_ns");
   m.default_ki = dev.params.non_negative("controller.admittance.ki_m_per_ns2");
+  // The device's gains: their grid cell when they lie on the grid (the runs are deterministic),
+  // else runs of their own.
+  for (size_t k = 0; k < m.nominal.size(); ++k)
+    if (m.nominal[k].kp == m.default_kp && m.nominal[k].ki == m.default_ki) {
+      m.default_nominal = m.nominal[k].category;
+      m.default_co_contracted = m.co_contracted[k].category;
+      return m;
+    }
   m.default_nominal =
       classify_stability_worst(dev, seed, persons, m.default_kp, m.default_ki, false).category;
   m.default_co_contracted =
