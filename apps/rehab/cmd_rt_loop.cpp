@@ -8,6 +8,7 @@
 #include "common.hpp"
 #include "rehab/core/error.hpp"
 #include "rehab/runtime/rt_loop.hpp"
+#include "rehab/task/hold_tick.hpp"
 
 namespace rehab::cli {
 namespace {
@@ -78,7 +79,7 @@ void register_rt_loop(CLI::App& app) {
     runtime::validate(opt);
     const auto out = open_output(*o);
 
-    runtime::SimulatedHoldTick tick(dev, o->seed);
+    task::SimulatedHoldTick tick(dev, o->seed);
     const double overrun_s = 3.0 * opt.period_s;
     const auto res = record_stop(out.get(), *o, dev, "rt-loop", [&] {
       auto r = runtime::run_rt_loop(opt, [&](long k) {

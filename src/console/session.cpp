@@ -15,6 +15,7 @@
 #include "rehab/control/impedance.hpp"
 #include "rehab/core/error.hpp"
 #include "rehab/core/trial_log.hpp"
+#include "rehab/estimation/current_force_monitor.hpp"
 #include "rehab/estimation/filters.hpp"
 #include "rehab/estimation/force_from_current.hpp"
 #include "rehab/experiments/zollo/calibration.hpp"
@@ -23,6 +24,7 @@
 #include "rehab/io/session_store.hpp"
 #include "rehab/model/device_schema.hpp"
 #include "rehab/model/robot_model.hpp"
+#include "rehab/runtime/control_tick.hpp"
 #include "rehab/runtime/rt_loop.hpp"
 #include "rehab/sim/simulated_robot.hpp"
 #include "rehab/task/ball_game.hpp"
@@ -158,8 +160,6 @@ struct ConsoleSession::Impl {
     ref.qd.setZero(n);
     ref.qdd.setZero(n);
     x_meas.setZero(m);
-    state.q.setZero(n);
-    state.qd.setZero(n);
     impedance.reset();
     compliance.reset();
     estimator.reset();
@@ -276,9 +276,9 @@ struct ConsoleSession::Impl {
     }
     return clock;
   }
-  control::Controller& controller_of(ControllerKind c) {
-    return c == ControllerKind::kCompliance ? static_cast<control::Controller&>(compliance)
-                                            : static_cast<control::Controller&>(impedance);
+  // The controller with the current-based hand-force estimate the supervisor holds to the limit.
+  control::Controller& checked_controller_of(ControllerKind c) {
+    return c == ControllerKind::kCompliance ? compliance_checked : impedance_checked;
   }
 
   // --- the tick (real-time safe) ----------------------------------------------------------
@@ -395,7 +395,7 @@ struct ConsoleSession::Impl {
   void tick() {
     ++ticks;
     ticks_started.store(ticks, std::memory_order_relaxed);
-    const Measurements& meas = plant.read();
+    const Measurements& meas = control_tick.read();
     Request r;
     uint64_t last = applied_local;
     while (ring.pop(r)) {
@@ -405,17 +405,12 @@ struct ConsoleSession::Impl {
     }
     if (patient_active && meas.t - patient_t > kPatientHoldS) patient_active = false;
 
-    const VecJ& qd = velocity.update(meas.q);
-    state.t = meas.t;
-    state.q = meas.q;
-    state.qd = qd;
-    state.meas = &meas;
     fill_reference(meas.t);
-    const Command& u = controller_of(cmd.controller).update(state, ref);
-    const VecT& f_est = estimator.update(meas.q, qd, meas.current);
-    const Command& safe = safety.filter(meas, qd, u, &f_est, 0.0);
-    plant.write(safe);
-    last_command = &safe;
+    // The shared tick (velocity estimate, controller, hand-force estimate, supervisor, write):
+    // the supervisor judges the current-based estimate with its error bound, as every loop does.
+    control_tick.set_controller(checked_controller_of(cmd.controller));
+    const Command& safe = *control_tick.step(meas.t, ref).safe;
+    const VecT& f_est = estimator.force();
     model.ee_position_at(meas.q, x_meas);
 
     const auto& tr = plant.truth();
@@ -504,12 +499,10 @@ struct ConsoleSession::Impl {
   }
 
   // The loop's deadline policy stopped a run: the supervisor trips (kDeadlineMiss) and the safe
-  // state's command goes out now, as SimulatedHoldTick::deadline_stop does.
+  // state's command goes out now (runtime::ControlTick::stop, as in task::SimulatedHoldTick).
   void deadline_stop(long misses, long limit) {
-    const Measurements& meas = plant.read();
-    safety.trip_external(runtime::TripCause::kDeadlineMiss, static_cast<double>(misses),
-                         static_cast<double>(limit), meas.t);
-    if (last_command) plant.write(safety.filter(meas, velocity.value(), *last_command));
+    control_tick.stop(runtime::TripCause::kDeadlineMiss, static_cast<double>(misses),
+                      static_cast<double>(limit));
   }
 
   void control_thread() {
@@ -641,9 +634,14 @@ struct ConsoleSession::Impl {
   task::InProcessSimulation sim;
   estimation::VelocityEstimator velocity;
   CommandLimits limits;
+  // The hand-force estimate from motor currents, updated after the controller each tick, is
+  // what the supervisor checks; its error bound: 0 (no error model for it yet), as for the
+  // impedance controller that feeds the same estimate back in run_episode (constrained).
+  estimation::CurrentForceMonitor impedance_checked{impedance, estimator, 0.0};
+  estimation::CurrentForceMonitor compliance_checked{compliance, estimator, 0.0};
+  runtime::ControlTick control_tick{plant, velocity, impedance_checked, safety};
 
   // Tick-owned state.
-  control::RobotState state;
   control::Reference ref;
   StartCommand cmd;
   VecT gain_kp, gain_kd, hold_x, approach_from, patient_x, x_meas;
@@ -657,7 +655,6 @@ struct ConsoleSession::Impl {
   int64_t trial_id = -1;
   int buffer = -1;
   uint64_t ticks = 0, applied_local = 0;
-  const Command* last_command = nullptr;
 
   // Hand-offs.
   SpscRing<Request, kRingSize> ring;

@@ -16,6 +16,7 @@
 #include "rehab/runtime/udp_transport.hpp"
 #include "rehab/sim/plant_truth.hpp"
 #include "rehab/sim/simulated_robot.hpp"
+#include "rehab/task/hold_tick.hpp"
 #include "rehab/task/runner.hpp"
 
 namespace rehab::experiments {
@@ -514,13 +515,13 @@ FaultCase run_blackout(const Setup& s, FaultCase c) {
 }
 
 FaultCase run_deadline_overrun(const Setup& s, FaultCase c) {
-  // The real-time loop drives the device's posture-hold tick (runtime::SimulatedHoldTick, the
+  // The real-time loop drives the device's posture-hold tick (task::SimulatedHoldTick, the
   // tick `rehab rt-loop` runs; no person in this rig), whose work overruns by 1.5 periods from
   // the onset on. The loop's policy stops it after safety.max_deadline_misses misses in a row
   // and the supervisor commands the safe state.
   const auto& cfg = s.cfg;
   const double T = cfg.control_period_s;
-  runtime::SimulatedHoldTick tick(s.dev, s.seed);
+  task::SimulatedHoldTick tick(s.dev, s.seed);
   const long onset_tick = std::lround(kFaultOnsetS / T);
   runtime::RtLoopOptions ro;
   ro.period_s = T;

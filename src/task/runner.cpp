@@ -5,6 +5,7 @@
 #include "rehab/core/error.hpp"
 #include "rehab/estimation/filters.hpp"
 #include "rehab/model/device_schema.hpp"
+#include "rehab/runtime/control_tick.hpp"
 
 namespace rehab::task {
 namespace {
@@ -141,14 +142,14 @@ EpisodeResult run_episode(RobotIO& io, sim::SimulationHook* sim, const model::De
   ref.q.setZero(n);
   ref.qd.setZero(n);
   ref.qdd.setZero(n);
-  control::RobotState state;
-  Measurements meas;
+  runtime::ControlTick tick(io, velocity, controller, safety);
+  tick.set_observer(&options.on_tick);
 
   res.completed = true;
   bool started = false;
   double t0 = 0.0;
   for (;;) {
-    meas = io.read();
+    Measurements& meas = tick.read();
     if (options.corrupt_measurement) options.corrupt_measurement(meas);
     if (!started) t0 = meas.t;
     started = true;
@@ -158,17 +159,11 @@ EpisodeResult run_episode(RobotIO& io, sim::SimulationHook* sim, const model::De
     const double k_real = std::isfinite(since) ? std::round(since / T) : 0.0;
     if (k_real >= static_cast<double>(ticks)) break;
     const double t = (k_real > 0.0 ? k_real : 0.0) * T;
-    const VecJ& qd = velocity.update(meas.q);
-    state.t = t;
-    state.q = meas.q;
-    state.qd = qd;
-    state.meas = &meas;
     exercise.reference(t, ref);
-    if (options.on_tick) options.on_tick(state);
-    const Command& cmd = controller.update(state, ref);
-    const Command& safe = safety.filter(meas, qd, cmd, controller.interaction_force_estimate(),
-                                        controller.interaction_force_error_bound());
-    io.write(safe);
+    // The shared tick: velocity estimate, on_tick, controller, supervisor, write.
+    const runtime::TickResult& out = tick.step(t, ref);
+    const VecJ& qd = *out.qd;
+    const Command& safe = *out.safe;
 
     const size_t row = log.new_row();
     log.set(row, res.col_t, t);

@@ -1,7 +1,8 @@
 // The console session stepped by hand (console/session.hpp): the emergency stop trips the
 // supervisor in the first tick after it was submitted, torque off; reset clears it only at rest;
 // a latched fault refuses a start; the clock exercise runs and is stored as a trial; the
-// simulated person pulls the handle; and the tick allocates nothing.
+// simulated person pulls the handle; the supervisor holds the hand-force estimate to the limit
+// through the shared tick; and the tick allocates nothing.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -206,6 +207,42 @@ TEST(ConsoleSession, TheTickAllocatesNothing) {
   s.submit(Kind::kReset);
   allocations = test::count_allocations([&] { steps(s, 300); });
   EXPECT_EQ(allocations, 0);
+}
+
+TEST(ConsoleSession, TheSupervisorHoldsTheHandForceEstimateToTheLimitAsEveryLoopDoes) {
+  // The console's supervisor judges the current-based hand-force estimate through the shared
+  // tick (runtime::ControlTick) with that estimate's error bound (0: no error model yet, as for
+  // every controller that feeds the same estimate back in run_episode). With a limit of 2 N
+  // (cbm-motus's own is 50 N) the patient's pull takes the estimate across it: the trip is in the
+  // tick whose published estimate is beyond the limit, and none before.
+  constexpr double kLimit = 2.0;
+  const auto dev = model::load_device("cbm-motus", {"safety.max_interaction_force_n=2"});
+  ConsoleSession s(dev, calibration(), {});
+  steps(s, 10);
+  const auto before = s.snapshot();
+  ASSERT_FALSE(before.tripped);  // at rest, no hand on it
+  PatientCommand p;
+  p.x = VecT::Zero(2);
+  p.x[0] = before.x[0] + 0.06;
+  p.x[1] = before.x[1];
+  s.submit_patient(p);
+  bool tripped = false;
+  for (int k = 0; k < 300 && !tripped; ++k) {
+    if (k % 50 == 49) s.submit_patient(p);
+    s.step();
+    const auto sn = s.snapshot();
+    const double f = std::hypot(sn.force_est[0], sn.force_est[1]);
+    tripped = sn.tripped;
+    if (!tripped) {
+      EXPECT_LE(f, kLimit) << "tick " << k;
+      continue;
+    }
+    EXPECT_EQ(sn.trip.cause, runtime::TripCause::kInteractionForce);
+    EXPECT_GT(f, kLimit);
+    EXPECT_NEAR(sn.trip.value, f, 1e-9);
+    EXPECT_EQ(sn.trip.limit, kLimit);  // the limit less the estimate's bound, 0
+  }
+  EXPECT_TRUE(tripped);
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 // The real-time path allocates nothing: controller updates, the model terms, the plant step, the
-// safety filter and the velocity estimate (counted with a global operator new).
+// safety filter, the velocity estimate and the shared control tick (counted with a global
+// operator new).
 #include <gtest/gtest.h>
 
 #include "../alloc_counter.hpp"
@@ -7,6 +8,7 @@
 #include "rehab/control/impedance.hpp"
 #include "rehab/estimation/filters.hpp"
 #include "rehab/human/rhythmic_subject.hpp"
+#include "rehab/runtime/control_tick.hpp"
 #include "rehab/runtime/safety.hpp"
 #include "rehab/sim/motion_capture.hpp"
 #include "rehab/sim/simulated_robot.hpp"
@@ -134,4 +136,45 @@ TEST(RealTime, AdmittanceVelocityDriveSubjectAndMocapAllocateNothing) {
   EXPECT_EQ(n, 0);
   EXPECT_FALSE(safety.tripped());
   EXPECT_TRUE(ctl.debiased());
+}
+
+TEST(RealTime, TheControlTickAllocatesNothing) {
+  // The shared tick (runtime::ControlTick) as run_episode drives it: read, an altered
+  // measurement, the observer, an impedance update, the supervisor with a force estimate, the
+  // write; then the stop from outside.
+  TickSetup s;
+  const auto& cfg = s.dev.config;
+  sim::SimulatedRobot plant(cfg, sim::draw_unit(s.dev, 1), 1);
+  plant.reset(0.5 * (cfg.safety.joint_position_min + cfg.safety.joint_position_max));
+  runtime::SafetySupervisor safety(cfg);
+  estimation::VelocityEstimator vel;
+  vel.reset(2, 20.0, cfg.control_period_s);
+  control::ImpedanceController c(s.model, s.gains, cfg.model_friction, s.none);
+  runtime::ControlTick tick(plant, vel, c, safety);
+  long observed = 0;
+  const std::function<void(const control::RobotState&)> observer = [&](const control::RobotState&) {
+    ++observed;
+  };
+  tick.set_observer(&observer);
+  s.model.ee_position_at(plant.read().q, s.ref.x);
+  s.ref.xd.setZero(2);
+  s.ref.xdd.setZero(2);
+  auto one = [&] {
+    Measurements& m = tick.read();
+    m.q[0] += 0.0;  // the runner's fault hook writes here
+    const auto& out = tick.step(m.t, s.ref);
+    for (int k = 0; k < plant.substeps(); ++k) plant.step();
+    return out.tripped;
+  };
+  ASSERT_FALSE(one());  // warm-up
+  const long n = test::count_allocations([&] {
+    for (int k = 0; k < 200; ++k)
+      if (one()) break;
+  });
+  EXPECT_EQ(n, 0);
+  EXPECT_EQ(observed, 201);
+  EXPECT_FALSE(safety.tripped()) << safety.record().describe(cfg);
+  EXPECT_EQ(test::count_allocations([&] { tick.stop(runtime::TripCause::kDeadlineMiss, 1, 1); }),
+            0);
+  EXPECT_TRUE(safety.tripped());
 }

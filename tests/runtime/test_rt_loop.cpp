@@ -18,6 +18,7 @@
 #include "../test_util.hpp"
 #include "rehab/core/error.hpp"
 #include "rehab/runtime/rt_loop.hpp"
+#include "rehab/task/hold_tick.hpp"
 
 using namespace rehab;
 using runtime::RtLoopOptions;
@@ -229,7 +230,7 @@ class SimulatedTick : public ::testing::TestWithParam<const char*> {};
 TEST_P(SimulatedTick, HoldsTheStartPostureWithoutATripOrAnAllocation) {
   const auto dev = model::load_device(GetParam());
   const auto& cfg = dev.config;
-  runtime::SimulatedHoldTick tick(dev, 1);
+  task::SimulatedHoldTick tick(dev, 1);
   const VecJ range = cfg.safety.joint_position_max - cfg.safety.joint_position_min;
   EXPECT_TRUE(test::all_near(tick.start_configuration(),
                              0.5 * (cfg.safety.joint_position_max + cfg.safety.joint_position_min),
@@ -255,7 +256,7 @@ TEST_P(SimulatedTick, HoldsTheStartPostureWithoutATripOrAnAllocation) {
 
 TEST_P(SimulatedTick, RunsInTheLoop) {
   const auto dev = model::load_device(GetParam());
-  runtime::SimulatedHoldTick tick(dev, 2);
+  task::SimulatedHoldTick tick(dev, 2);
   const auto res = runtime::run_rt_loop(options(dev.config.control_period_s, 100, 1000), tick);
   EXPECT_FALSE(tick.tripped());
   EXPECT_FALSE(res.stopped_by_tick);
