@@ -64,8 +64,8 @@ struct Request {
   int64_t trial_id = -1;
   double x[kMaxTask] = {};
   bool release = false;
-  int64_t received_ns = 0;
-  uint64_t received_tick = 0;  ///< ticks started when the server received it
+  int64_t received_ns = 0;     ///< the request's arrival at the server; 0 until submit()
+  uint64_t received_tick = 0;  ///< ticks started when it was pushed into the ring
 };
 
 double wall_time_s() {
@@ -541,7 +541,9 @@ struct ConsoleSession::Impl {
   uint64_t submit(Request r) {
     std::lock_guard<std::mutex> lock(producer_mutex);  // producers only; the tick takes no lock
     r.seq = next_seq + 1;
-    r.received_ns = runtime::detail::now_ns();
+    const int64_t now = runtime::detail::now_ns();
+    // The server's arrival stamp when it gave one (never later than now: the same clock).
+    r.received_ns = r.received_ns > 0 ? std::min(r.received_ns, now) : now;
     r.received_tick = ticks_started.load(std::memory_order_relaxed);
     results[r.seq & (kRingSize - 1)].store(static_cast<int32_t>(Result::kPending));
     if (!ring.push(r)) return 0;
@@ -745,9 +747,10 @@ uint64_t ConsoleSession::submit_start(const StartCommand& c, int64_t trial_id) {
   return impl_->submit(r);
 }
 
-uint64_t ConsoleSession::submit(RequestKind kind) {
+uint64_t ConsoleSession::submit(RequestKind kind, int64_t arrival_ns) {
   Request r;
   r.kind = kind;
+  r.received_ns = arrival_ns;
   return impl_->submit(r);
 }
 
@@ -799,8 +802,8 @@ Outcome ConsoleSession::start(const StartCommand& c) {
 Outcome ConsoleSession::stop() {
   return wait_for(submit(RequestKind::kStop));
 }
-Outcome ConsoleSession::estop() {
-  return wait_for(submit(RequestKind::kEstop));
+Outcome ConsoleSession::estop(int64_t arrival_ns) {
+  return wait_for(submit(RequestKind::kEstop, arrival_ns));
 }
 Outcome ConsoleSession::reset() {
   return wait_for(submit(RequestKind::kReset));

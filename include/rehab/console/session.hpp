@@ -58,12 +58,13 @@ struct StateSnapshot {
   double kp_n_per_m = 0.0, kd_ns_per_m = 0.0;
   double exercise_t = 0.0;  ///< time into the exercise [s] (< 0 during the approach)
   double exercise_duration_s = 0.0;
-  double error_m = 0.0;           ///< |x_des - x| of the handle (simulation truth) [m]
-  runtime::TripRecord trip;       ///< the latched fault (cause kNone: none)
-  double estop_latency_s = -1.0;  ///< receipt of the last e-stop to its trip [s]; < 0: none
-  /// Ticks started from the last e-stop's receipt to its trip, that one included: 1 when the tick
-  /// after the receipt applied it (0 when the receipt fell just before a tick's commands were
-  /// read); < 0: none.
+  double error_m = 0.0;      ///< |x_des - x| of the handle (simulation truth) [m]
+  runtime::TripRecord trip;  ///< the latched fault (cause kNone: none)
+  /// The last e-stop request's arrival at the server to its trip [s]; < 0: none.
+  double estop_latency_s = -1.0;
+  /// Ticks started from the last e-stop's hand-over to the tick (its push into the command ring)
+  /// to its trip, that one included: 1 when the tick after the hand-over applied it (0 when it
+  /// fell just before a tick's commands were read); < 0: none.
   int64_t estop_ticks = -1;
   int64_t trial_id = -1;             ///< the trial being recorded (-1: none)
   bool ball = false;                 ///< the ball game runs: the four values below hold
@@ -119,7 +120,10 @@ class ConsoleSession {
   // --- commands from the HTTP threads: validated already, applied by the next tick ----------
   Outcome start(const StartCommand& c);
   Outcome stop();
-  Outcome estop();
+  /// `arrival_ns`: when the request arrived (CLOCK_MONOTONIC, runtime::detail::now_ns; the
+  /// server's accept or the first byte of a keep-alive request), from which the state's
+  /// estop_latency_s runs; 0: now.
+  Outcome estop(int64_t arrival_ns = 0);
   Outcome reset();
   Outcome patient(const PatientCommand& c);
 
@@ -145,7 +149,8 @@ class ConsoleSession {
   /// Queues a command (as the routes do) and returns its sequence number; 0 if the ring is
   /// full.
   uint64_t submit_start(const StartCommand& c, int64_t trial_id = -1);
-  uint64_t submit(RequestKind kind);
+  /// `arrival_ns` as for estop().
+  uint64_t submit(RequestKind kind, int64_t arrival_ns = 0);
   uint64_t submit_patient(const PatientCommand& c);
   /// One control tick on the caller's thread. Real-time safe.
   void step();
