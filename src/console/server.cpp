@@ -60,6 +60,9 @@ constexpr int64_t kRequestDeadlineNs = 2'000'000'000;
 constexpr int64_t kKeepAliveIdleNs = 2'000'000'000;
 /// A write that cannot progress for this long ends the connection [ns].
 constexpr int64_t kWriteTimeoutNs = 2'000'000'000;
+/// Each connection's socket send buffer [bytes] (the kernel doubles it for its bookkeeping):
+/// about a second of events; a larger answer (a trial with its series) takes more writes.
+constexpr int kSendBufferBytes = 32 * 1024;
 /// Waits are sliced so that a stopping server ends them within this [ms].
 constexpr int kWaitSliceMs = 50;
 /// Requests served on one connection before it is closed (the browser opens another).
@@ -297,6 +300,10 @@ class HardenedServer final : public httplib::Server {
  private:
   bool process_and_close_socket(socket_t sock) override {
     const ConnectionStart start = t_start;
+    // A fixed send buffer: the kernel's autotuning would let it grow to megabytes for a client
+    // that does not read, and that many seconds of events would go before a write blocked.
+    const int send_buffer = kSendBufferBytes;
+    ::setsockopt(sock, SOL_SOCKET, SO_SNDBUF, &send_buffer, sizeof(send_buffer));
     Connection conn(sock, svr_sock_, start.reserved);
     t_connection = &conn;
     bool ok = true;

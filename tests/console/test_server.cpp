@@ -501,6 +501,10 @@ TEST(ConsoleServerThreads, TheEmergencyStopIsAnsweredWithin100msBeside100Streams
     reset_until_taken(console);
   }
   EXPECT_GT(readers.fewest_bytes(), 0u) << "a reading viewer got no event";
+  // The clients that never read are dropped once a write to them has been blocked for 2 s; the
+  // reading ones stay.
+  EXPECT_TRUE(console.wait_for_streams(kReading, std::chrono::seconds(30)))
+      << console.server().streams() << " streams";
   const double rt_median = median(round_trip_s), lat_median = median(latency_s);
   const double rt_max = *std::max_element(round_trip_s.begin(), round_trip_s.end());
   const double lat_max = *std::max_element(latency_s.begin(), latency_s.end());
