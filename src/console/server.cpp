@@ -113,7 +113,9 @@ class ConnectionThreads final : public httplib::TaskQueue {
         return;
       }
       lock.unlock();
-      job.fn();  // no thread at all: serve it on the listening thread rather than drop it
+      // No thread at all: serve it on the listening thread rather than drop it.
+      t_start = {job.accepted_ns, false};
+      job.fn();
     }
   }
 
