@@ -8,10 +8,24 @@ foreach(module ${REHAB_TRUTH_BLIND_MODULES})
     ${CMAKE_SOURCE_DIR}/src/${module}/*.cpp ${CMAKE_SOURCE_DIR}/src/${module}/*.hpp
     ${CMAKE_SOURCE_DIR}/include/rehab/${module}/*.hpp)
   foreach(f ${layer_files})
-    file(STRINGS ${f} bad_includes REGEX "#include[ \t]*[<\"]rehab/(sim|human)/")
+    file(STRINGS ${f} bad_includes
+      REGEX "#include[ \t]*[<\"]rehab/((sim|human)/|core/simulation_hook\\.hpp)")
     if(bad_includes)
       message(FATAL_ERROR "layering: ${f} includes ${bad_includes}: ${module}/ must not see the "
-        "plant's truth (sim/) or the simulated person (human/)")
+        "plant's truth (sim/, core/simulation_hook.hpp) or the simulated person (human/)")
     endif()
   endforeach()
+endforeach()
+
+# runtime/ is the same code on hardware: nothing under it includes sim/ (the simulated side of the
+# UDP transport is task/sim_server.hpp). rt_loop.* is exempt until its SimulatedHoldTick moves out.
+file(GLOB_RECURSE runtime_files ${CMAKE_SOURCE_DIR}/src/runtime/*.cpp
+  ${CMAKE_SOURCE_DIR}/src/runtime/*.hpp ${CMAKE_SOURCE_DIR}/include/rehab/runtime/*.hpp)
+list(FILTER runtime_files EXCLUDE REGEX "/rt_loop\\.(cpp|hpp)$")
+foreach(f ${runtime_files})
+  file(STRINGS ${f} bad_includes REGEX "#include[ \t]*[<\"]rehab/sim/")
+  if(bad_includes)
+    message(FATAL_ERROR "layering: ${f} includes ${bad_includes}: runtime/ must not include "
+      "sim/ (it is the same code on hardware)")
+  endif()
 endforeach()

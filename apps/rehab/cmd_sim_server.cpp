@@ -1,12 +1,12 @@
 // `rehab sim-server`: the simulated device as a process of its own, served over UDP at its
-// control rate (runtime/udp_transport.hpp), with injectable loss, delay and blackout. A
-// controller reaches it with `--robot udp://127.0.0.1:PORT`.
+// control rate (task/sim_server.hpp, runtime/udp_transport.hpp), with injectable loss, delay and
+// blackout. A controller reaches it with `--robot udp://127.0.0.1:PORT`.
 #include <atomic>
 #include <csignal>
 #include <iostream>
 
 #include "common.hpp"
-#include "rehab/runtime/udp_transport.hpp"
+#include "rehab/task/sim_server.hpp"
 
 namespace rehab::cli {
 namespace {
@@ -58,7 +58,7 @@ void register_sim_server(CLI::App& app) {
       if (*v && **v != std::floor(**v))
         throw ConfigError(v == port.get() ? "--port" : "--episodes", "", "must be a whole number");
     const auto dev = load(*o);
-    runtime::SimServerOptions so;
+    task::SimServerOptions so;
     so.bind = *bind;
     so.port = static_cast<int>(**port);
     so.loss = loss->value_or(0.0);
@@ -67,19 +67,22 @@ void register_sim_server(CLI::App& app) {
     so.blackout_ms = blackout_ms->value_or(0.0);
     so.episodes = static_cast<int>(episodes->value_or(0.0));
     so.seed = o->seed;
-    runtime::SimServer server(dev, so);
+    task::SimServer server(dev, so);
     std::signal(SIGINT, on_stop_signal);
     std::signal(SIGTERM, on_stop_signal);
-    std::cout << "sim-server: " << dev.config.name << " (unit --seed " << o->seed << ") on udp://"
-              << so.bind << ":" << server.port() << " at " << 1.0 / dev.config.control_period_s
-              << " Hz" << std::endl;
+    // The unit it simulates, as each client is told it (UdpRobot::unit_identity()).
+    std::cout << "sim-server: unit " << server.unit_identity().text() << " on udp://" << so.bind
+              << ":" << server.port() << " at " << 1.0 / dev.config.control_period_s << " Hz"
+              << std::endl;
     server.serve(g_stop);
     const auto& st = server.stats();
     std::cout << "sim-server: " << st.episodes << " episodes, " << st.ticks << " ticks, "
               << st.frames_sent << " frames sent, " << st.frames_dropped << " dropped, "
               << st.commands << " commands, " << st.commands_dropped << " dropped, "
-              << st.late_ticks << " late ticks, " << st.watchdog_stops << " watchdog stops"
-              << std::endl;
+              << st.late_ticks << " late ticks, " << st.watchdog_stops << " watchdog stops, "
+              << st.foreign_dropped << " foreign datagrams dropped, " << st.commands_stale
+              << " stale commands, " << st.resets_refused << " resets refused, " << st.bad_datagrams
+              << " malformed" << std::endl;
   });
 }
 

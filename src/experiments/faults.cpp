@@ -17,6 +17,7 @@
 #include "rehab/sim/plant_truth.hpp"
 #include "rehab/sim/simulated_robot.hpp"
 #include "rehab/task/runner.hpp"
+#include "rehab/task/sim_server.hpp"
 
 namespace rehab::experiments {
 namespace {
@@ -479,12 +480,12 @@ FaultCase run_in_process(const Setup& s, FaultCase c) {
 
 FaultCase run_blackout(const Setup& s, FaultCase c) {
   const auto& cfg = s.cfg;
-  runtime::SimServerOptions so;
+  task::SimServerOptions so;
   so.seed = s.seed;
   so.blackout_at_s = kFaultOnsetS;
   so.blackout_ms = 100.0;
   so.episodes = 1;
-  runtime::SimServer server(s.dev, so);
+  task::SimServer server(s.dev, so);
   std::atomic<bool> stop{false};
   std::thread th([&] { server.serve(stop); });
   model::RobotModel model(cfg), log_model(cfg);
@@ -496,6 +497,7 @@ FaultCase run_blackout(const Setup& s, FaultCase c) {
   task::EpisodeResult res;
   try {
     runtime::UdpRobot io(cfg, "udp://127.0.0.1:" + std::to_string(server.port()));
+    io.attach_supervisor(&safety);
     res = task::run_episode(io, &io, cfg, log_model, hold, ex, safety, opt);
     io.bye();
   } catch (...) {

@@ -26,6 +26,7 @@
 #include "rehab/runtime/udp_transport.hpp"
 #include "rehab/sim/plant_truth.hpp"
 #include "rehab/sim/simulated_robot.hpp"
+#include "rehab/task/sim_server.hpp"
 
 namespace rehab::experiments {
 namespace {
@@ -219,11 +220,11 @@ std::vector<RealtimeFactor> realtime_factors(
 
 UdpRoundTrip udp_round_trip(const model::Device& dev, long ticks) {
   const auto& cfg = dev.config;
-  runtime::SimServerOptions so;
+  task::SimServerOptions so;
   so.port = 0;
   so.episodes = 1;
   so.round_trip_capacity = static_cast<size_t>(ticks) + 16;
-  runtime::SimServer server(dev, so);
+  task::SimServer server(dev, so);
   std::atomic<bool> stop{false};
   std::thread th([&] { server.serve(stop); });
   UdpRoundTrip r;

@@ -1,6 +1,7 @@
 #include "rehab/runtime/safety.hpp"
 
 #include <cmath>
+#include <iomanip>
 #include <sstream>
 
 #include "rehab/model/robot_model.hpp"
@@ -16,6 +17,7 @@ bool within(double v, double lo, double hi) {
 // TripRecord::joint for a cause that is no joint's: the F/T sensor (-1), the time stamp.
 constexpr int kTimeStamp = -2;
 constexpr int kForceEstimate = -3;
+constexpr int kFirstTimeStamp = -4;  // the time stamp of the first frame after reset()
 
 }  // namespace
 
@@ -85,7 +87,10 @@ void SafetySupervisor::check(const Measurements& meas, const VecJ& qd_est, const
     return;
   }
   if (!std::isfinite(t)) {
-    trip(TripCause::kNonFiniteMeasurement, kTimeStamp, t, 0.0, 0.0);
+    // Reported at the last good time stamp: the stop happened after it, and "t = 0" would
+    // point at the episode's start.
+    trip(TripCause::kNonFiniteMeasurement, have_last_ ? kTimeStamp : kFirstTimeStamp, t, 0.0,
+         have_last_ ? last_t_ : 0.0);
     return;
   }
   // Time since the last measurement: a frame that does not advance is a frozen sensor or a
@@ -261,7 +266,10 @@ std::string TripRecord::describe(const model::DeviceConfig& cfg) const {
       return "no safety stop";
     case TripCause::kNonFiniteMeasurement:
       if (joint == kTimeStamp)
-        s << "non-finite measurement time stamp";
+        s << "the next frame's measurement time stamp is not finite (" << value
+          << "; t is the last good one)";
+      else if (joint == kFirstTimeStamp)
+        s << "non-finite measurement time stamp (" << value << ") in the episode's first frame";
       else if (joint < 0)
         s << "non-finite force/torque sensor reading";
       else
@@ -288,6 +296,11 @@ std::string TripRecord::describe(const model::DeviceConfig& cfg) const {
       break;
     case TripCause::kEmergencyStop:
       s << "emergency stop pressed by the operator";
+      break;
+    case TripCause::kTransportFault:
+      s << std::setprecision(20) << "transport fault: frame sequence number " << value << " where "
+        << limit << " was expected, outside the transport's window (docs/RUNTIME.md)"
+        << std::setprecision(6);
       break;
     case TripCause::kDeadlineMiss:
       s << value << " consecutive missed control deadlines (safety.max_deadline_misses = " << limit

@@ -55,7 +55,7 @@ EpisodeResult run_episode(sim::SimulatedRobot& plant, model::RobotModel& model,
   return run_episode(plant, &sim, plant.config(), model, controller, exercise, safety, options);
 }
 
-EpisodeResult run_episode(RobotIO& io, sim::SimulationHook* sim, const model::DeviceConfig& cfg,
+EpisodeResult run_episode(RobotIO& io, core::SimulationHook* sim, const model::DeviceConfig& cfg,
                           model::RobotModel& model, control::Controller& controller,
                           const Exercise& exercise, runtime::SafetySupervisor& safety,
                           const EpisodeOptions& options) {
@@ -144,9 +144,12 @@ EpisodeResult run_episode(RobotIO& io, sim::SimulationHook* sim, const model::De
   control::RobotState state;
   Measurements meas;
 
-  res.completed = true;
+  // Completed only when the episode runs to the exercise's end (its last tick, or a frame past
+  // the end within the watchdog of the last tick's: a lost final frame), never when it ends
+  // before the exercise does.
+  res.completed = false;
   bool started = false;
-  double t0 = 0.0;
+  double t0 = 0.0, last_tick_t = 0.0;
   for (;;) {
     meas = io.read();
     if (options.corrupt_measurement) options.corrupt_measurement(meas);
@@ -156,7 +159,19 @@ EpisodeResult run_episode(RobotIO& io, sim::SimulationHook* sim, const model::De
     // a broken one is still run through it below, at tick 0, so that it trips).
     const double since = meas.t - t0;
     const double k_real = std::isfinite(since) ? std::round(since / T) : 0.0;
-    if (k_real >= static_cast<double>(ticks)) break;
+    if (k_real >= static_cast<double>(ticks)) {
+      // A frame past the exercise's end. A time stamp that jumped there from the last tick's
+      // by more than the watchdog is a gap (the supervisor's rule), not the exercise's end.
+      const double gap = meas.t - last_tick_t;
+      if (gap <= cfg.safety.watchdog_s) {
+        res.completed = true;
+      } else {
+        safety.trip_external(runtime::TripCause::kMeasurementGap, gap, cfg.safety.watchdog_s,
+                             last_tick_t);
+        res.trip = safety.record();
+      }
+      break;
+    }
     const double t = (k_real > 0.0 ? k_real : 0.0) * T;
     const VecJ& qd = velocity.update(meas.q);
     state.t = t;
@@ -209,12 +224,15 @@ EpisodeResult run_episode(RobotIO& io, sim::SimulationHook* sim, const model::De
       log.set(row, c_ft[k], meas.has_wrench ? meas.wrench.force[static_cast<int>(k)] : 0.0);
     log.set(row, c_safe, safety.tripped() ? 0.0 : 1.0);
     if (safety.tripped()) {
-      res.completed = false;
       res.trip = safety.record();
       break;
     }
+    last_tick_t = meas.t;
     if (sim) sim->advance();
-    if (k_real + 1.0 >= static_cast<double>(ticks)) break;
+    if (k_real + 1.0 >= static_cast<double>(ticks)) {
+      res.completed = true;
+      break;
+    }
   }
   // The measured end-effector position (forward kinematics of the encoders), after the loop.
   VecJ q(n);

@@ -19,7 +19,8 @@
 // zero torque. The first cause is kept for the log (docs/SAFETY.md lists every check). Checks, in
 // order, each tick:
 //  - sizes and mode of the measurement and the command;
-//  - the time stamp: finite, advancing (a measurement that stops advancing: a frozen sensor bus,
+//  - the time stamp: finite (a non-finite one is reported at the last good time stamp), advancing
+//  (a measurement that stops advancing: a frozen sensor bus,
 //    or the transport returning its last frame after safety.watchdog_s without a new one), and
 //    no gap longer than safety.watchdog_s;
 //  - the F/T sensor: finite, no axis at its full scale (a saturated sensor), force within
@@ -74,6 +75,9 @@ enum class TripCause {
   kVelocityCommandRate,
   kMeasuredEffort,
   kEmergencyStop,  ///< the operator's emergency stop (trip_external; the therapist console)
+  /// A frame whose sequence number lies outside the transport's window (trip_external by
+  /// runtime::UdpRobot; value: the number received, limit: the one expected).
+  kTransportFault,
 };
 
 struct TripRecord {

@@ -18,6 +18,7 @@
 
 #include "rehab/core/random.hpp"
 #include "rehab/core/robot_io.hpp"
+#include "rehab/core/simulation_hook.hpp"
 #include "rehab/model/device.hpp"
 #include "rehab/model/mujoco_util.hpp"
 #include "rehab/sim/friction.hpp"
@@ -25,27 +26,8 @@
 
 namespace rehab::sim {
 
-/// The plant's true state and forces (evaluation only).
-struct Truth {
-  double t = 0.0;
-  VecJ q, qd, qdd;
-  VecJ motor_current;      ///< actual current in the windings [A]
-  VecJ actuator_effort;    ///< joint effort produced by the motors [N] / [N m]
-  VecJ friction_effort;    ///< joint friction (opposing motion) [N] / [N m]
-  VecJ external_effort;    ///< joint effort of all external loads [N] / [N m]
-  VecT ee_position;        ///< [m], task plane
-  VecT ee_velocity;        ///< [m/s]
-  VecT ee_external_force;  ///< force applied on the end-effector by person and loads [N]
-  VecT ee_acceleration;    ///< [m/s^2], task plane (over the last physics step)
-  /// What the tool side (handle, hand) exerts on the F/T sensor, base frame, task plane [N]:
-  /// the applied force minus the weight and inertia of every mass beyond the sensor.
-  VecT sensor_force;
-  // Elastic joints (actuation.elastic): the motor's own state (link side: motor angle / N) and
-  // the torque the transmission passes to the link, k (theta_m - q) + c (dtheta_m - dq).
-  VecJ motor_q, motor_qd;    ///< [rad], [rad/s]
-  VecJ transmission_torque;  ///< on the link [N m] (what an ideal torque sensor reads)
-  VecJ non_axial_moment;     ///< |m_perp| the joint's bearings carry [N m]
-};
+/// The plant's true state and forces (evaluation only; core/simulation_hook.hpp).
+using Truth = core::Truth;
 
 /// Physics time integrated by the SimulatedRobots of this process that have been destroyed
 /// [s] (each adds its physics steps x its step when it goes; rehab bench's real-time factors).

@@ -4,7 +4,7 @@
 // What only a simulation has reaches the loop through an optional SimulationHook: placing the
 // robot at its start, the plant's truth for the log and scoring, and advancing physics to the
 // next tick with the simulated person acting between physics steps. In process the hook steps
-// the SimulatedRobot; across the UDP transport (runtime/udp_robot.hpp) the server runs its own
+// the SimulatedRobot; across the UDP transport (runtime/udp_transport.hpp) the server runs its own
 // clock and the hook only carries the truth the server sends; on a real robot there is no hook
 // (the log then has no truth columns and the error is the measured one).
 // Control runs at the device's control period, physics at its physics step (zero-order hold in
@@ -17,12 +17,12 @@
 #include <optional>
 
 #include "rehab/control/controller.hpp"
+#include "rehab/core/simulation_hook.hpp"
 #include "rehab/core/trial_log.hpp"
 #include "rehab/human/subject.hpp"
 #include "rehab/model/robot_model.hpp"
 #include "rehab/runtime/safety.hpp"
 #include "rehab/sim/simulated_robot.hpp"
-#include "rehab/sim/simulation_hook.hpp"
 #include "rehab/task/exercise.hpp"
 
 namespace rehab::task {
@@ -40,7 +40,7 @@ struct EpisodeOptions {
 
 /// The in-process simulation: steps `plant` substeps() physics steps per tick, the person (if
 /// any) acting before each.
-class InProcessSimulation final : public sim::SimulationHook {
+class InProcessSimulation final : public core::SimulationHook {
  public:
   InProcessSimulation(sim::SimulatedRobot& plant, human::Subject* subject)
       : plant_(plant), subject_(subject) {}
@@ -55,7 +55,9 @@ class InProcessSimulation final : public sim::SimulationHook {
 
 struct EpisodeResult {
   core::TrialLog log;
-  bool completed = false;  ///< false when the safety supervisor stopped it
+  /// True only when it ran to the exercise's end: false when the supervisor stopped it or the
+  /// measurements jumped past the end (a gap: trip says so).
+  bool completed = false;
   runtime::TripRecord trip;
   /// Column indices of the standard signals.
   int col_t = -1, col_err = -1;
@@ -64,7 +66,7 @@ struct EpisodeResult {
 /// Runs one episode of the device `cfg` on `io` from the exercise's start point (`sim`, when
 /// given, places the robot there at rest; a real robot must be brought there first). `model` is
 /// used for the start configuration and the logged measured end-effector position.
-EpisodeResult run_episode(RobotIO& io, sim::SimulationHook* sim, const model::DeviceConfig& cfg,
+EpisodeResult run_episode(RobotIO& io, core::SimulationHook* sim, const model::DeviceConfig& cfg,
                           model::RobotModel& model, control::Controller& controller,
                           const Exercise& exercise, runtime::SafetySupervisor& safety,
                           const EpisodeOptions& options);

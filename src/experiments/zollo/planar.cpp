@@ -125,6 +125,7 @@ ClockRun run_clock(const model::Device& dev, uint64_t seed, const model::Frictio
     run.episode = task::run_episode(plant, log_model, controller, clock, safety, nullptr, opt);
   } else {
     runtime::UdpRobot io(cfg, robot);
+    io.attach_supervisor(&safety);  // a transport fault trips it, with its cause
     run.episode = task::run_episode(io, &io, cfg, log_model, controller, clock, safety, opt);
     io.bye();
     run.robot = robot;
