@@ -497,44 +497,57 @@ TEST(UdpTransport, AStrangersCommandResetAndByeAreDroppedAndCounted) {
   ServerThread srv(dev, o);
   RawClient a(srv.server.port()), stranger(srv.server.port());
   const VecJ q0 = mid_range(cfg);
-  const uint32_t session = 77;
-  a.send(reset_packet(session, 0, q0));
-  const auto ok = a.receive<udp::AcceptPacket>(udp::Type::kAccept, 2.0);
-  ASSERT_TRUE(ok);
-  const uint64_t token = ok->h.token;
-  EXPECT_NE(token, 0u);
-  EXPECT_EQ(std::string(ok->device), "cbm-motus");
-  EXPECT_EQ(std::string(ok->unit), "seed 1");
-  const int kTicks = 60;
-  double deviation = 0.0;
-  int frames = 0;
-  for (int i = 0; i < kTicks; ++i) {
-    const auto m = a.receive<udp::MeasurementPacket>(udp::Type::kMeasurement, 1.0);
-    ASSERT_TRUE(m) << "no frame at " << i;
-    EXPECT_EQ(m->h.session, session);
-    EXPECT_EQ(m->h.token, token);
-    ++frames;
-    for (int j = 0; j < n; ++j) deviation = std::max(deviation, std::abs(m->true_q[j] - q0[j]));
-    a.send(command_packet(session, token, m->h.seq, n, 0.0));
-    if (i >= 10 && i < 30) {
-      // After the client's own, so that each would be the newest the server holds.
-      stranger.send(command_packet(session, token, m->h.seq, n, 3.0));
-      a.send(command_packet(session, token ^ 1u, m->h.seq, n, 3.0));
+  // One episode of the client `a` (zero commands, at rest); `push` sends 3 A on every joint
+  // after each of its commands from tick 10 to 29 (so that each would be the newest the server
+  // holds) and a reset, a reset of the next session and a bye at tick 30. Returns the largest
+  // |q_true - q0| over the episode.
+  auto episode = [&](uint32_t session, uint64_t running_token, bool own_push) {
+    a.send(reset_packet(session, running_token, q0));
+    const auto ok = a.receive<udp::AcceptPacket>(udp::Type::kAccept, 2.0);
+    EXPECT_TRUE(ok);
+    if (!ok) return std::pair<double, uint64_t>{0.0, 0};
+    const uint64_t token = ok->h.token;
+    EXPECT_NE(token, 0u);
+    EXPECT_EQ(std::string(ok->device), "cbm-motus");
+    EXPECT_EQ(std::string(ok->unit), "seed 1");
+    double deviation = 0.0;
+    for (int i = 0; i < 60; ++i) {
+      const auto m = a.receive<udp::MeasurementPacket>(udp::Type::kMeasurement, 1.0);
+      EXPECT_TRUE(m) << "no frame at tick " << i;
+      if (!m) break;
+      EXPECT_EQ(m->h.session, session);
+      EXPECT_EQ(m->h.token, token);
+      for (int j = 0; j < n; ++j) deviation = std::max(deviation, std::abs(m->true_q[j] - q0[j]));
+      a.send(command_packet(session, token, m->h.seq, n, 0.0));
+      if (i >= 10 && i < 30) {
+        if (own_push) {
+          a.send(command_packet(session, token, m->h.seq, n, 3.0));
+        } else {
+          stranger.send(command_packet(session, token, m->h.seq, n, 3.0));
+          a.send(command_packet(session, token ^ 1u, m->h.seq, n, 3.0));
+        }
+      }
+      if (i == 30 && !own_push) {
+        stranger.send(reset_packet(session, token, q0));
+        stranger.send(reset_packet(session + 1, token, q0));
+        stranger.send(bye_packet(session, token, n));
+      }
     }
-    if (i == 30) {
-      stranger.send(reset_packet(session, token, q0));
-      stranger.send(reset_packet(session + 1, token, q0));
-      stranger.send(bye_packet(session, token, n));
-    }
-  }
-  a.send(bye_packet(session, token, n));
+    return std::pair<double, uint64_t>{deviation, token};
+  };
+  const auto [still, token] = episode(77, 0, false);
+  // The same 3 A from the client itself (its next episode, started with its running token):
+  // what the strangers' commands would have done had they been obeyed.
+  const auto [pushed, token2] = episode(78, token, true);
+  a.send(bye_packet(78, token2, n));
   EXPECT_FALSE(stranger.receive<udp::AcceptPacket>(udp::Type::kAccept, 0.05));
   srv.finish();
   const auto& st = srv.server.stats();
-  EXPECT_EQ(frames, kTicks);
-  EXPECT_EQ(st.episodes, 1u);
+  EXPECT_EQ(st.episodes, 2u);
   EXPECT_EQ(st.foreign_dropped, 20u + 20u + 3u);
-  EXPECT_LT(deviation, 1e-5);  // at rest: 3 A held for a tick moves it by (see below)
+  // Measured: 3e-6 m at rest (the cogging against the friction's bristles), 0.26 m pushed.
+  EXPECT_LT(still, 1e-4) << "pushed: " << pushed;
+  EXPECT_GT(pushed, 1e-2) << "still: " << still;
 }
 
 // A start position the plant cannot take is refused, naming the joint; the server serves the
