@@ -31,11 +31,11 @@ fuzz: deps
 # The figures and tables of RESULTS.md with a 10-unit robustness table (a few minutes);
 # `make results` runs the 50-unit one that docs/RESULTS.md holds (about 10 minutes on 2 cores).
 demo: build
-	$(BUILD)/bin/rehab reproduce --out $(OUT) --units 10
+	$(BUILD)/bin/rehab reproduce --out $(OUT) --overwrite --units 10
 
 # Regenerate the committed docs/RESULTS.md and its figures.
 results: build
-	$(BUILD)/bin/rehab reproduce --out $(OUT)
+	$(BUILD)/bin/rehab reproduce --out $(OUT) --overwrite
 	mkdir -p docs/fig
 	cp $(OUT)/RESULTS.md docs/RESULTS.md
 	cp $(OUT)/fig/*.png docs/fig/

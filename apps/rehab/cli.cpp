@@ -1,15 +1,24 @@
 // rehab::cli::run (cli.hpp): the command line of every subcommand, behind main.cpp and the
 // Python module. Exit codes: 0 success, 2 bad usage or configuration, 1 run-time failure
-// (including a safety stop that aborted an experiment, and a failed write to standard output).
+// (including a safety stop that aborted an experiment, and a failed write to standard output);
+// from main() also 130 / 143 on SIGINT / SIGTERM, after removing the run's staging folder.
 // Errors go to stderr; with --json, stdout holds exactly one JSON object on success and nothing
 // on failure.
 #include "cli.hpp"
 
+#include <fcntl.h>
+#include <pthread.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <csignal>
 #include <iostream>
+#include <thread>
 
 #include "common.hpp"
 #include "rehab/core/error.hpp"
 #include "rehab/io/output.hpp"
+#include "rehab/io/output_folder.hpp"
 #include "rehab/model/mujoco_util.hpp"
 
 namespace rehab::cli {
@@ -154,6 +163,56 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   for (auto& a : storage) argv.push_back(a.data());
   argv.push_back(nullptr);
   return run(static_cast<int>(storage.size()), argv.data(), out, err);
+}
+
+namespace {
+
+int g_stop_pipe[2] = {-1, -1};
+
+// Async-signal-safe: write(2) only, errno kept for the interrupted code.
+extern "C" void on_stop_signal(int sig) {
+  const int saved = errno;
+  const unsigned char b = static_cast<unsigned char>(sig);
+  [[maybe_unused]] const ssize_t n = ::write(g_stop_pipe[1], &b, 1);
+  errno = saved;
+}
+
+void watch_stop_signals() {
+  unsigned char sig = 0;
+  for (;;) {
+    const ssize_t n = ::read(g_stop_pipe[0], &sig, 1);
+    if (n == 1) break;
+    if (n < 0 && errno == EINTR) continue;
+    return;  // the pipe is gone: nothing to watch
+  }
+  io::remove_staging_folders_for_exit();
+  ::_exit(128 + sig);  // 130 for SIGINT, 143 for SIGTERM, the shells' convention
+}
+
+}  // namespace
+
+void install_stop_signal_cleanup() {
+  if (g_stop_pipe[0] >= 0) return;
+  if (::pipe2(g_stop_pipe, O_CLOEXEC) != 0) return;  // no cleanup then, the default action stays
+  // The watcher blocks both signals, so they are handled on the other threads (or, when `serve`
+  // blocks them everywhere, stay pending for its sigwait).
+  sigset_t stop, old;
+  sigemptyset(&stop);
+  sigaddset(&stop, SIGINT);
+  sigaddset(&stop, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &stop, &old);
+  std::thread(watch_stop_signals).detach();
+  pthread_sigmask(SIG_SETMASK, &old, nullptr);
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESTART;  // the run's system calls go on until the watcher ends the process
+  for (const int sig : {SIGINT, SIGTERM}) {
+    struct sigaction previous {};
+    // A signal the parent set to be ignored (nohup, a background job's SIGINT) stays ignored.
+    if (::sigaction(sig, nullptr, &previous) == 0 && previous.sa_handler == SIG_IGN) continue;
+    ::sigaction(sig, &sa, nullptr);
+  }
 }
 
 std::vector<std::string> subcommand_options(const std::string& command) {

@@ -16,6 +16,13 @@ namespace rehab::cli {
 int run(int argc, char** argv, std::ostream& out, std::ostream& err);
 /// The same with the arguments after the program's name (`{"clock", "--json"}`).
 int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& err);
+/// For the `rehab` program's main() only, before run(): on SIGINT or SIGTERM the run's staging
+/// folder (io::OutputFolder) is removed and the process exits with 130 or 143. The handler only
+/// writes the signal's number to a pipe (async-signal-safe); a thread of its own, which blocks
+/// both signals, reads it, removes the folders and calls _exit. Never called by the Python module:
+/// the interpreter keeps its own handlers. A command that takes the signals itself (`serve`
+/// blocks them for its sigwait, `sim-server` installs its own handler) is not disturbed.
+void install_stop_signal_cleanup();
 /// The long options (`--seed`, ...) a subcommand takes ("identify friction" for a nested one);
 /// empty if there is no such subcommand.
 std::vector<std::string> subcommand_options(const std::string& command);

@@ -67,9 +67,14 @@ void register_clock(CLI::App& app) {
     note_result(j, &run.episode.log);  // the episode log is kept as the trial's time series
     if (out) {
       out->write_series(run.episode.log, "clock");
-      experiments::plot_clock(
-          run, dev, out->path("clock.png"), out->dir(),
-          std::string("Clock exercise, friction compensation ") + (*no_comp ? "off" : "on"));
+      // After a safety stop the stop's cause is the error; a plot that cannot be drawn is a
+      // warning.
+      if (const auto w = out->draw_plot(out->path("clock.png"), run.episode.completed, [&] {
+            experiments::plot_clock(
+                run, dev, out->path("clock.png"), out->dir(),
+                std::string("Clock exercise, friction compensation ") + (*no_comp ? "off" : "on"));
+          }))
+        std::cerr << "rehab: warning: " << *w << std::endl;
       if (o->calibration.empty() && !remote_uncalibrated)
         experiments::write_calibration(rec, out->path("calibration.json"));
       write_metadata(out.get(), *o, dev, "clock", j, run.episode.completed);

@@ -48,7 +48,12 @@ void register_constrained(CLI::App& app) {
     note_result(j);
     if (out) {
       out->write_series(r.episode.log, "constrained");
-      experiments::plot_constrained(r, dev, out->path("fig10_constrained.png"), out->dir());
+      // After a safety stop the stop's cause is the error; a plot that cannot be drawn is a
+      // warning.
+      if (const auto w = out->draw_plot(out->path("fig10_constrained.png"), r.completed, [&] {
+            experiments::plot_constrained(r, dev, out->path("fig10_constrained.png"), out->dir());
+          }))
+        std::cerr << "rehab: warning: " << *w << std::endl;
       if (o->calibration.empty())
         experiments::write_calibration(rec, out->path("calibration.json"));
       write_metadata(out.get(), *o, dev, "constrained", j, r.completed);

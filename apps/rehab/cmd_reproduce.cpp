@@ -17,8 +17,9 @@ void register_reproduce(CLI::App& app) {
       "write OUT/RESULTS.md (paper beside ours) with the plots in OUT/fig/");
   auto o = std::make_shared<CommonOptions>();
   o->out = "out";
-  sub->add_option("--out", o->out, "output folder (all or nothing: a failed run leaves no files)")
-      ->capture_default_str();
+  add_out(sub, *o,
+          "output folder (all or nothing: a failed run leaves no files); an existing folder must "
+          "be empty unless --overwrite");
   add_seed(sub, o->seed);
   sub->add_flag("--keep-plot-data", o->keep_plot_data,
                 "keep gnuplot's scripts and data (.gp, .dat) under OUT/work");

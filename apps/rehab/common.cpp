@@ -255,9 +255,9 @@ void add_common(CLI::App* app, CommonOptions& o) {
                   "--set plant.friction.coulomb=[3.0,1.5] (repeatable; see `rehab params` and "
                   "docs/CONFIG.md)");
   add_seed(app, o.seed);
-  app->add_option("--out", o.out,
-                  "write time series (CSV), metadata (JSON) and plots into this folder (all or "
-                  "nothing: a failed run leaves no files)");
+  add_out(app, o,
+          "write time series (CSV), metadata (JSON) and plots into this folder (all or nothing: "
+          "a failed run leaves no files); an existing folder must be empty unless --overwrite");
   app->add_flag("--keep-plot-data", o.keep_plot_data,
                 "keep gnuplot's scripts and data (.gp, .dat) in --out");
   app->add_flag("--json", o.json, "print exactly one JSON object on stdout");
@@ -285,6 +285,14 @@ void add_common(CLI::App* app, CommonOptions& o) {
          },
          "pseudonymous code of the subject the trial is recorded under (default sim)")
       ->type_name("CODE");
+}
+
+void add_out(CLI::App* app, CommonOptions& o, const std::string& help) {
+  auto* out = app->add_option("--out", o.out, help)->type_name("DIR");
+  if (!o.out.empty()) out->capture_default_str();
+  app->add_flag("--overwrite", o.overwrite,
+                "replace an existing non-empty --out folder whole (its old files do not survive; "
+                "a failed run leaves it as it was)");
 }
 
 void add_series_format(CLI::App* app, CommonOptions& o) {
@@ -320,7 +328,9 @@ std::unique_ptr<io::OutputFolder> open_output(CommonOptions& o) {
   std::unique_ptr<io::OutputFolder> out;
   if (o.format && o.out.empty())
     throw ConfigError("--format", "", "needs --out DIR, the folder the time series are written to");
-  if (!o.out.empty()) out = io::OutputFolder::open(o.out, o.keep_plot_data);
+  if (o.overwrite && o.out.empty())
+    throw ConfigError("--overwrite", "", "needs --out DIR, the folder it replaces");
+  if (!o.out.empty()) out = io::OutputFolder::open(o.out, o.keep_plot_data, "--out", o.overwrite);
   if (out && o.format) out->set_series_format(*o.format);
   std::optional<int64_t> calibration_id;
   if (!o.command.empty() && o.calibration == "latest")

@@ -31,6 +31,7 @@ struct CommonOptions {
   std::vector<std::string> sets;
   uint64_t seed = 1;
   std::string out;
+  bool overwrite = false;  ///< --overwrite: an existing non-empty --out folder is replaced whole
   bool json = false;
   bool keep_plot_data = false;
   std::string calibration;  ///< --calibration FILE|latest (experiments that use identified values)
@@ -53,9 +54,11 @@ struct CommonOptions {
 /// (robot_option.cpp; the URL is checked when given).
 void add_robot(CLI::App* app, CommonOptions& o);
 
-/// Adds --device, --set, --seed, --out, --keep-plot-data, --json, and the session-record options
-/// --db, --no-db, --subject to an experiment's subcommand.
+/// Adds --device, --set, --seed, --out, --overwrite, --keep-plot-data, --json, and the
+/// session-record options --db, --no-db, --subject to an experiment's subcommand.
 void add_common(CLI::App* app, CommonOptions& o);
+/// Adds --out DIR (with `help`) and --overwrite (replace an existing non-empty DIR whole).
+void add_out(CLI::App* app, CommonOptions& o, const std::string& help);
 /// Adds --format csv|mat (the time series' files under --out) to a command that writes time
 /// series; a bad value is exit 2, and --format without --out is refused by open_output().
 void add_series_format(CLI::App* app, CommonOptions& o);

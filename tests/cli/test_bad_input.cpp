@@ -622,6 +622,61 @@ std::vector<Case> cases() {
   c.push_back({"velocity_rate_limit_on_effort_drive",
                {"clock", "--set", "safety.max_velocity_command_rate=[10,10]", "--out", "{OUT}"},
                {"safety.max_velocity_command_rate", "velocity drive"}});
+
+  // Issue 34, --out: checked before the run for every path (the root, a non-empty folder without
+  // --overwrite, a control character in the name, a dangling link, the working folder, a folder
+  // --overwrite could not empty), every subcommand that takes it; nothing is left behind.
+  const auto stale_out = [](const Dirs& d) {
+    fs::create_directories(d.out() / "fig");
+    write_text(d.out() / "passive.csv", "stale\n");
+  };
+  for (const bool overwrite : {false, true}) {
+    const std::string sfx = overwrite ? "_overwrite" : "";
+    std::vector<std::string> extra =
+        overwrite ? std::vector<std::string>{"--overwrite"} : std::vector<std::string>{};
+    auto args = [&extra](std::vector<std::string> a) {
+      a.insert(a.end(), extra.begin(), extra.end());
+      return a;
+    };
+    c.push_back(
+        {"out_root" + sfx, args({"ellipses", "--out", "/"}), {"--out", "file-system root"}});
+    c.push_back({"out_root_dotdot" + sfx,
+                 args({"ellipses", "--out", "{WORK}/../../../../../../../../.."}),
+                 {"--out", "file-system root"}});
+    c.push_back({"out_newline" + sfx,
+                 args({"ellipses", "--out", "{WORK}/a\nb"}),
+                 {"--out", "control character", "a\\nb"}});
+    c.push_back({"out_control_char" + sfx,
+                 args({"clock", "--out", std::string("o\x01ut")}),
+                 {"--out", "control character"}});
+    c.push_back({"out_dangling_symlink" + sfx,
+                 args({"ellipses", "--out", "{OUT}"}),
+                 {"--out", "{OUT}", "symbolic link", "does not exist"},
+                 [](const Dirs& d) { fs::create_symlink(d.work / "nowhere", d.out()); }});
+    c.push_back({"out_working_folder" + sfx,
+                 args({"ellipses", "--out", "."}),
+                 {"--out", "working folder"}});
+  }
+  c.push_back({"out_non_empty",
+               {"ellipses", "--out", "{OUT}"},
+               {"--out", "{OUT}", "not empty", "passive.csv", "--overwrite"},
+               stale_out});
+  for (const std::string cmd : {"clock", "reproduce"})
+    c.push_back({cmd + "_out_non_empty",
+                 {cmd, "--out", "{OUT}"},
+                 {"--out", "{OUT}", "not empty", "--overwrite"},
+                 stale_out});
+  c.push_back({"overwrite_without_out", {"ellipses", "--overwrite"}, {"--overwrite", "--out"}});
+  c.push_back({"out_overwrite_unwritable_subfolder",
+               {"ellipses", "--out", "{OUT}", "--overwrite"},
+               {"--out", "{OUT}/fig", "not writable"},
+               [stale_out](const Dirs& d) {
+                 stale_out(d);
+                 fs::permissions(d.out() / "fig", fs::perms::owner_read | fs::perms::owner_exec);
+               },
+               true,
+               {},
+               true});
   return c;
 }
 
@@ -733,7 +788,7 @@ bool has_ext(const std::string& f, const std::vector<std::string>& exts) {
   return false;
 }
 
-TEST(BadInput, PlotTargetIsADirectoryLeavesOutFolderAsItWas) {
+TEST(BadInput, AnOutFolderInTheWayIsRefusedOrWithOverwriteReplacedWhole) {
   // Learn the plot file names from one successful run.
   const Dirs probe = make_dirs("plot_dir_probe");
   std::vector<std::string> argv;
@@ -744,23 +799,36 @@ TEST(BadInput, PlotTargetIsADirectoryLeavesOutFolderAsItWas) {
     if (has_ext(f, {".png"})) png = f;
   ASSERT_FALSE(png.empty()) << "ellipses --out wrote no .png";
 
-  // An existing --out folder that holds a directory where that plot goes.
+  // An existing --out folder that holds a directory where that plot goes and a stale file of
+  // another run: refused before the run (exit 2), as it was.
   const Dirs d = make_dirs("plot_dir");
   fs::create_directories(d.out() / png);
+  write_text(d.out() / "passive.csv", "stale\n");
   const auto before = snapshot(d.work);
   r = run_cli(d, {"ellipses", "--device", "cbm-motus", "--out", "{OUT}", "--json"}, &argv);
-  const std::string what = describe(argv, r);
+  std::string what = describe(argv, r);
   ASSERT_TRUE(r.started) << what;
   EXPECT_FALSE(r.timed_out) << what;
-  EXPECT_NE(r.exit_code, 0) << what;
-  EXPECT_EQ(r.signal, 0) << what;
+  EXPECT_EQ(r.exit_code, 2) << what;
   EXPECT_LT(r.wall_s, kMaxWallS) << what;
-  EXPECT_NE(r.err.find(png), std::string::npos) << "stderr does not name " << png << "\n" << what;
+  EXPECT_NE(r.err.find("--overwrite"), std::string::npos) << what;
   EXPECT_EQ(r.out, "") << what;
   for (const auto& s : kRawTexts) EXPECT_EQ(r.err.find(s), std::string::npos) << what;
   EXPECT_EQ(snapshot(d.work), before) << "before:\n"
                                       << join(before) << "after:\n"
                                       << join(snapshot(d.work)) << what;
+  EXPECT_EQ(snapshot(d.tmp), std::set<std::string>{}) << what;
+
+  // --overwrite replaces it whole: exactly the files of a fresh run, nothing of the old folder.
+  r = run_cli(d, {"ellipses", "--device", "cbm-motus", "--out", "{OUT}", "--overwrite"}, &argv);
+  what = describe(argv, r);
+  ASSERT_EQ(r.exit_code, 0) << what;
+  EXPECT_EQ(snapshot(d.out()), snapshot(probe.out())) << what;
+  EXPECT_TRUE(fs::is_regular_file(d.out() / png)) << what;
+  EXPECT_FALSE(fs::exists(d.out() / "passive.csv")) << what;
+  std::set<std::string> top;
+  for (const auto& e : fs::directory_iterator(d.work)) top.insert(e.path().filename().string());
+  EXPECT_EQ(top, std::set<std::string>{"out"}) << "no staging or old folder beside it\n" << what;
   EXPECT_EQ(snapshot(d.tmp), std::set<std::string>{}) << what;
 }
 
@@ -965,6 +1033,42 @@ TEST(BadInput, IdentifyFrictionTtiExoWritesCalibration) {
     EXPECT_EQ(rb.out, "") << what;
     EXPECT_EQ(snapshot(b.work), before) << what;
   }
+}
+
+// Issue 34, --out: a safety stop leaves a complete folder marked "completed": false even when
+// a plot cannot be drawn: the stop's cause is the error (exit 1), the plot a warning. gnuplot is
+// /bin/false here, so every plot fails.
+TEST(BadInput, ASafetyStopWhosePlotCannotBeDrawnStillLeavesTheFolder) {
+  const Dirs d = make_dirs("stop_plot_fails");
+  fs::create_directories(d.in / "bin");
+  fs::create_symlink("/bin/false", d.in / "bin" / "gnuplot");
+  std::vector<std::string> argv;
+  const auto r = run_cli(d,
+                         {"clock", "--no-db", "--device", "cbm-motus", "--set",
+                          "safety.max_force_n=0.5", "--out", "{OUT}", "--json"},
+                         &argv, {"PATH=" + (d.in / "bin").string() + ":/usr/bin:/bin"}, {}, 120.0);
+  const std::string what = describe(argv, r);
+  ASSERT_TRUE(r.started) << what;
+  EXPECT_EQ(r.exit_code, 1) << what;
+  EXPECT_NE(r.err.find("safety stop"), std::string::npos) << what;
+  EXPECT_NE(r.err.find("clock exercise aborted"), std::string::npos) << what;
+  EXPECT_NE(r.err.find("warning: clock.png not drawn"), std::string::npos) << what;
+  // The last line is the stop's cause, not the plot's failure.
+  const std::string last = r.err.substr(r.err.rfind('\n', r.err.size() - 2) + 1);
+  EXPECT_NE(last.find("clock exercise aborted"), std::string::npos) << what;
+  EXPECT_EQ(r.out, "") << what;
+  for (const auto& s : kRawTexts) EXPECT_EQ(r.err.find(s), std::string::npos) << what;
+  ASSERT_TRUE(fs::is_regular_file(d.out() / "metadata.json")) << what;
+  const auto meta = nlohmann::json::parse(read_text(d.out() / "metadata.json"));
+  EXPECT_FALSE(meta["completed"].get<bool>()) << meta.dump(2).substr(0, 400);
+  EXPECT_TRUE(fs::is_regular_file(d.out() / "clock.csv")) << what;
+  EXPECT_TRUE(fs::is_regular_file(d.out() / "calibration.json")) << what;
+  EXPECT_FALSE(fs::exists(d.out() / "clock.png")) << what;
+  for (const auto& f : list_files(d.out()))
+    EXPECT_FALSE(has_ext(f, {".gp", ".dat", ".log", ".tmp"})) << "left in --out: " << f;
+  std::set<std::string> top;
+  for (const auto& e : fs::directory_iterator(d.work)) top.insert(e.path().filename().string());
+  EXPECT_EQ(top, std::set<std::string>{"out"}) << what;
 }
 
 }  // namespace

@@ -1,10 +1,14 @@
 // The one place that starts processes (argument vector, no shell) and the staged output folder
-// (all or nothing).
+// (all or nothing: refused targets, --overwrite, the staging folders of dead owners).
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <sstream>
 
 #include "rehab/core/error.hpp"
 #include "rehab/io/output.hpp"
@@ -89,32 +93,226 @@ TEST(OutputFolder, FailedRunLeavesNothingNotEvenParents) {
   fs::remove_all(base);
 }
 
-TEST(OutputFolder, ExistingTargetIsMergedUnlessSomethingIsInTheWay) {
-  const fs::path base = fresh_dir("merge");
+TEST(OutputFolder, ExistingNonEmptyTargetIsRefusedUnlessOverwriteAndAnEmptyOneIsFilled) {
+  const fs::path base = fresh_dir("nonempty");
   const fs::path target = base / "out";
-  fs::create_directories(target / "plot.png");  // a folder where a file must go
-  std::ofstream(target / "old.txt") << "keep";
-  {
-    auto out = OutputFolder::open(target.string(), true);
-    rehab::io::write_file_atomic(out->path("data.csv"), "1\n");
-    rehab::io::write_file_atomic(out->path("plot.png"), "png");
-    EXPECT_THROW(out->commit(), rehab::ConfigError);
+  fs::create_directories(target);
+  std::ofstream(target / "passive.csv") << "stale";
+  try {
+    OutputFolder::open(target.string(), false);
+    ADD_FAILURE() << "a non-empty folder was accepted";
+  } catch (const rehab::ConfigError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("not empty"), std::string::npos) << m;
+    EXPECT_NE(m.find("passive.csv"), std::string::npos) << m;
+    EXPECT_NE(m.find("--overwrite"), std::string::npos) << m;
   }
-  EXPECT_EQ(entries(target), 2u);  // untouched: old.txt and the folder plot.png
-  EXPECT_FALSE(fs::exists(target / "data.csv"));
-  EXPECT_EQ(entries(base), 1u);
-  fs::remove(target / "plot.png");
+  EXPECT_EQ(entries(base), 1u);  // no staging folder made
+  EXPECT_EQ(entries(target), 1u);
+
+  const fs::path empty = base / "empty";
+  fs::create_directories(empty);
   {
-    auto out = OutputFolder::open(target.string(), true);
-    fs::create_directories(out->path("fig"));
-    rehab::io::write_file_atomic(out->path("fig/a.png"), "png");
-    rehab::io::write_file_atomic(out->path("a.gp"), "plot x\n");
+    auto out = OutputFolder::open(empty.string(), false);
+    rehab::io::write_file_atomic(out->path("metadata.json"), "{}\n");
     out->commit();
   }
-  EXPECT_TRUE(fs::exists(target / "fig" / "a.png"));
-  EXPECT_TRUE(fs::exists(target / "a.gp"));  // kept with keep_plot_data
-  EXPECT_TRUE(fs::exists(target / "old.txt"));
+  EXPECT_TRUE(fs::is_regular_file(empty / "metadata.json"));
+  EXPECT_EQ(entries(empty), 1u);
+  EXPECT_EQ(entries(base), 2u);  // out and empty, no staging folder
   fs::remove_all(base);
+}
+
+TEST(OutputFolder, OverwriteReplacesTheFolderWholeAndAFailedRunLeavesItIntact) {
+  const fs::path base = fresh_dir("overwrite");
+  const fs::path target = base / "out";
+  fs::create_directories(target / "fig");
+  std::ofstream(target / "passive.csv") << "stale";
+  std::ofstream(target / "fig" / "old.png") << "old";
+  {
+    auto out = OutputFolder::open(target.string(), false, "--out", true);
+    rehab::io::write_file_atomic(out->path("metadata.json"), "{}\n");
+    // no commit: the run failed, the old folder stays as it was
+  }
+  EXPECT_EQ(entries(base), 1u);
+  EXPECT_TRUE(fs::is_regular_file(target / "passive.csv"));
+  EXPECT_TRUE(fs::is_regular_file(target / "fig" / "old.png"));
+  EXPECT_FALSE(fs::exists(target / "metadata.json"));
+  {
+    auto out = OutputFolder::open(target.string(), false, "--out", true);
+    rehab::io::write_file_atomic(out->path("metadata.json"), "{}\n");
+    out->subfolder("fig");
+    rehab::io::write_file_atomic(out->path("fig/new.png"), "new");
+    out->commit();
+  }
+  std::vector<std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(target))
+    files.push_back(e.path().lexically_relative(target).string());
+  std::sort(files.begin(), files.end());
+  EXPECT_EQ(files, (std::vector<std::string>{"fig", "fig/new.png", "metadata.json"}));
+  EXPECT_EQ(entries(base), 1u);  // neither the staging folder nor the old content beside it
+  fs::remove_all(base);
+}
+
+TEST(OutputFolder, ATargetFilledDuringTheRunIsNotMergedInto) {
+  const fs::path base = fresh_dir("filled");
+  const fs::path target = base / "out";
+  {
+    auto out = OutputFolder::open(target.string(), false);
+    rehab::io::write_file_atomic(out->path("data.csv"), "1\n");
+    fs::create_directories(target);
+    std::ofstream(target / "other.txt") << "someone else's";
+    EXPECT_THROW(out->commit(), rehab::ConfigError);
+  }
+  EXPECT_EQ(entries(target), 1u);
+  EXPECT_FALSE(fs::exists(target / "data.csv"));
+  EXPECT_EQ(entries(base), 1u);
+  fs::remove_all(base);
+}
+
+TEST(OutputFolder, RootControlCharactersDanglingLinksAndTheWorkingFolderAreRefused) {
+  const fs::path base = fresh_dir("refused");
+  const auto refused = [](const std::string& target, const std::string& says, bool overwrite) {
+    try {
+      OutputFolder::open(target, false, "--out", overwrite);
+      ADD_FAILURE() << "accepted: " << target;
+    } catch (const rehab::ConfigError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find(says), std::string::npos) << m;
+      EXPECT_EQ(m.find('\n'), std::string::npos) << "a raw newline in the message: " << m;
+    }
+  };
+  for (const bool overwrite : {false, true}) {
+    refused("/", "file-system root", overwrite);
+    refused("/tmp/..", "file-system root", overwrite);
+    refused((base / "a\nb").string(), "control character", overwrite);
+    refused((base / "tab\there").string(), "control character", overwrite);
+  }
+  fs::create_symlink(base / "nowhere", base / "dangling");
+  refused((base / "dangling").string(), "symbolic link", false);
+  refused((base / "dangling").string(), "does not exist", true);
+  fs::create_symlink("loop", base / "loop");
+  refused((base / "loop").string(), "a loop of links", false);
+  EXPECT_EQ(entries(base), 2u);  // the two links, nothing else
+  EXPECT_FALSE(fs::exists(base / "nowhere"));
+
+  // The working folder (or a folder holding it) would be pulled away by a replacement.
+  const fs::path cwd = fs::current_path();
+  fs::create_directories(base / "work" / "deeper");
+  std::ofstream(base / "work" / "deeper" / "x") << "x";
+  fs::current_path(base / "work" / "deeper");
+  refused(".", "working folder", true);
+  refused((base / "work").string(), "working folder", true);
+  fs::current_path(cwd);
+  fs::remove_all(base);
+}
+
+TEST(OutputFolder, ALinkToAFolderStandsForThatFolder) {
+  const fs::path base = fresh_dir("link");
+  fs::create_directories(base / "real");
+  fs::create_symlink(base / "real", base / "link");
+  {
+    auto out = OutputFolder::open((base / "link").string(), false);
+    rehab::io::write_file_atomic(out->path("metadata.json"), "{}\n");
+    out->commit();
+  }
+  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(base / "link")));
+  EXPECT_TRUE(fs::is_regular_file(base / "real" / "metadata.json"));
+  EXPECT_EQ(entries(base), 2u);
+  fs::remove_all(base);
+}
+
+namespace {
+
+/// The first 8 hex digits of this boot's id, as a staging folder's name carries them.
+std::string boot8() {
+  std::ifstream f("/proc/sys/kernel/random/boot_id");
+  std::string id;
+  f >> id;
+  std::string hex;
+  for (char ch : id)
+    if (ch != '-') hex += ch;
+  return hex.substr(0, 8);
+}
+
+/// Field 22 of /proc/PID/stat: the start time in clock ticks since boot.
+std::string start_ticks(long pid) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
+  std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  std::istringstream rest(text.substr(text.rfind(')') + 1));
+  std::string field;
+  for (int i = 3; i <= 22 && rest >> field; ++i) {
+  }
+  return field;
+}
+
+/// A process id that no process holds now: a child that has exited and been reaped.
+long dead_pid() {
+  const pid_t pid = ::fork();
+  if (pid == 0) ::_exit(0);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return pid;
+}
+
+}  // namespace
+
+TEST(OutputFolder, StagingFoldersOfDeadOwnersAreRemovedAndLiveOnesKept) {
+  const std::string boot = boot8();
+  ASSERT_EQ(boot.size(), 8u) << "no /proc boot id on this machine";
+  const long live = static_cast<long>(::getppid());
+  const std::string live_start = start_ticks(live);
+  ASSERT_FALSE(live_start.empty());
+  const std::string other_boot = std::string(boot[0] == 'a' ? "b" : "a") + boot.substr(1);
+  const std::string dead =
+      ".out.rehab-" + boot + "-" + std::to_string(dead_pid()) + "-" + live_start + "-AbC123";
+  const std::string reused =  // the live pid, but started at another time: its owner is gone
+      ".run.rehab-" + boot + "-" + std::to_string(live) + "-" + live_start + "0-xyz789";
+  const std::string earlier_boot =
+      ".out.rehab-" + other_boot + "-" + std::to_string(live) + "-" + live_start + "-q1w2e3";
+  const std::string alive =
+      ".out.rehab-" + boot + "-" + std::to_string(live) + "-" + live_start + "-Zz9Zz9";
+  const std::string self = ".out.rehab-" + boot + "-" + std::to_string(::getpid()) + "-" +
+                           start_ticks(::getpid()) + "-S3lf00";
+  const std::vector<std::string> kept = {
+      alive,
+      self,
+      ".out.rehab-Ab12Cd",                  // an older rehab's name: no owner to tell
+      ".out.rehab-old-Ab12Cd",              // a replaced folder moved aside: never removed
+      "out.rehab-" + boot + "-1-1-AbC123",  // not hidden: not ours
+      ".out.rehab-" + boot + "-x-1-AbC123"};
+  const std::vector<std::string> removed = {
+      dead, reused, earlier_boot,
+      ".out.rehab-" + boot + "-" + std::to_string(dead_pid()) + "-1-AbC123-stopping"};
+  for (const auto& n : removed) EXPECT_TRUE(rehab::io::is_stale_staging_name(n)) << n;
+  for (const auto& n : kept) EXPECT_FALSE(rehab::io::is_stale_staging_name(n)) << n;
+
+  const fs::path base = fresh_dir("stale");
+  for (const auto& n : removed) {
+    fs::create_directories(base / n / "sub");
+    std::ofstream(base / n / "sub" / "clock.csv.tmp") << "partial";
+  }
+  for (const auto& n : kept) fs::create_directories(base / n);
+  // A file (not a folder) of a dead owner's name and a link to a folder outside are left alone.
+  const std::string file = ".f.rehab-" + boot + "-" + std::to_string(dead_pid()) + "-1-F1le00";
+  const std::string link = ".l.rehab-" + boot + "-" + std::to_string(dead_pid()) + "-1-L1nk00";
+  ASSERT_TRUE(rehab::io::is_stale_staging_name(file));
+  ASSERT_TRUE(rehab::io::is_stale_staging_name(link));
+  std::ofstream(base / file) << "x";
+  const fs::path outside = fresh_dir("stale_outside");
+  std::ofstream(outside / "keep.txt") << "x";
+  fs::create_symlink(outside, base / link);
+  {
+    auto out = OutputFolder::open((base / "new").string(), false);
+    out->commit();
+  }
+  for (const auto& n : removed) EXPECT_FALSE(fs::exists(base / n)) << n;
+  for (const auto& n : kept) EXPECT_TRUE(fs::is_directory(base / n)) << n;
+  EXPECT_TRUE(fs::is_regular_file(base / file));
+  EXPECT_TRUE(fs::is_regular_file(outside / "keep.txt"));
+  EXPECT_EQ(entries(base), kept.size() + 3);  // the kept, the file, the link, new
+  fs::remove_all(base);
+  fs::remove_all(outside);
 }
 
 TEST(OutputFolder, TargetThatIsAFileOrUnderAFileIsRefusedAtOpen) {

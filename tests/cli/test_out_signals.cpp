@@ -1,0 +1,164 @@
+// Issue 34, item 5: `--out` stays all or nothing when the run is interrupted. `rehab clock --out X`
+// runs as a child process (fork/exec of an argument vector, never a shell); once its staging
+// folder exists it gets SIGTERM or SIGINT and must exit 143 or 130 leaving nothing: no staging
+// folder, no partial file, not even the parent folder it created, nothing in TMPDIR.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kCli = REHAB_CLI_PATH;
+constexpr double kStartTimeoutS = 60.0;  ///< generous: catches a child that never stages
+constexpr double kExitTimeoutS = 30.0;   ///< generous: catches a child that ignores the signal
+
+double since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+/// Starts `rehab args...` in `work` with TMPDIR = `tmp`, stdout to /dev/null and stderr into
+/// `err_file`; SIGINT and SIGTERM at their default action and unblocked, whatever this process
+/// inherited (a background job ignores SIGINT).
+pid_t start_cli(const std::vector<std::string>& args, const fs::path& work, const fs::path& tmp,
+                const fs::path& err_file) {
+  std::vector<std::string> argv = {kCli};
+  argv.insert(argv.end(), args.begin(), args.end());
+  std::vector<char*> cargv;
+  for (auto& a : argv) cargv.push_back(a.data());
+  cargv.push_back(nullptr);
+  std::vector<std::string> env;
+  for (char** e = environ; *e; ++e)
+    if (std::strncmp(*e, "TMPDIR=", 7) != 0) env.push_back(*e);
+  env.push_back("TMPDIR=" + tmp.string());
+  std::vector<char*> cenv;
+  for (auto& e : env) cenv.push_back(e.data());
+  cenv.push_back(nullptr);
+  const std::string err_path = err_file.string(), work_path = work.string();
+  const pid_t pid = ::fork();
+  if (pid != 0) return pid;
+  // Child: async-signal-safe calls only.
+  struct sigaction dfl {};
+  dfl.sa_handler = SIG_DFL;
+  ::sigaction(SIGINT, &dfl, nullptr);
+  ::sigaction(SIGTERM, &dfl, nullptr);
+  sigset_t none;
+  sigemptyset(&none);
+  ::sigprocmask(SIG_SETMASK, &none, nullptr);
+  const int null = ::open("/dev/null", O_WRONLY);
+  const int err = ::open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (null < 0 || err < 0 || ::dup2(null, 1) < 0 || ::dup2(err, 2) < 0 ||
+      ::chdir(work_path.c_str()) != 0)
+    ::_exit(126);
+  ::execve(cargv[0], cargv.data(), cenv.data());
+  ::_exit(127);
+}
+
+/// Waits for the child; its exit code, or -1 (killed by a signal), -2 (timed out, killed).
+int wait_for(pid_t pid, double timeout_s, int* signal_out) {
+  const auto t0 = std::chrono::steady_clock::now();
+  int status = 0;
+  for (;;) {
+    if (::waitpid(pid, &status, WNOHANG) == pid) break;
+    if (since(t0) > timeout_s) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, &status, 0);
+      return -2;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  *signal_out = WIFSIGNALED(status) ? WTERMSIG(status) : 0;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+/// A staging folder (`.NAME.rehab-...`) under `dir`, or empty.
+std::string staging_under(const fs::path& dir) {
+  std::error_code ec;
+  for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator();
+       it.increment(ec)) {
+    const std::string n = it->path().filename().string();
+    if (n.rfind(".out.rehab-", 0) == 0) return n;
+  }
+  return "";
+}
+
+std::string listing(const fs::path& dir) {
+  std::string r;
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(dir, ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
+    r += "  " + it->path().lexically_relative(dir).string() + "\n";
+  return r.empty() ? "  (nothing)\n" : r;
+}
+
+std::string read_text(const fs::path& p) {
+  std::ifstream f(p);
+  std::ostringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+}  // namespace
+
+TEST(OutSignals, SigtermAndSigintDuringARunRemoveTheStagingFolderAndExit143Or130) {
+  for (const auto& [sig, code] : {std::pair{SIGTERM, 143}, std::pair{SIGINT, 130}}) {
+    std::string base_name = "/tmp/rehab-out-signal-XXXXXX";
+    ASSERT_NE(::mkdtemp(base_name.data()), nullptr);
+    const fs::path base(base_name), work = base / "work", tmp = base / "tmp";
+    fs::create_directories(work);
+    fs::create_directories(tmp);
+    // A clock of 18 x 2 min simulated (about a minute of wall time or more), so the run is still
+    // going when the signal comes; `sub` is created by the run and must go too.
+    const pid_t pid =
+        start_cli({"clock", "--no-db", "--set", "exercise.clock.move_time_s=60", "--set",
+                   "exercise.clock.hold_time_s=60", "--out", (work / "sub" / "out").string()},
+                  work, tmp, base / "stderr.txt");
+    ASSERT_GT(pid, 0);
+    const auto t0 = std::chrono::steady_clock::now();
+    std::string staging;
+    int status = 0;
+    bool exited = false;
+    while (staging.empty() && since(t0) < kStartTimeoutS) {
+      staging = staging_under(work / "sub");
+      if (::waitpid(pid, &status, WNOHANG) == pid) {
+        exited = true;
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    ASSERT_FALSE(exited) << "the run ended before it was signalled; stderr: "
+                         << read_text(base / "stderr.txt");
+    if (staging.empty()) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, &status, 0);
+      FAIL() << "no staging folder within " << kStartTimeoutS << " s:\n" << listing(work);
+    }
+    // Let it write into the staging folder a moment (the calibration runs first): the signal
+    // comes in the middle of the run, not at its first step.
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    ASSERT_EQ(::kill(pid, sig), 0);
+    int by_signal = 0;
+    const int rc = wait_for(pid, kExitTimeoutS, &by_signal);
+    const std::string err = read_text(base / "stderr.txt");
+    EXPECT_EQ(rc, code) << "signal " << sig << " (killed by signal " << by_signal
+                        << "); stderr: " << err;
+    EXPECT_EQ(by_signal, 0);
+    EXPECT_EQ(listing(work), "  (nothing)\n")
+        << "left after signal " << sig << " (staging was " << staging << ")";
+    EXPECT_EQ(listing(tmp), "  (nothing)\n") << "left in TMPDIR after signal " << sig;
+    fs::remove_all(base);
+  }
+}
