@@ -170,7 +170,7 @@ namespace {
 int g_stop_pipe[2] = {-1, -1};
 
 // Async-signal-safe: write(2) only, errno kept for the interrupted code.
-extern "C" void on_stop_signal(int sig) {
+extern "C" void rehab_cli_on_stop_signal(int sig) {
   const int saved = errno;
   const unsigned char b = static_cast<unsigned char>(sig);
   [[maybe_unused]] const ssize_t n = ::write(g_stop_pipe[1], &b, 1);
@@ -204,7 +204,7 @@ void install_stop_signal_cleanup() {
   std::thread(watch_stop_signals).detach();
   pthread_sigmask(SIG_SETMASK, &old, nullptr);
   struct sigaction sa {};
-  sa.sa_handler = on_stop_signal;
+  sa.sa_handler = rehab_cli_on_stop_signal;
   sigemptyset(&sa.sa_mask);
   sa.sa_flags = SA_RESTART;  // the run's system calls go on until the watcher ends the process
   for (const int sig : {SIGINT, SIGTERM}) {

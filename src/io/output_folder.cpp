@@ -461,6 +461,18 @@ std::optional<std::string> OutputFolder::draw_plot(const std::string& file, bool
     draw();
     return std::nullopt;
   }
+  // What the folder holds before, so that whatever the failed plot left (a half-drawn image, its
+  // data table) can go: it is not a result.
+  const auto files_now = [this] {
+    std::vector<std::string> names;
+    std::error_code ec;
+    for (auto it = fs::recursive_directory_iterator(staging_, ec);
+         !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
+      names.push_back(it->path().string());
+    std::sort(names.begin(), names.end());
+    return names;
+  };
+  const auto before = files_now();
   try {
     draw();
     return std::nullopt;
@@ -468,7 +480,9 @@ std::optional<std::string> OutputFolder::draw_plot(const std::string& file, bool
     throw;
   } catch (const std::exception& e) {
     std::error_code ec;
-    fs::remove(file, ec);  // a half-drawn plot is not a result
+    for (const auto& f : files_now())
+      if (!std::binary_search(before.begin(), before.end(), f)) fs::remove_all(f, ec);
+    fs::remove(file, ec);
     return fs::path(file).filename().string() + " not drawn: " + e.what();
   }
 }

@@ -1043,14 +1043,16 @@ TEST(BadInput, ASafetyStopWhosePlotCannotBeDrawnStillLeavesTheFolder) {
   fs::create_directories(d.in / "bin");
   fs::create_symlink("/bin/false", d.in / "bin" / "gnuplot");
   std::vector<std::string> argv;
+  // A clock wider than the workspace: the calibration passes, the exercise stops at 1.4 s.
   const auto r = run_cli(d,
                          {"clock", "--no-db", "--device", "cbm-motus", "--set",
-                          "safety.max_force_n=0.5", "--out", "{OUT}", "--json"},
+                          "exercise.clock.radius_m=0.3", "--out", "{OUT}", "--json"},
                          &argv, {"PATH=" + (d.in / "bin").string() + ":/usr/bin:/bin"}, {}, 120.0);
   const std::string what = describe(argv, r);
   ASSERT_TRUE(r.started) << what;
   EXPECT_EQ(r.exit_code, 1) << what;
   EXPECT_NE(r.err.find("safety stop"), std::string::npos) << what;
+  EXPECT_NE(r.err.find("outside the workspace limit"), std::string::npos) << what;
   EXPECT_NE(r.err.find("clock exercise aborted"), std::string::npos) << what;
   EXPECT_NE(r.err.find("warning: clock.png not drawn"), std::string::npos) << what;
   // The last line is the stop's cause, not the plot's failure.
@@ -1064,6 +1066,7 @@ TEST(BadInput, ASafetyStopWhosePlotCannotBeDrawnStillLeavesTheFolder) {
   EXPECT_TRUE(fs::is_regular_file(d.out() / "clock.csv")) << what;
   EXPECT_TRUE(fs::is_regular_file(d.out() / "calibration.json")) << what;
   EXPECT_FALSE(fs::exists(d.out() / "clock.png")) << what;
+  EXPECT_FALSE(fs::exists(d.out() / "clock_plot.csv")) << what;  // the failed plot's data
   for (const auto& f : list_files(d.out()))
     EXPECT_FALSE(has_ext(f, {".gp", ".dat", ".log", ".tmp"})) << "left in --out: " << f;
   std::set<std::string> top;

@@ -54,10 +54,10 @@ class OutputFolder {
   SeriesFormat series_format() const { return format_; }
   /// Writes a time series as `stem`.csv or `stem`.mat (the folder's format); returns the path.
   std::string write_series(const core::TrialLog& log, const std::string& stem) const;
-  /// Draws a plot into `file` (a path in this folder) with `draw`. When `required` is false (the
-  /// run ended in a safety stop) a plot that cannot be drawn does not hide the stop: its file is
-  /// removed and the reason comes back ("FILE not drawn: REASON") for a warning; otherwise the
-  /// failure goes on to the caller. Returns nothing when the plot was drawn.
+  /// Draws a plot into `file` (in this folder) with `draw`. Unless `required` (false: the run
+  /// ended in a safety stop, whose cause must stay the error) a failure to draw removes what the
+  /// plot left (`file`, its data) and comes back as "FILE not drawn: REASON" for a warning;
+  /// otherwise it goes on to the caller. Returns nothing when the plot was drawn.
   std::optional<std::string> draw_plot(const std::string& file, bool required,
                                        const std::function<void()>& draw) const;
   /// Moves everything into the target. Throws ConfigError if the target was filled by someone
