@@ -13,6 +13,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -161,4 +162,51 @@ TEST(OutSignals, SigtermAndSigintDuringARunRemoveTheStagingFolderAndExit143Or130
     EXPECT_EQ(listing(tmp), "  (nothing)\n") << "left in TMPDIR after signal " << sig;
     fs::remove_all(base);
   }
+}
+
+// A SIGKILLed run cannot clean up: its staging folder stays until the next run into the same
+// parent folder sees that its owner is dead and removes it (and only it).
+TEST(OutSignals, TheNextRunRemovesASigkilledRunsStagingFolder) {
+  std::string base_name = "/tmp/rehab-out-sigkill-XXXXXX";
+  ASSERT_NE(::mkdtemp(base_name.data()), nullptr);
+  const fs::path base(base_name), work = base / "work", tmp = base / "tmp";
+  fs::create_directories(work);
+  fs::create_directories(tmp);
+  const pid_t pid =
+      start_cli({"clock", "--no-db", "--set", "exercise.clock.move_time_s=60", "--set",
+                 "exercise.clock.hold_time_s=60", "--out", (work / "out").string()},
+                work, tmp, base / "stderr.txt");
+  ASSERT_GT(pid, 0);
+  const auto t0 = std::chrono::steady_clock::now();
+  std::string staging;
+  while (staging.empty() && since(t0) < kStartTimeoutS) {
+    staging = staging_under(work);
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  ::kill(pid, SIGKILL);
+  int by_signal = 0;
+  wait_for(pid, kExitTimeoutS, &by_signal);
+  ASSERT_FALSE(staging.empty()) << "no staging folder within " << kStartTimeoutS << " s";
+  EXPECT_EQ(by_signal, SIGKILL);
+  ASSERT_TRUE(fs::is_directory(work / staging)) << "a SIGKILLed run removed its folder?";
+  // A folder of the same pattern whose owner is this (live) test process is kept.
+  std::ifstream stat("/proc/self/stat");
+  std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+  std::istringstream rest(text.substr(text.rfind(')') + 1));
+  std::string start;
+  for (int field = 3; field <= 22 && rest >> start; ++field) {
+  }
+  const std::string boot = staging.substr(std::strlen(".out.rehab-"), 8);
+  const std::string live =
+      ".out.rehab-" + boot + "-" + std::to_string(::getpid()) + "-" + start + "-L1ve00";
+  fs::create_directories(work / live);
+
+  const pid_t next = start_cli({"ellipses", "--no-db", "--out", (work / "next").string()}, work,
+                               tmp, base / "stderr2.txt");
+  const int rc = wait_for(next, kExitTimeoutS, &by_signal);
+  EXPECT_EQ(rc, 0) << read_text(base / "stderr2.txt");
+  EXPECT_FALSE(fs::exists(work / staging)) << "the dead run's staging folder is still there";
+  EXPECT_TRUE(fs::is_directory(work / live)) << "a live owner's staging folder was removed";
+  EXPECT_TRUE(fs::is_regular_file(work / "next" / "metadata.json"));
+  fs::remove_all(base);
 }
