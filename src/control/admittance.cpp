@@ -59,6 +59,7 @@ AdmittanceController::AdmittanceController(const model::DeviceConfig& cfg, model
 }
 
 void AdmittanceController::reset() {
+  actuators_.reset_rate_limit();
   bias_.setZero();
   bias_sum_.setZero();
   bias_count_ = 0;
@@ -152,6 +153,7 @@ const Command& AdmittanceController::update(const RobotState& s, const Reference
     return cmd_;
   }
   effort_.setZero();
+  actuators_.rate_limit_from_none();  // a velocity reference this tick, not a current
   zd_ref_ = std::clamp(prop + integral_, -p_.max_speed, p_.max_speed);
   const double xd_ref = p_.kx * (r.x[axis_x_] - model_.ee_position()[axis_x_]);
 

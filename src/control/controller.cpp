@@ -20,20 +20,22 @@ ActuatorMap::ActuatorMap(const model::DeviceConfig& cfg) {
   command_step_ = (kRateMargin * cfg.control_period_s * cfg.safety.max_effort_rate)
                       .cwiseQuotient(datasheet_effort_per_command_);
   last_command_.setZero(cfg.dofs);
+  cut_.setZero(cfg.dofs);
 }
 
-void ActuatorMap::start_rate_limit(const VecJ& from) {
-  last_command_ = from.cwiseQuotient(datasheet_effort_per_command_);
+void ActuatorMap::reset_rate_limit(const VecJ& from) {
+  // Within the command limit: no command beyond it was, or will be, sent.
+  last_command_ = from.cwiseQuotient(datasheet_effort_per_command_)
+                      .cwiseMax(-command_limit_)
+                      .cwiseMin(command_limit_);
+  cut_.setZero(last_command_.size());
+  have_last_ = true;
 }
 
-void ActuatorMap::limit_rate(Command& cmd) {
-  for (int j = 0; j < cmd.value.size() && j < last_command_.size(); ++j) {
-    const double lo = last_command_[j] - command_step_[j], hi = last_command_[j] + command_step_[j];
-    // NaN passes through (the supervisor trips on it); the memory keeps the last finite value.
-    if (cmd.value[j] < lo) cmd.value[j] = lo;
-    if (cmd.value[j] > hi) cmd.value[j] = hi;
-    if (std::isfinite(cmd.value[j])) last_command_[j] = cmd.value[j];
-  }
+void ActuatorMap::reset_rate_limit() {
+  last_command_.setZero(datasheet_effort_per_command_.size());
+  cut_.setZero(last_command_.size());
+  have_last_ = true;
 }
 
 void ActuatorMap::effort_of(const Command& cmd, VecJ& effort) const {
@@ -53,22 +55,39 @@ VecJ ActuatorMap::effort_limit(const model::DeviceConfig& cfg) {
   return cfg.peak_joint_effort().cwiseMin(kTripMargin * cfg.effort_trip_level());
 }
 
-void ActuatorMap::to_command(const VecJ& effort, Command& cmd) const {
+void ActuatorMap::to_command(const VecJ& effort, Command& cmd) {
   cmd.mode = mode_;
   cmd.value.resize(effort.size());
   for (int j = 0; j < effort.size(); ++j) {
-    // NaN passes through unclamped (std::clamp would keep it too): the supervisor trips on it.
     const double c = effort[j] / effort_per_command_[j];
-    cmd.value[j] = std::isnan(c) ? c : std::clamp(c, -command_limit_[j], command_limit_[j]);
+    // NaN passes through both limits (every comparison with it is false), and the memory keeps
+    // the last finite command: the supervisor trips on the NaN.
+    double v = c;
+    if (v < -command_limit_[j]) v = -command_limit_[j];
+    if (v > command_limit_[j]) v = command_limit_[j];
+    if (have_last_) {
+      const double lo = last_command_[j] - command_step_[j];
+      const double hi = last_command_[j] + command_step_[j];
+      if (v < lo) v = lo;
+      if (v > hi) v = hi;
+    }
+    cmd.value[j] = v;
+    cut_[j] = v == c || std::isnan(c) ? 0.0 : 1.0;
+    if (std::isfinite(v)) last_command_[j] = v;
   }
+  have_last_ = true;
 }
 
 void ActuatorMap::applied_effort(const VecJ& effort, VecJ& applied) const {
   applied.resize(effort.size());
-  for (int j = 0; j < effort.size(); ++j) {
-    const double limit = command_limit_[j] * effort_per_command_[j];
-    applied[j] = std::isnan(effort[j]) ? effort[j] : std::clamp(effort[j], -limit, limit);
-  }
+  for (int j = 0; j < effort.size(); ++j)
+    applied[j] = cut_[j] == 0.0 ? effort[j] : last_command_[j] * effort_per_command_[j];
+}
+
+int ActuatorMap::cut_joints() const {
+  int n = 0;
+  for (int j = 0; j < cut_.size(); ++j) n += cut_[j] != 0.0;
+  return n;
 }
 
 FrictionAdaptation FrictionAdaptation::from_params(const core::ParamTree& p) {

@@ -56,6 +56,7 @@ ImpedanceController::ImpedanceController(model::RobotModel& model, const TaskGai
 }
 
 void ImpedanceController::reset() {
+  map_.reset_rate_limit();
   const int n = model_.dofs(), m = model_.task_dims();
   tau_.setZero(n);
   y_.setZero(n);
@@ -123,6 +124,7 @@ ComplianceController::ComplianceController(model::RobotModel& model, const TaskG
 }
 
 void ComplianceController::reset() {
+  map_.reset_rate_limit();
   const int n = model_.dofs(), m = model_.task_dims();
   tau_.setZero(n);
   qd_ref_.setZero(n);

@@ -97,6 +97,7 @@ JointController::JointController(model::RobotModel& model, const VecJ& jm,
 }
 
 void JointController::reset() {
+  map_.reset_rate_limit();
   const int n = comp_.model().dofs();
   const double T = comp_.model().config().control_period_s;
   if (o_.dob_feedback)
@@ -299,6 +300,7 @@ RampFrictionController::RampFrictionController(model::RobotModel& model, const V
 }
 
 void RampFrictionController::reset() {
+  map_.reset_rate_limit();
   const int n = comp_.model().dofs();
   acc_.reset(n, accel_hz_, comp_.model().config().control_period_s);
   tau_.setZero(n);

@@ -218,9 +218,8 @@ const Command& JointTorqueController::update(const RobotState& s, const Referenc
   const double blend =
       o_.bumpless_start_s > 0.0 ? std::min(1.0, (s.t - t_start_) / o_.bumpless_start_s) : 1.0;
   if (blend < 1.0) tau_m_ = tau_start_ + blend * (tau_m_ - tau_start_);
-  if (!started_) map_.start_rate_limit(tau_start_);
+  if (!started_) map_.reset_rate_limit(tau_start_);
   map_.to_command(tau_m_, cmd_);
-  map_.limit_rate(cmd_);
   map_.effort_of(cmd_, tau_applied_);
   saturated_ = 0;
   for (int j = 0; j < n_; ++j)

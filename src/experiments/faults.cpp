@@ -61,6 +61,7 @@ class PoseHold final : public control::Controller {
     reset();
   }
   void reset() override {
+    map_.reset_rate_limit();
     const int n = cfg_.dofs;
     tau_.setZero(n);
     applied_.setZero(n);
@@ -104,6 +105,8 @@ class PoseHold final : public control::Controller {
     const VecJ p = M * qd_f_;
     const VecJ r_prev = r_;
     if (!started_) {
+      // The slew limit starts where the supervisor does: at the springs' measured torque.
+      if (s.meas && s.meas->has_joint_torque) map_.reset_rate_limit(s.meas->joint_torque);
       p0_ = p;
       started_ = true;
     } else {

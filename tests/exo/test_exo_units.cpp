@@ -211,7 +211,9 @@ TEST(ActuatorMap, CalibratedGainDividesTheCommandAndTheLimitStaysTheDatasheets) 
   EXPECT_DOUBLE_EQ(cmd.value[0], 10.0 / 0.9);
   EXPECT_DOUBLE_EQ(cmd.value[1], -10.0 / 1.1);
   // Saturation is on the command the supervisor judges (datasheet torque), not on the effort.
+  // (The slew limit restarted at the effort asked for, so that only the effort limit acts.)
   effort << 0.99 * limit[0], -10.0 * limit[1];
+  map.reset_rate_limit(effort);
   map.to_command(effort, cmd);
   EXPECT_DOUBLE_EQ(cmd.value[0], limit[0]);
   EXPECT_DOUBLE_EQ(cmd.value[1], -limit[1]);

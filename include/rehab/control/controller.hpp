@@ -104,21 +104,32 @@ class ActuatorMap {
   /// the same command [-] (1 = datasheet). Every entry finite and in (0.5, 2); throws
   /// std::invalid_argument otherwise. Not real-time (call before the loop).
   void set_torque_gain(const VecJ& gain);
-  /// cmd = effort / (Kt ratio x gain), each joint clamped to the command that the datasheet
-  /// turns into +-limit(j) (the supervisor judges commands by the datasheet). Real-time safe.
-  void to_command(const VecJ& effort, Command& cmd) const;
-  /// The effort the drives are asked for once to_command has saturated `effort`: `effort` itself
-  /// on every joint within its limit (bit for bit), the limit on the others. Real-time safe.
+  /// The one actuator path of every controller: cmd = effort / (Kt ratio x gain), each joint
+  /// clamped to the command that the datasheet turns into +-limit(j) (the supervisor judges
+  /// commands by the datasheet), then slew limited: the change from the last command is held to
+  /// kRateMargin x safety.max_effort_rate x the control period (the supervisor's rate check), so
+  /// a controller's start, a step of its reference or of its gains ramps within the rate limit
+  /// instead of tripping the supervisor. NaN passes through (the supervisor trips on it).
+  /// Real-time safe.
+  void to_command(const VecJ& effort, Command& cmd);
+  /// The effort the drives are asked for by the last to_command(effort): `effort` itself on
+  /// every joint that neither the effort limit nor the slew limit cut (bit for bit), the cut
+  /// command's effort on the others. Real-time safe.
   void applied_effort(const VecJ& effort, VecJ& applied) const;
+  /// Joints whose last command the effort or the slew limit cut.
+  int cut_joints() const;
   /// Largest joint effort a command may ask for [N] / [N m].
   const VecJ& effort_limit() const { return effort_limit_; }
-  /// Slew limit: the command's change from the last limited one is held to kRateMargin x
-  /// safety.max_effort_rate x the control period on every joint (the supervisor's rate check,
-  /// judged by the datasheet), so a controller keeps within it itself. The first call after
-  /// start_rate_limit(from) is limited from the effort `from` [N] / [N m] (the measured state,
-  /// or zero). Real-time safe.
-  void start_rate_limit(const VecJ& from);
-  void limit_rate(Command& cmd);
+  /// Starts the slew limit afresh (a controller's reset()): the next command is limited from the
+  /// effort `from` [N] / [N m], where the supervisor starts too (zero after its reset, or the
+  /// measured joint torque where the joints sense it). Real-time safe.
+  void reset_rate_limit(const VecJ& from);
+  /// The same from zero effort.
+  void reset_rate_limit();
+  /// The controller sent a command of another kind (a velocity reference) instead: the next
+  /// effort command is not limited as a step from an earlier one, as the supervisor judges an
+  /// effort step only against the last effort command. Real-time safe.
+  void rate_limit_from_none() { have_last_ = false; }
   /// The effort a command asks for, with the calibrated gains [N] / [N m]. Real-time safe.
   void effort_of(const Command& cmd, VecJ& effort) const;
   static constexpr double kRateMargin = 0.9;
@@ -131,9 +142,11 @@ class ActuatorMap {
   VecJ datasheet_effort_per_command_;
   VecJ effort_per_command_;  ///< datasheet x calibrated gain
   VecJ effort_limit_;
-  VecJ command_limit_;  ///< the command the datasheet turns into effort_limit_
-  VecJ command_step_;   ///< largest command change per tick (kRateMargin x max_effort_rate x T)
-  VecJ last_command_;
+  VecJ command_limit_;     ///< the command the datasheet turns into effort_limit_
+  VecJ command_step_;      ///< largest command change per tick (kRateMargin x max_effort_rate x T)
+  VecJ last_command_;      ///< the slew limit's memory: the last finite command
+  VecJ cut_;               ///< 1 where the last to_command cut the joint's command, else 0
+  bool have_last_ = true;  ///< false: the next command has no step to limit
 };
 
 }  // namespace rehab::control

@@ -31,6 +31,8 @@ void MotorPd::set_excitation(int joint, std::function<double(double)> torque) {
 }
 
 void MotorPd::reset() {
+  map_.reset_rate_limit();
+  started_ = false;
   tau_.setZero(kp_.size());
   cmd_.value.setZero(kp_.size());
 }
@@ -39,6 +41,9 @@ const Command& MotorPd::update(const control::RobotState& s, const control::Refe
   model_.update(s.q, zero_);  // gravity only: no velocity terms needed
   tau_ = model_.gravity() + kp_.cwiseProduct(r.q - s.q) - kd_.cwiseProduct(s.qd);
   if (excitation_) tau_[joint_] += excitation_(s.t);
+  // The slew limit starts where the supervisor does: at the springs' measured torque.
+  if (!started_ && s.meas && s.meas->has_joint_torque) map_.reset_rate_limit(s.meas->joint_torque);
+  started_ = true;
   map_.to_command(tau_, cmd_);
   return cmd_;
 }

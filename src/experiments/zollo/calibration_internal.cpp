@@ -87,6 +87,7 @@ TrackingController::TrackingController(model::RobotModel& model, double bandwidt
 }
 
 void TrackingController::reset() {
+  map_.reset_rate_limit();
   tau_.setZero(model_.dofs());
   a_.setZero(model_.dofs());
   cmd_.value.setZero(model_.dofs());

@@ -45,6 +45,7 @@ class MotorPd final : public control::Controller {
   model::RobotModel& model_;
   control::ActuatorMap map_;
   VecJ kp_, kd_, tau_, zero_;
+  bool started_ = false;  ///< false until the first update after reset()
   int joint_ = -1;
   std::function<double(double)> excitation_;
   Command cmd_;
