@@ -5,6 +5,7 @@
 // on failure.
 #include "cli.hpp"
 
+#include <algorithm>
 #include <iostream>
 
 #include "common.hpp"
@@ -44,6 +45,7 @@ void build_app(CLI::App& app) {
   register_faults(app);
   register_bench(app);
   register_serve(app);
+  refuse_empty_values(app);
 }
 
 /// Ends the session record's trial (if any) with `end`; a failure to write it is reported and
@@ -75,6 +77,18 @@ int run_app(int argc, char** argv) {
       if (name.size() > 60) name = name.substr(0, 40) + "...";
       std::cerr << "rehab: unknown subcommand '" << name << "'; the subcommands are: " << list
                 << " (rehab --help)" << std::endl;
+      return 2;
+    }
+  }
+  // CLI11 reads `--out=` as `--out` with the next argument as its value (`--out= --no-db` wrote
+  // into a folder named --no-db): an empty value, refused as refuse_empty_values refuses `''`.
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--") break;
+    if (a.size() > 3 && a.rfind("--", 0) == 0 && a.find('=') == a.size() - 1) {
+      std::cerr << "rehab: " << a.substr(0, std::min<size_t>(a.size() - 1, 60))
+                << ": an empty value is not taken as absent: give a value or leave the option out"
+                << std::endl;
       return 2;
     }
   }

@@ -65,12 +65,21 @@ void register_bench(CLI::App& app) {
   auto updates = std::make_shared<long>(20000);
   auto quick = std::make_shared<bool>(false);
   sub->add_flag("--json", *json, "print exactly one JSON object on stdout");
-  sub->add_option("--repetitions", *reps, "interleaved repetitions per pair (default 15)")
-      ->check(CLI::Range(1, 1000));
+  sub->add_option_function<std::string>(
+         "--repetitions",
+         [reps](const std::string& s) {
+           *reps = static_cast<int>(parse_whole("--repetitions", s, 1, 1000));
+         },
+         "interleaved repetitions per pair, 1 to 1000 (default 15)")
+      ->type_name("N");
   sub->add_option("--device", *devices, "only these built-in devices (repeatable); default all");
-  sub->add_option("--updates", *updates,
-                  "closed-loop control ticks per controller for update_us (default 20000)")
-      ->check(CLI::Range(100L, 10000000L));
+  sub->add_option_function<std::string>(
+         "--updates",
+         [updates](const std::string& s) {
+           *updates = static_cast<long>(parse_whole("--updates", s, 100, 10000000));
+         },
+         "closed-loop control ticks per controller for update_us, 100 to 10^7 (default 20000)")
+      ->type_name("N");
   sub->add_flag("--quick", *quick,
                 "leave out realtime_factor (every experiment end to end) and sweep_scaling (two "
                 "sweeps of 16 runs): the minutes of the run");

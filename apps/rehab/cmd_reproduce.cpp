@@ -26,26 +26,42 @@ void register_reproduce(CLI::App& app) {
   auto robust = std::make_shared<experiments::RobustnessOptions>();
   const unsigned cores = std::thread::hardware_concurrency();
   robust->jobs = cores > 0 ? static_cast<int>(cores) : 1;
-  sub->add_option("--units", robust->units,
-                  "drawn units (seeds SEED .. SEED+N-1) of the robustness table, each headline "
-                  "run as `rehab sweep` runs it; 0 leaves the table out")
-      ->capture_default_str()
-      ->check(CLI::Range(uint64_t{0}, io::kMaxSweepSeeds));
-  sub->add_option("--jobs", robust->jobs,
-                  "child processes at a time (default: the cores): first the paper sections, "
-                  "then the robustness runs; 1 runs the sections in this process, one after "
-                  "another. The output is the same bytes whatever --jobs")
-      ->check(CLI::Range(1, io::kMaxSweepJobs));
+  sub->add_option_function<std::string>(
+         "--units",
+         [robust](const std::string& s) {
+           robust->units = parse_whole("--units", s, 0, io::kMaxSweepSeeds);
+         },
+         "drawn units (seeds SEED .. SEED+N-1) of the robustness table, each headline run as "
+         "`rehab sweep` runs it; 0 leaves the table out")
+      ->type_name("N")
+      ->default_str(std::to_string(robust->units));
+  sub->add_option_function<std::string>(
+         "--jobs",
+         [robust](const std::string& s) {
+           robust->jobs = static_cast<int>(parse_whole("--jobs", s, 1, io::kMaxSweepJobs));
+         },
+         "child processes at a time (default: the cores): first the paper sections, then the "
+         "robustness runs; 1 runs the sections in this process, one after another. The output "
+         "is the same bytes whatever --jobs")
+      ->type_name("N");
   auto scale = std::make_shared<experiments::ReproduceScale>();
-  sub->add_option("--transparency-people", scale->exos_people,
-                  "simulated people of the Rehab-Exos transparency tables (the paper's 10; fewer "
-                  "for a quick look; the t-tests need 2)")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 50));
-  sub->add_option("--transparency-circles", scale->exos_circles,
-                  "circles per person there (the paper's 10)")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 50));
+  sub->add_option_function<std::string>(
+         "--transparency-people",
+         [scale](const std::string& s) {
+           scale->exos_people = static_cast<int>(parse_whole("--transparency-people", s, 1, 50));
+         },
+         "simulated people of the Rehab-Exos transparency tables (the paper's 10; fewer for a "
+         "quick look; the t-tests need 2)")
+      ->type_name("N")
+      ->default_str(std::to_string(scale->exos_people));
+  sub->add_option_function<std::string>(
+         "--transparency-circles",
+         [scale](const std::string& s) {
+           scale->exos_circles = static_cast<int>(parse_whole("--transparency-circles", s, 1, 50));
+         },
+         "circles per person there (the paper's 10)")
+      ->type_name("N")
+      ->default_str(std::to_string(scale->exos_circles));
   // Internal: what a parallel run starts for each paper section (its folder is merged into the
   // parent's, in RESULTS.md order). Hidden from --help: one section alone is not a result.
   auto section = std::make_shared<std::string>();

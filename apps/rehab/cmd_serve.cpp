@@ -2,11 +2,15 @@
 // device's power-on calibration, then the console session (device, controller, supervisor and
 // simulated person in the real-time loop) and the HTTP server on 127.0.0.1 until SIGINT or
 // SIGTERM. Prints the URL it serves on stdout once it listens.
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <pthread.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
-#include <cmath>
+#include <cerrno>
+#include <cstring>
 #include <iostream>
 #include <thread>
 
@@ -18,6 +22,37 @@
 #include "rehab/model/device_schema.hpp"
 
 namespace rehab::cli {
+namespace {
+
+/// Binds a TCP socket to --bind:--port and closes it again, so that a port in use or an address
+/// that is not this machine's is refused (exit 2) now, not after the seconds of the power-on
+/// calibration; the console's server binds for good once the session exists. SO_REUSEADDR as
+/// the server sets it: a closed connection's TIME_WAIT does not hold the port.
+void check_listen(const std::string& address, int port) {
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<uint16_t>(port));
+  if (inet_pton(AF_INET, address.c_str(), &a.sin_addr) != 1)
+    throw ConfigError(
+        "--bind", "",
+        "expected an IPv4 address such as 127.0.0.1, got '" + address.substr(0, 40) + "'");
+  const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return;  // the server's own bind reports it
+  const int one = 1;
+  ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+  const bool bound = ::bind(fd, reinterpret_cast<const sockaddr*>(&a), sizeof a) == 0;
+  const int e = errno;
+  ::close(fd);
+  if (!bound)
+    throw ConfigError("--port", "",
+                      "cannot listen on " + address + ":" + std::to_string(port) + ": " +
+                          (e == EADDRINUSE      ? std::string("the port is in use")
+                           : e == EADDRNOTAVAIL ? std::string("not an address of this machine")
+                           : e == EACCES        ? std::string("not permitted (a port below 1024?)")
+                                                : std::string(std::strerror(e))));
+}
+
+}  // namespace
 
 void register_serve(CLI::App& app) {
   auto* sub = app.add_subcommand(
@@ -42,9 +77,8 @@ void register_serve(CLI::App& app) {
   sub->add_option("--calibration", o->calibration,
                   "the unit's calibration record (calibration.json of `rehab identify`, with "
                   "force-current); without it the power-on calibration runs first");
-  auto port = std::make_shared<std::optional<double>>();
-  add_number(sub, "--port", *port, "TCP port, 0 (any free port) to 65535 (default 8080)", 0.0,
-             65535.0);
+  auto port = std::make_shared<std::optional<uint64_t>>();
+  add_whole(sub, "--port", *port, "TCP port, 0 (any free port) to 65535 (default 8080)", 0, 65535);
   auto bind = std::make_shared<std::string>("127.0.0.1");
   sub->add_option("--bind", *bind, "IPv4 address to listen on")->capture_default_str();
   auto no_realtime = std::make_shared<bool>(false);
@@ -55,8 +89,7 @@ void register_serve(CLI::App& app) {
                   "folder of the page's built files (default: ../share/rehab/web beside the "
                   "executable)");
   sub->callback([o, port, bind, web_root, no_realtime] {
-    const double p = port->value_or(8080.0);
-    if (p != std::floor(p)) throw ConfigError("", "--port", "expected a whole number");
+    check_listen(*bind, static_cast<int>(port->value_or(8080)));
     const auto dev = load(*o);
     model::require_features(dev,
                             {"velocity_estimate", "impedance", "clock", "endpoint_subject",
@@ -64,7 +97,7 @@ void register_serve(CLI::App& app) {
                             "serve");
     console::ServerOptions so;
     so.bind_address = *bind;
-    so.port = static_cast<int>(p);
+    so.port = static_cast<int>(port->value_or(8080));
     so.web_root = web_root->empty() ? console::web_root_beside_executable() : *web_root;
     console::SessionOptions opt;
     opt.seed = o->seed;

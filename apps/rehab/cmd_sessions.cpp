@@ -1,9 +1,12 @@
 // `rehab sessions list|show|export`: the session records every experiment leaves in the session
-// database (docs/SESSIONS.md). Reads only; never records a trial itself. A missing or damaged
-// database and an unknown id are configuration errors (exit 2).
+// database (docs/SESSIONS.md). Reads only, through a read-only view of the file that creates
+// nothing beside it (SessionStore::Mode::kReadOnly); never records a trial itself. A missing,
+// damaged or foreign database, an unknown id and an export target of the wrong kind are
+// configuration errors (exit 2).
 #include <cerrno>
 #include <cstdlib>
 #include <ctime>
+#include <filesystem>
 #include <iomanip>
 #include <iostream>
 
@@ -30,18 +33,37 @@ void add_db(CLI::App* app, SessionsOptions& o) {
       ->type_name("PATH");
 }
 
-std::unique_ptr<io::SessionStore> open_store(const SessionsOptions& o) {
-  const std::string path = o.db.empty() ? io::default_session_db_path() : o.db;
-  return io::SessionStore::open(path, io::SessionStore::Mode::kExisting);
+std::string db_path(const SessionsOptions& o) {
+  return o.db.empty() ? io::default_session_db_path() : o.db;
 }
 
-/// Runs a read of the store; a damaged file shows up as an SQLite failure here (exit 2).
+/// Runs a read of the store on a read-only view of the file (it creates no -wal or -shm file and
+/// works in a read-only folder); a damaged file shows up as an SQLite failure here (exit 2).
 template <typename Read>
-auto read(const io::SessionStore& s, Read&& f) -> decltype(f()) {
-  try {
-    return f();
-  } catch (const RunFailure& e) {
-    throw ConfigError(s.path(), "", e.what());
+auto read(const SessionsOptions& o, Read&& f) {
+  return io::SessionStore::read_only(db_path(o), std::forward<Read>(f));
+}
+
+/// The export's target, checked before anything is read: --csv FILE must be a file or nothing
+/// (in an existing folder), --out DIR a folder or nothing. Exit 2 naming the option otherwise.
+void check_export_target(const SessionsOptions& o) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!o.csv.empty()) {
+    const auto st = fs::status(o.csv, ec);
+    if (fs::is_directory(st))
+      throw ConfigError("--csv", "", o.csv + " is a folder; --csv names the file to write");
+    if (fs::exists(st) && !fs::is_regular_file(st))
+      throw ConfigError("--csv", "", o.csv + " is not a regular file");
+    fs::path parent = fs::path(o.csv).parent_path();
+    if (parent.empty()) parent = ".";
+    if (!fs::is_directory(parent, ec))
+      throw ConfigError("--csv", "", "no folder " + parent.string() + " to write " + o.csv + " in");
+  }
+  if (!o.out.empty()) {
+    const auto st = fs::status(o.out, ec);
+    if (fs::exists(st) && !fs::is_directory(st))
+      throw ConfigError("--out", "", o.out + " exists and is not a folder");
   }
 }
 
@@ -173,8 +195,7 @@ void register_sessions(CLI::App& app) {
   add_db(list, *lo);
   list->add_flag("--json", lo->json, "print exactly one JSON object on stdout");
   list->callback([lo] {
-    const auto store = open_store(*lo);
-    const auto j = read(*store, [&] { return store->list_json(); });
+    const auto j = read(*lo, [](const io::SessionStore& s) { return s.list_json(); });
     if (lo->json)
       print_json(j);
     else
@@ -192,9 +213,9 @@ void register_sessions(CLI::App& app) {
   show->add_flag("--json", so->json, "print exactly one JSON object on stdout");
   show->callback([so] {
     const int64_t id = parse_id(so->id, so->session ? "session id" : "trial id");
-    const auto store = open_store(*so);
-    const auto j =
-        read(*store, [&] { return so->session ? store->session_json(id) : store->trial_json(id); });
+    const auto j = read(*so, [&](const io::SessionStore& s) {
+      return so->session ? s.session_json(id) : s.trial_json(id);
+    });
     if (so->json) {
       print_json(j);
       return;
@@ -225,13 +246,16 @@ void register_sessions(CLI::App& app) {
   exp->callback([eo] {
     if (eo->out.empty() && eo->csv.empty())
       throw ConfigError("", "--out", "give --out DIR (all tables) or --csv FILE (trials)");
-    const auto store = open_store(*eo);
+    check_export_target(*eo);
     std::vector<std::string> written;
     if (!eo->out.empty()) {
-      written = store->export_csv(eo->out);
+      // Everything is read (and checked consistent) first; export_csv then writes what was read.
+      const auto tables = read(*eo, [](const io::SessionStore& s) { return s.export_tables(); });
+      written = io::SessionStore::write_export(tables, eo->out);
       for (auto& w : written) w = eo->out + "/" + w;
     } else {
-      for (const auto& [name, content] : store->export_tables())
+      const auto tables = read(*eo, [](const io::SessionStore& s) { return s.export_tables(); });
+      for (const auto& [name, content] : tables)
         if (name == "trials.csv") io::write_file_atomic(eo->csv, content);
       written.push_back(eo->csv);
     }

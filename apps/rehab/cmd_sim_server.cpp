@@ -4,6 +4,7 @@
 #include <atomic>
 #include <csignal>
 #include <iostream>
+#include <memory>
 
 #include "common.hpp"
 #include "rehab/runtime/udp_transport.hpp"
@@ -67,7 +68,15 @@ void register_sim_server(CLI::App& app) {
     so.blackout_ms = blackout_ms->value_or(0.0);
     so.episodes = static_cast<int>(episodes->value_or(0.0));
     so.seed = o->seed;
-    runtime::SimServer server(dev, so);
+    // A port in use or an address that is not this machine's is for the user to change, as in
+    // `rehab serve`: exit 2, found before anything runs (README, exit codes).
+    std::unique_ptr<runtime::SimServer> listening;
+    try {
+      listening = std::make_unique<runtime::SimServer>(dev, so);
+    } catch (const RunFailure& e) {
+      throw ConfigError("--port", "", e.what());
+    }
+    runtime::SimServer& server = *listening;
     std::signal(SIGINT, on_stop_signal);
     std::signal(SIGTERM, on_stop_signal);
     std::cout << "sim-server: " << dev.config.name << " (unit --seed " << o->seed << ") on udp://"

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "rehab/core/error.hpp"
+#include "rehab/core/number_text.hpp"
 #include "rehab/experiments/rehab_exos/crosstalk.hpp"
 #include "rehab/io/output.hpp"
 #include "rehab/io/session_store.hpp"
@@ -139,21 +140,21 @@ int64_t resolve_latest_calibration(CommonOptions& o) {
     how = "rehab identify friction";
   }
   const std::string path = db_path(o);
-  std::unique_ptr<io::SessionStore> reader;
-  io::SessionStore* store = r.store.get();
-  if (!store) {
-    // Without a trial to record (--no-db) the file is only read, and must exist.
-    const bool records = recording(o);
-    reader = io::SessionStore::open(
-        path, records ? io::SessionStore::Mode::kCreate : io::SessionStore::Mode::kExisting);
-    store = reader.get();
-    if (records) r.store = std::move(reader);
-  }
+  const auto latest = [&](const io::SessionStore& s) {
+    return s.latest_calibration(r.device, kinds);
+  };
   std::optional<io::StoredCalibration> c;
-  try {
-    c = store->latest_calibration(r.device, kinds);
-  } catch (const RunFailure& e) {
-    throw ConfigError(path, "", e.what());
+  if (!r.store && !recording(o)) {
+    // Without a trial to record (--no-db) the file is only read (a read-only view that creates
+    // nothing beside it), and must exist.
+    c = io::SessionStore::read_only(path, latest);
+  } else {
+    if (!r.store) r.store = io::SessionStore::open(path, io::SessionStore::Mode::kCreate);
+    try {
+      c = latest(*r.store);
+    } catch (const RunFailure& e) {
+      throw ConfigError(path, "", e.what());
+    }
   }
   std::string list;
   for (const auto& k : kinds) list += (list.empty() ? "" : " or ") + k;
@@ -191,36 +192,28 @@ void begin_trial(const CommonOptions& o, std::optional<int64_t> calibration_id) 
 
 }  // namespace
 
-/// A whole number in [lo, hi], digits only (so "-3" and "2.5" are refused, not wrapped or cut).
 uint64_t parse_whole(const std::string& name, const std::string& s, uint64_t lo, uint64_t hi) {
-  const std::string range = "expected a whole number from " + std::to_string(lo) + " to " +
-                            std::to_string(hi) + ", got " +
-                            (s.size() <= 60 ? "'" + s + "'" : "'" + s.substr(0, 40) + "...'");
-  if (s.empty() || s.size() > 20 || s.find_first_not_of("0123456789") != std::string::npos)
-    throw CLI::ValidationError(name, range);
-  errno = 0;
-  const unsigned long long v = std::strtoull(s.c_str(), nullptr, 10);
-  if (errno == ERANGE || v < lo || v > hi) throw CLI::ValidationError(name, range);
-  return v;
+  std::string why;
+  const auto v = core::parse_whole_number(s, lo, hi, &why);
+  if (!v) throw CLI::ValidationError(name, why);
+  return *v;
 }
 
 void add_seed(CLI::App* app, uint64_t& seed) {
   app->add_option_function<std::string>(
          "--seed",
-         [&seed](const std::string& s) {
-           // Digits only: strtoull would wrap "-1" to 2^64-1 and read "" as 0.
-           if (s.empty() || s.size() > 20 || s.find_first_not_of("0123456789") != std::string::npos)
-             throw CLI::ValidationError("--seed",
-                                        "expected a whole number from 0 to "
-                                        "18446744073709551615, got " +
-                                            shown(s));
-           errno = 0;
-           const unsigned long long v = std::strtoull(s.c_str(), nullptr, 10);
-           if (errno == ERANGE)
-             throw CLI::ValidationError("--seed", "larger than 18446744073709551615");
-           seed = v;
-         },
+         [&seed](const std::string& s) { seed = parse_whole("--seed", s, 0, UINT64_MAX); },
          "random seed: a whole number >= 0 (same seed, same numbers; default 1)")
+      ->type_name("N");
+}
+
+CLI::Option* add_whole(CLI::App* app, const std::string& name, std::optional<uint64_t>& value,
+                       const std::string& help, uint64_t lo, uint64_t hi) {
+  return app
+      ->add_option_function<std::string>(
+          name,
+          [&value, name, lo, hi](const std::string& s) { value = parse_whole(name, s, lo, hi); },
+          help)
       ->type_name("N");
 }
 
@@ -230,21 +223,36 @@ CLI::Option* add_number(CLI::App* app, const std::string& name, std::optional<do
       ->add_option_function<std::string>(
           name,
           [&value, name, lo, hi](const std::string& s) {
-            char* end = nullptr;
-            const double v = std::strtod(s.c_str(), &end);
-            if (s.empty() || end == s.c_str() || *end != '\0')
-              throw CLI::ValidationError(name, "expected a number, got " + shown(s));
-            if (!std::isfinite(v))
-              throw CLI::ValidationError(name, "must be a finite number, got " + shown(s));
-            if (!(v >= lo && v <= hi)) {
+            std::string why;
+            const auto v = core::parse_decimal(s, &why);
+            if (!v) throw CLI::ValidationError(name, why);
+            if (!(*v >= lo && *v <= hi)) {
               std::ostringstream r;
               r << "must lie in [" << lo << ", " << hi << "], got " << s;
               throw CLI::ValidationError(name, r.str());
             }
-            value = v;
+            value = *v;
           },
           help)
       ->type_name("X");
+}
+
+void refuse_empty_values(CLI::App& app) {
+  for (CLI::Option* opt : app.get_options()) {
+    // Flags take no value; a positional (sweep's experiment after --) is checked where it is read.
+    if (opt->get_type_size() == 0 || opt->get_lnames().empty()) continue;
+    const std::string name = "--" + opt->get_lnames().front();
+    opt->check(CLI::Validator(
+        [name](std::string& s) {
+          return s.empty() ? std::string(
+                                 "an empty value is not taken as absent: give a value or "
+                                 "leave the option out")
+                           : std::string();
+        },
+        "", "non-empty"));
+  }
+  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
+    refuse_empty_values(*sub);
 }
 
 void add_common(CLI::App* app, CommonOptions& o) {

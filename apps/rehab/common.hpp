@@ -59,15 +59,27 @@ void add_common(CLI::App* app, CommonOptions& o);
 /// Adds --format csv|mat (the time series' files under --out) to a command that writes time
 /// series; a bad value is exit 2, and --format without --out is refused by open_output().
 void add_series_format(CLI::App* app, CommonOptions& o);
+// Every number option reads its text with core::parse_decimal or core::parse_whole_number
+// (core/number_text.hpp): decimal only, no hex, no inf or nan, no surrounding spaces, overflow
+// and underflow refused; a refusal names the option and the reason (exit 2).
+
 /// A whole number in [lo, hi], digits only (so "-3" and "2.5" are refused, not wrapped or cut);
 /// throws CLI::ValidationError naming the option (exit 2).
 uint64_t parse_whole(const std::string& name, const std::string& s, uint64_t lo, uint64_t hi);
 /// Adds --seed alone (whole number 0 .. 2^64-1, digits only).
 void add_seed(CLI::App* app, uint64_t& seed);
-/// A number option: when given it must parse whole, be finite and lie in [lo, hi] (exit 2
-/// naming the option otherwise); when not given it stays std::nullopt.
+/// A whole-number option (a count, a port): when given it must be digits only and lie in
+/// [lo, hi]; when not given it stays std::nullopt.
+CLI::Option* add_whole(CLI::App* app, const std::string& name, std::optional<uint64_t>& value,
+                       const std::string& help, uint64_t lo, uint64_t hi);
+/// A number option: when given it must be a decimal number (core::parse_decimal) in [lo, hi]
+/// (exit 2 naming the option otherwise); when not given it stays std::nullopt.
 CLI::Option* add_number(CLI::App* app, const std::string& name, std::optional<double>& value,
                         const std::string& help, double lo, double hi);
+/// Refuses an empty value ('') of every option that takes one, in `app` and all its
+/// subcommands: an empty --out, --db or --calibration would otherwise read as the option left
+/// out (exit 2 naming the option). cli.cpp calls it once the subcommands are registered.
+void refuse_empty_values(CLI::App& app);
 /// Loads the device with the --set overrides, then `extra` (overrides made from other options,
 /// each naming its option in errors).
 model::Device load(const CommonOptions& o, const std::vector<model::Override>& extra = {});

@@ -14,6 +14,7 @@ CLI's message. See docs/LIBRARY.md.
 
 import csv
 import json
+import numbers
 import os
 import shutil
 import tempfile
@@ -59,6 +60,20 @@ class ConfigError(Error, ValueError):
 
 class RunFailure(Error):
     """A run-time failure (the CLI's exit code 1), e.g. a safety stop that aborted a run."""
+
+
+def _whole(name, value):
+    """A whole-number argument (seed, seeds, jobs, trial id) as the CLI's digits: an int (or a
+    NumPy integer), or a str the CLI checks itself. A float or a bool is refused, not cut:
+    seed=1.5 would otherwise run seed 1, and True seed 1."""
+    if isinstance(value, (bool, np.bool_)):
+        raise TypeError("%s must be a whole number (an int), got the bool %r" % (name, value))
+    if isinstance(value, str):
+        return value
+    if isinstance(value, numbers.Integral):
+        return str(int(value))
+    raise TypeError("%s must be a whole number (an int), got %s %r"
+                    % (name, type(value).__name__, value))
 
 
 def _decode(b):
@@ -156,7 +171,8 @@ def run(experiment, device=None, seed=None, set=None, series=True, out=None, **o
 
     experiment: the subcommand, e.g. ``"clock"`` or ``"identify friction"``.
     device: a device name (searched on REHAB_DEVICE_PATH, then the built-in ones) or a folder.
-    seed: the unit and subject drawn (default 1, as the CLI).
+    seed: the unit and subject drawn (default 1, as the CLI): an int (a float or a bool raises
+        TypeError rather than being cut to a whole number).
     set: overrides ``{"controller.kp": [300, 300]}`` (``--set``), or a list of "key=value".
     series: when the command writes time series, run it with ``--out`` into a temporary folder
         and add them as ``result["time_series"][stem] = {column: array}`` with
@@ -176,7 +192,7 @@ def run(experiment, device=None, seed=None, set=None, series=True, out=None, **o
     if device is not None:
         args += ["--device", str(device)]
     if seed is not None:
-        args += ["--seed", str(int(seed))]
+        args += ["--seed", _whole("seed", seed)]
     args += _set_args(set)
     if "db" not in options and "--no-db" in accepted:
         args.append("--no-db")
@@ -213,11 +229,11 @@ def sweep(experiment, seeds, device=None, set=None, first_seed=None, jobs=None, 
     numeric field, and the failures). ``vary``: {"key": (lo, hi)} or ["key=lo:hi"]. The runs
     record no session trials unless ``db=PATH`` is given."""
     words, accepted = _command_words(experiment)
-    args = ["sweep", "--seeds", str(int(seeds)), "--json"]
+    args = ["sweep", "--seeds", _whole("seeds", seeds), "--json"]
     if first_seed is not None:
-        args += ["--first-seed", str(int(first_seed))]
+        args += ["--first-seed", _whole("first_seed", first_seed)]
     if jobs is not None:
-        args += ["--jobs", str(int(jobs))]
+        args += ["--jobs", _whole("jobs", jobs)]
     if vary:
         items = vary.items() if isinstance(vary, dict) else [(v, None) for v in vary]
         for key, rng in items:
@@ -253,5 +269,5 @@ def sessions(db=None):
 def trial(trial_id, db=None):
     """One stored trial in full: parameters, version, times, metrics, safety events
     (``rehab sessions show ID --json``)."""
-    return _json(["sessions", "show", str(int(trial_id))]
+    return _json(["sessions", "show", _whole("trial_id", trial_id)]
                  + (["--db", os.fspath(db)] if db else []) + ["--json"])

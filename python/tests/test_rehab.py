@@ -80,6 +80,37 @@ def test_errors_are_exceptions_with_the_cli_message():
     assert rehab.run("ellipses") == cli_json(["ellipses"])
 
 
+def test_whole_numbers_are_refused_unless_whole():
+    # Issue 34: seed=1.5 ran seed 1. A float or a bool is refused before anything runs, as the
+    # CLI refuses "1.5" for --seed; an int (or a NumPy integer) is the CLI's digits.
+    for bad in (1.5, 2.0, True, False, np.float64(3.0), np.bool_(True)):
+        with pytest.raises(TypeError, match="seed must be a whole number"):
+            rehab.run("ellipses", seed=bad)
+    with pytest.raises(TypeError, match="seeds must be a whole number"):
+        rehab.sweep("clock", seeds=2.5)
+    with pytest.raises(TypeError, match="jobs must be a whole number"):
+        rehab.sweep("clock", seeds=2, jobs=True)
+    with pytest.raises(TypeError, match="first_seed must be a whole number"):
+        rehab.sweep("clock", seeds=2, first_seed=0.5)
+    with pytest.raises(TypeError, match="trial_id must be a whole number"):
+        rehab.trial(1.0)
+    # What is whole goes to the CLI, which checks the rest (a negative seed: exit 2).
+    assert rehab.run("ellipses", seed=np.int64(2)) == rehab.run("ellipses", seed=2)
+    assert rehab.run("ellipses", seed="2") == rehab.run("ellipses", seed=2)
+    with pytest.raises(rehab.ConfigError, match="--seed"):
+        rehab.run("ellipses", seed=-1)
+    # A number option of the command gets the CLI's one number parser.
+    with pytest.raises(rehab.ConfigError, match="--kp.*decimal"):
+        rehab.run("clock", kp="0x10", series=False)
+
+
+def test_all_names_the_public_api():
+    public = {n for n, v in vars(rehab).items()
+              if not n.startswith("_") and not isinstance(v, type(os))}
+    assert set(rehab.__all__) == public
+    assert len(rehab.__all__) == len(set(rehab.__all__))
+
+
 def test_device_with_overrides():
     d = rehab.device("cbm-motus", set={"model.mass_scale": 1.1})
     assert d["model"]["mass_scale"] == 1.1

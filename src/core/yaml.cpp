@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "rehab/core/error.hpp"
+#include "rehab/core/number_text.hpp"
 
 namespace rehab::core {
 namespace {
@@ -89,6 +90,12 @@ class JsonBuilder : public YAML::EventHandler {
       doc_.key_lines[join(f.path, value)] = m.line + 1;
       return;
     }
+    // A plain decimal number that overflows or underflows would be read as inf or as 0 (or a
+    // denormal), another number than the one written: refused as the CLI's options refuse it
+    // (core/number_text.hpp).
+    std::string why;
+    if (tag != "!" && looks_decimal(value) && !parse_decimal(value, &why))
+      fail(m, current_key(), why);
     add(m, scalar_to_json(tag, value));
   }
   void OnSequenceStart(const YAML::Mark& m, const std::string& tag, YAML::anchor_t a,

@@ -335,6 +335,78 @@ void switch_to_wal(sqlite3* db) {
   }
 }
 
+/// What tells that a file was changed: a writer's commit or checkpoint changes its size or its
+/// modification time (nanoseconds), a replaced file its inode.
+struct FileIdentity {
+  dev_t dev = 0;
+  ino_t ino = 0;
+  off_t size = 0;
+  timespec mtime{};
+  bool operator==(const FileIdentity& o) const {
+    return dev == o.dev && ino == o.ino && size == o.size && mtime.tv_sec == o.mtime.tv_sec &&
+           mtime.tv_nsec == o.mtime.tv_nsec;
+  }
+};
+
+FileIdentity identity(const struct stat& st) {
+  return {st.st_dev, st.st_ino, st.st_size, st.st_mtim};
+}
+
+bool exists(const std::string& path) {
+  struct stat st {};
+  return ::lstat(path.c_str(), &st) == 0;
+}
+
+/// A file: URI of `path` (absolute, every byte outside [A-Za-z0-9/._~-] percent-encoded), for
+/// the URI parameters SQLite reads only from a URI.
+std::string file_uri(const std::string& path, const std::string& query) {
+  std::error_code ec;
+  const std::string abs = fs::absolute(path, ec).string();
+  std::string uri = "file://";
+  static const char* hex = "0123456789ABCDEF";
+  for (unsigned char c : ec ? path : abs) {
+    if ((c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '/' ||
+        c == '.' || c == '_' || c == '~' || c == '-') {
+      uri += static_cast<char>(c);
+    } else {
+      uri += '%';
+      uri += hex[c >> 4];
+      uri += hex[c & 15];
+    }
+  }
+  return uri + "?" + query;
+}
+
+/// rehab's files say so in the header (PRAGMA application_id, set by migration 1): a database
+/// of another program that happens to carry user_version 1 is not taken for one.
+constexpr int64_t kSessionApplicationId = 1380467010;
+/// The tables of migration 1, which every later schema keeps.
+const std::vector<std::string>& core_tables() {
+  static const std::vector<std::string> t = {"subjects",     "sessions",      "trials",
+                                             "calibrations", "safety_events", "sample_columns",
+                                             "samples"};
+  return t;
+}
+
+/// Refuses a file with a schema version that is not rehab's: another application_id, or a
+/// table of the schema missing.
+void check_ours(const std::string& path, sqlite3* db) {
+  Stmt app(db, "PRAGMA application_id");
+  const int64_t id = app.step() ? app.i64(0) : 0;
+  if (id != kSessionApplicationId)
+    throw ConfigError(path, "",
+                      "not a rehab session database (it claims a schema version, but its "
+                      "application_id is " +
+                          std::to_string(id) + ", not rehab's " +
+                          std::to_string(kSessionApplicationId) + ")");
+  Stmt tables(db, "SELECT name FROM sqlite_schema WHERE type = 'table'");
+  std::set<std::string> have;
+  while (tables.step()) have.insert(tables.text(0));
+  for (const auto& t : core_tables())
+    if (!have.count(t))
+      throw ConfigError(path, "", "not a rehab session database (it has no table '" + t + "')");
+}
+
 /// Refuses a file this build must not touch: a newer schema, another program's tables, or (for
 /// the readers) a file without a schema.
 void check_version(const std::string& path, SessionStore::Mode mode, int v, bool empty,
@@ -348,14 +420,23 @@ void check_version(const std::string& path, SessionStore::Mode mode, int v, bool
   if (v == 0 && !empty)
     throw ConfigError(path, "",
                       "not a rehab session database (it holds tables but no schema version)");
-  if (v == 0 && mode == SessionStore::Mode::kExisting)
+  if (v == 0 && mode != SessionStore::Mode::kCreate)
     throw ConfigError(path, "", "not a rehab session database (an empty file)");
+  if (v < latest && mode == SessionStore::Mode::kReadOnly)
+    throw ConfigError(path, "",
+                      "session database schema version " + std::to_string(v) +
+                          " is older than this build's (" + std::to_string(latest) +
+                          "); a reader does not change the file: any experiment run with this "
+                          "--db migrates it");
 }
 
 }  // namespace
 
 struct SessionStore::Impl {
   DbPtr db;
+  /// An immutable view (Mode::kReadOnly without a -wal): the file as it was when opened.
+  bool immutable = false;
+  FileIdentity opened;
 };
 
 const std::vector<SchemaMigration>& session_migrations() {
@@ -426,7 +507,7 @@ std::unique_ptr<SessionStore> SessionStore::open(const std::string& path, Mode m
   if (::stat(path.c_str(), &st) == 0) {
     if (S_ISDIR(st.st_mode))
       throw ConfigError(path, "", "is a folder, not a session database file");
-  } else if (mode == Mode::kExisting) {
+  } else if (mode != Mode::kCreate) {
     throw ConfigError(path, "",
                       "no session database here (experiments create it; --db names another)");
   } else {
@@ -438,14 +519,50 @@ std::unique_ptr<SessionStore> SessionStore::open(const std::string& path, Mode m
                         "cannot create the session database: " + plain_errno_reason(errno));
     if (fd >= 0) ::close(fd);
   }
+  const bool reader = mode == Mode::kReadOnly;
+  if (!reader) {
+    // A writer needs the file and its folder (for the -wal and -shm files) writable. Checked
+    // here, before the run: SQLite would open a read-only file read-only without a word, and
+    // the trial's first INSERT would fail after the run began.
+    if (::access(path.c_str(), W_OK) != 0)
+      throw ConfigError(path, "",
+                        "the session database is read-only (" + plain_errno_reason(errno) +
+                            "): give a writable --db, or --no-db to record nothing");
+    std::string dir = fs::path(path).parent_path().string();
+    if (dir.empty()) dir = ".";
+    if (::access(dir.c_str(), W_OK) != 0)
+      throw ConfigError(path, "",
+                        "the folder of the session database is read-only (" +
+                            plain_errno_reason(errno) +
+                            "; SQLite writes its -wal and -shm files beside the database): give "
+                            "a --db in a writable folder, or --no-db to record nothing");
+  }
 
+  // A reader without a -wal beside the file: nothing is uncommitted to the main file, and an
+  // immutable view creates nothing (see Mode::kReadOnly). Its identity is taken first, so that
+  // a writer who opens the file afterwards shows up in unchanged_since_open().
+  const bool immutable = reader && !exists(path + "-wal");
+  FileIdentity opened;
+  if (immutable) {
+    if (::stat(path.c_str(), &st) != 0)
+      throw ConfigError(path, "", "cannot open the session database: " + plain_errno_reason(errno));
+    opened = identity(st);
+  }
   sqlite3* raw = nullptr;
-  const int rc = sqlite3_open_v2(path.c_str(), &raw, SQLITE_OPEN_READWRITE, nullptr);
+  const int rc =
+      immutable ? sqlite3_open_v2(file_uri(path, "immutable=1").c_str(), &raw,
+                                  SQLITE_OPEN_READONLY | SQLITE_OPEN_URI, nullptr)
+                : sqlite3_open_v2(path.c_str(), &raw,
+                                  reader ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE, nullptr);
   DbPtr db(raw);
   if (rc != SQLITE_OK)
     throw ConfigError(path, "",
                       std::string("cannot open the session database: ") +
                           (raw ? sqlite3_errmsg(raw) : sqlite3_errstr(rc)));
+  if (!reader && sqlite3_db_readonly(db.get(), "main") == 1)
+    throw ConfigError(path, "",
+                      "the session database opened read-only: give a writable --db, or --no-db "
+                      "to record nothing");
   sqlite3_busy_timeout(db.get(), kSessionBusyTimeoutMs);
   try {
     // What the file is, read in one snapshot before anything is changed: a file that is not
@@ -459,23 +576,27 @@ std::unique_ptr<SessionStore> SessionStore::open(const std::string& path, Mode m
       v = user_version(db.get());
       Stmt objects(db.get(), "SELECT count(*) FROM sqlite_schema");
       empty = objects.step() && objects.i64(0) == 0;
+      if (v > 0 && v <= latest) check_ours(path, db.get());
       exec(db.get(), "COMMIT");
     }
     check_version(path, mode, v, empty, latest);
-    switch_to_wal(db.get());
-    // NORMAL in WAL mode: a crash of the process never loses a commit; a power cut may lose the
-    // last ones, never the file's integrity.
-    exec(db.get(), "PRAGMA synchronous = NORMAL");
+    if (!reader) {
+      switch_to_wal(db.get());
+      // NORMAL in WAL mode: a crash of the process never loses a commit; a power cut may lose
+      // the last ones, never the file's integrity.
+      exec(db.get(), "PRAGMA synchronous = NORMAL");
+    }
     exec(db.get(), "PRAGMA foreign_keys = ON");
     // No temporary files in TMPDIR: the queries are small.
     exec(db.get(), "PRAGMA temp_store = MEMORY");
-    if (v < latest) {
+    if (v < latest && !reader) {
       Transaction tx(db.get());
       // Under the write lock, again: another process may have migrated the file meanwhile.
       v = user_version(db.get());
       Stmt objects(db.get(), "SELECT count(*) FROM sqlite_schema");
       empty = objects.step() && objects.i64(0) == 0;
       check_version(path, mode, v, empty, latest);
+      if (v > 0) check_ours(path, db.get());
       for (const auto& m : migrations)
         if (m.version > v) exec(db.get(), m.sql);
       // The number is this build's own constant, not input.
@@ -489,7 +610,16 @@ std::unique_ptr<SessionStore> SessionStore::open(const std::string& path, Mode m
   s->path_ = path;
   s->impl_ = std::make_unique<Impl>();
   s->impl_->db = std::move(db);
+  s->impl_->immutable = immutable;
+  s->impl_->opened = opened;
   return s;
+}
+
+bool SessionStore::unchanged_since_open() const {
+  if (!impl_->immutable) return true;
+  struct stat st {};
+  return !exists(path_ + "-wal") && ::stat(path_.c_str(), &st) == 0 &&
+         identity(st) == impl_->opened;
 }
 
 SessionStore::~SessionStore() = default;
@@ -988,7 +1118,11 @@ std::vector<std::pair<std::string, std::string>> SessionStore::read_tables() con
 
 std::vector<std::string> SessionStore::export_csv(const std::string& dir) const {
   // Everything is read and formatted first: a failing query writes nothing.
-  const auto files = export_tables();
+  return write_export(export_tables(), dir);
+}
+
+std::vector<std::string> SessionStore::write_export(
+    const std::vector<std::pair<std::string, std::string>>& files, const std::string& dir) {
   bool with_samples = false;
   for (const auto& f : files) with_samples = with_samples || f.first.rfind("samples/", 0) == 0;
 

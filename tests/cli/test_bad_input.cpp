@@ -14,6 +14,7 @@
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sqlite3.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -622,6 +623,151 @@ std::vector<Case> cases() {
   c.push_back({"velocity_rate_limit_on_effort_drive",
                {"clock", "--set", "safety.max_velocity_command_rate=[10,10]", "--out", "{OUT}"},
                {"safety.max_velocity_command_rate", "velocity drive"}});
+
+  // Issue 34, CLI options, exit codes and session readers: one number parser for every number
+  // option (decimal only: no hex, no surrounding spaces, overflow and underflow refused), an
+  // empty value refused rather than taken as absent, and one exit code per kind of problem (2:
+  // the input given, found before the run).
+  for (const auto& [n, args, has] :
+       std::vector<std::tuple<std::string, std::vector<std::string>, std::vector<std::string>>>{
+           {"number_kp_hex", {"clock", "--kp", "0x10"}, {"--kp", "decimal"}},
+           {"number_seed_hex", {"ellipses", "--seed", "0x10"}, {"--seed", "whole number"}},
+           {"number_kp_leading_space", {"clock", "--kp", " 5"}, {"--kp", "surrounding spaces"}},
+           {"number_kp_trailing_space", {"clock", "--kp", "5 "}, {"--kp", "surrounding spaces"}},
+           {"number_seed_leading_space", {"ellipses", "--seed", " 5"}, {"--seed"}},
+           {"number_seed_trailing_space", {"ellipses", "--seed", "5 "}, {"--seed"}},
+           {"number_kp_underflow", {"clock", "--kp", "1e-400"}, {"--kp", "underflows"}},
+           {"number_kp_denormal", {"clock", "--kp", "1e-310"}, {"--kp", "underflows"}},
+           {"number_kp_overflow_named", {"clock", "--kp", "1e400"}, {"--kp", "overflows"}},
+           {"number_kd_hex_float", {"clock", "--kd", "0x1p3"}, {"--kd", "decimal"}},
+           {"number_rt_loop_priority_underflow",
+            {"rt-loop", "--priority", "1e-400"},
+            {"--priority", "underflows"}},
+           {"number_persons_hex", {"stability-map", "--persons", "0x2"}, {"--persons"}},
+           {"number_seeds_hex", {"sweep", "--seeds", "0x10", "--", "ellipses"}, {"--seeds"}},
+           {"number_reproduce_jobs_hex", {"reproduce", "--jobs", "0x10"}, {"--jobs"}},
+           {"number_reproduce_units_space", {"reproduce", "--units", " 5"}, {"--units"}},
+           {"number_reproduce_people_fraction",
+            {"reproduce", "--transparency-people", "2.5"},
+            {"--transparency-people"}},
+           {"number_bench_repetitions_hex", {"bench", "--repetitions", "0x10"}, {"--repetitions"}},
+           {"number_set_underflow",
+            {"ellipses", "--set", "controller.kp=[1e-400,100]"},
+            {"--set controller.kp", "underflows"}},
+           {"number_set_overflow",
+            {"ellipses", "--set", "controller.kp=[1e400,100]"},
+            {"--set controller.kp", "overflows"}},
+           {"number_set_hex",
+            {"ellipses", "--set", "controller.kp=[0x10,100]"},
+            {"--set controller.kp"}},
+           // Empty values were taken as the option left out.
+           {"empty_calibration", {"clock", "--calibration", ""}, {"--calibration", "empty"}},
+           {"empty_out", {"ellipses", "--out", ""}, {"--out", "empty"}},
+           {"empty_out_equals", {"ellipses", "--out="}, {"--out", "empty"}},
+           // CLI11 took the next argument as the value: a folder named --no-db.
+           {"empty_out_equals_then_option", {"ellipses", "--out=", "--no-db"}, {"--out", "empty"}},
+           {"empty_db", {"ellipses", "--db", ""}, {"--db", "empty"}},
+           {"empty_device", {"ellipses", "--device", ""}, {"--device", "empty"}},
+           {"empty_set", {"ellipses", "--set", ""}, {"--set", "empty"}},
+           {"empty_subject", {"ellipses", "--subject", ""}, {"--subject", "empty"}},
+           {"empty_format", {"clock", "--format", "", "--out", "{OUT}"}, {"--format", "empty"}},
+           {"empty_robot", {"clock", "--robot", ""}, {"--robot", "empty"}},
+           {"empty_kp", {"clock", "--kp", ""}, {"--kp", "empty"}},
+           {"empty_sessions_db", {"sessions", "list", "--db", ""}, {"--db", "empty"}},
+           {"empty_export_out", {"sessions", "export", "--out", ""}, {"--out", "empty"}},
+           {"empty_export_csv", {"sessions", "export", "--csv", ""}, {"--csv", "empty"}},
+           {"empty_reproduce_out", {"reproduce", "--out", ""}, {"--out", "empty"}}})
+    c.push_back({n, args, has});
+  for (const auto& [n, args, has] :
+       std::vector<std::tuple<std::string, std::vector<std::string>, std::vector<std::string>>>{
+           {"empty_serve_web_root", {"serve", "--web-root", ""}, {"--web-root", "empty"}},
+           {"empty_serve_bind", {"serve", "--bind", ""}, {"--bind", "empty"}},
+           {"empty_serve_calibration", {"serve", "--calibration", ""}, {"--calibration", "empty"}},
+           {"empty_sim_server_bind",
+            {"sim-server", "--port", "0", "--bind", ""},
+            {"--bind", "empty"}},
+           {"number_serve_port_hex", {"serve", "--port", "0x10"}, {"--port"}},
+           {"number_serve_port_fraction", {"serve", "--port", "8080.5"}, {"--port"}},
+           {"number_sim_server_port_hex", {"sim-server", "--port", "0x10"}, {"--port"}},
+           // An address that is not this machine's (TEST-NET-1, RFC 5737): exit 2 for both
+           // servers, before anything runs (it was 1 for sim-server).
+           {"serve_bind_not_local",
+            {"serve", "--bind", "192.0.2.1", "--port", "0", "--no-db"},
+            {"--port", "192.0.2.1", "not an address of this machine"}},
+           {"sim_server_bind_not_local",
+            {"sim-server", "--bind", "192.0.2.1", "--port", "0"},
+            {"--port", "192.0.2.1"}}})
+    c.push_back({n, args, has, nullptr, false});
+
+  // The session database given with --db: a foreign file that claims the schema version is
+  // exit 2 for a writer (it was 1) and a reader alike; the files live in work/, so the table's
+  // check that nothing appears there also checks that no -wal or -shm file is left.
+  const auto foreign_db = [](const Dirs& d) {
+    sqlite3* db = nullptr;
+    if (sqlite3_open_v2((d.work / "foreign.db").c_str(), &db,
+                        SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) != SQLITE_OK ||
+        sqlite3_exec(db, "CREATE TABLE trials(x); PRAGMA user_version = 1", nullptr, nullptr,
+                     nullptr) != SQLITE_OK)
+      ADD_FAILURE() << "setup: cannot write foreign.db";
+    sqlite3_close(db);
+  };
+  for (const auto& [n, args] : std::vector<std::pair<std::string, std::vector<std::string>>>{
+           {"db_foreign_clock", {"clock", "--db", "{WORK}/foreign.db"}},
+           {"db_foreign_ellipses", {"ellipses", "--db", "{WORK}/foreign.db"}},
+           {"db_foreign_sessions_list", {"sessions", "list", "--db", "{WORK}/foreign.db"}},
+           {"db_foreign_sessions_show", {"sessions", "show", "1", "--db", "{WORK}/foreign.db"}},
+           {"db_foreign_sessions_export",
+            {"sessions", "export", "--out", "{OUT}", "--db", "{WORK}/foreign.db"}}})
+    c.push_back({n, args, {"{WORK}/foreign.db", "not a rehab session database"}, foreign_db});
+  // A real session database in work/ (one ellipses trial, written by the CLI).
+  const auto session_db = [](const std::string& name) {
+    return [name](const Dirs& d) {
+      rehab::io::ProcessOptions opt;
+      opt.timeout_s = kTimeoutS;
+      const auto r =
+          rehab::io::run_process({kCli, "ellipses", "--db", (d.work / name).string()}, opt);
+      if (r.exit_code != 0) ADD_FAILURE() << "setup: " << r.err;
+    };
+  };
+  // The export's target is checked before anything is read (it was exit 1 after reading all).
+  c.push_back({"export_csv_to_existing_folder",
+               {"sessions", "export", "--db", "{WORK}/s.db", "--csv", "{WORK}/folder"},
+               {"--csv", "{WORK}/folder", "is a folder"},
+               [session_db](const Dirs& d) {
+                 session_db("s.db")(d);
+                 fs::create_directory(d.work / "folder");
+               }});
+  c.push_back({"export_csv_in_missing_folder",
+               {"sessions", "export", "--db", "{WORK}/s.db", "--csv", "{WORK}/none/t.csv"},
+               {"--csv", "{WORK}/none"},
+               session_db("s.db")});
+  c.push_back({"export_out_is_a_file",
+               {"sessions", "export", "--db", "{WORK}/s.db", "--out", "{WORK}/s.db"},
+               {"--out", "{WORK}/s.db", "not a folder"},
+               session_db("s.db")});
+  // Read-only database file and folder: exit 2 for both (the file was exit 1), before the run.
+  // Root ignores file modes (test_sessions.cpp runs these as the user nobody under root).
+  c.push_back({"db_read_only_file",
+               {"ellipses", "--db", "{WORK}/s.db"},
+               {"{WORK}/s.db", "read-only"},
+               [session_db](const Dirs& d) {
+                 session_db("s.db")(d);
+                 fs::permissions(d.work / "s.db", fs::perms::owner_read);
+               },
+               true,
+               {},
+               true});
+  c.push_back({"db_read_only_folder",
+               {"ellipses", "--db", "{WORK}/ro/s.db"},
+               {"{WORK}/ro/s.db", "folder", "read-only"},
+               [session_db](const Dirs& d) {
+                 fs::create_directory(d.work / "ro");
+                 session_db("ro/s.db")(d);
+                 fs::permissions(d.work / "ro", fs::perms::owner_read | fs::perms::owner_exec);
+               },
+               true,
+               {},
+               true});
   return c;
 }
 

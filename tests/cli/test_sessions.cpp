@@ -86,7 +86,139 @@ std::string query(const std::string& path, const std::string& sql) {
   return r;
 }
 
+/// The names in `dir`: a reader must add none (no -wal, no -shm).
+std::set<std::string> names_in(const fs::path& dir) {
+  std::set<std::string> n;
+  for (const auto& e : fs::directory_iterator(dir)) n.insert(e.path().filename().string());
+  return n;
+}
+
+/// Runs the CLI as a user to whom file modes apply: this user, or, under root (which ignores
+/// them), the user nobody through setpriv(1). False when neither is possible.
+bool run_as_user(const std::vector<std::string>& args, int* rc, std::string* out,
+                 std::string* err) {
+  std::vector<std::string> argv;
+  if (::geteuid() == 0) {
+    if (!fs::exists("/usr/bin/setpriv")) return false;
+    argv = {"/usr/bin/setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", "--"};
+  }
+  argv.push_back(REHAB_CLI_PATH);
+  argv.insert(argv.end(), args.begin(), args.end());
+  rehab::io::ProcessOptions opt;
+  opt.timeout_s = 120.0;
+  const auto r = rehab::io::run_process(argv, opt);
+  *rc = r.started && !r.timed_out && r.signal == 0 ? r.exit_code : -1;
+  *out = r.out;
+  *err = r.err + r.error;
+  return true;
+}
+
 }  // namespace
+
+// Issue 34: `sessions list/show/export` opened the file read-write, left -wal and -shm files
+// beside it, and failed on a read-only file in a read-only folder.
+TEST(SessionsCli, ReadersCreateNothingAndReadAReadOnlyFileInAReadOnlyFolder) {
+  TempDir d, e;
+  const std::string db = d.file("s.db");
+  cli({"ellipses", "--db", db, "--json"});
+  cli({"ellipses", "--db", db, "--seed", "2", "--json"});
+  ASSERT_EQ(names_in(d.path), std::set<std::string>{"s.db"});
+  const json list = cli({"sessions", "list", "--db", db, "--json"});
+  ASSERT_EQ(list["sessions"][0]["trials"].size(), 2u) << list.dump();
+  const std::string id = list["sessions"][0]["trials"][1]["id"].dump();
+  const json show = cli({"sessions", "show", id, "--db", db, "--json"});
+  EXPECT_EQ(show["seed"], 2);
+  cli({"sessions", "show", "--session", "1", "--db", db, "--json"});
+  cli({"sessions", "export", "--db", db, "--out", e.file("all"), "--json"});
+  EXPECT_EQ(names_in(d.path), std::set<std::string>{"s.db"});
+
+  // The file and its folder read-only (r--r--r--, r-xr-xr-x) for the user who reads them.
+  fs::permissions(db, fs::perms::owner_read | fs::perms::group_read | fs::perms::others_read);
+  fs::permissions(d.path, fs::perms::owner_read | fs::perms::owner_exec | fs::perms::group_read |
+                              fs::perms::group_exec | fs::perms::others_read |
+                              fs::perms::others_exec);
+  fs::permissions(e.path, fs::perms::all);  // the export's folder: writable for that user
+  int rc = 0;
+  std::string out, err;
+  if (!run_as_user({"sessions", "list", "--db", db, "--json"}, &rc, &out, &err)) {
+    fs::permissions(d.path, fs::perms::owner_all);
+    GTEST_SKIP() << "root without setpriv: no user to whom file modes apply";
+  }
+  EXPECT_EQ(rc, 0) << err;
+  EXPECT_EQ(json::parse(out, nullptr, false), list);
+  ASSERT_TRUE(run_as_user({"sessions", "show", id, "--db", db, "--json"}, &rc, &out, &err));
+  EXPECT_EQ(rc, 0) << err;
+  EXPECT_EQ(json::parse(out, nullptr, false), show);
+  ASSERT_TRUE(run_as_user({"sessions", "export", "--db", db, "--csv", e.file("trials.csv")}, &rc,
+                          &out, &err));
+  EXPECT_EQ(rc, 0) << err;
+  EXPECT_EQ(read_text(e.file("trials.csv")), read_text(e.file("all/trials.csv")));
+  // A writer is refused on that file (exit 2, before the run), and nothing appears beside it.
+  ASSERT_TRUE(run_as_user({"ellipses", "--db", db, "--json"}, &rc, &out, &err));
+  EXPECT_EQ(rc, 2) << err;
+  EXPECT_NE(err.find("read-only"), std::string::npos) << err;
+  EXPECT_EQ(out, "");
+  EXPECT_EQ(names_in(d.path), std::set<std::string>{"s.db"});
+  fs::permissions(d.path, fs::perms::owner_all);
+}
+
+// Issue 34: a read-only database file was exit 1 (its first INSERT failed after the run began),
+// a read-only folder exit 2. Both are the --db given, refused before the run: exit 2.
+TEST(SessionsCli, WriterRefusesAReadOnlyFileOrFolderWithExitTwo) {
+  TempDir d;
+  const fs::path file_ro = d.path / "file_ro", dir_ro = d.path / "dir_ro";
+  fs::create_directories(file_ro);
+  fs::create_directories(dir_ro);
+  const std::string a = (file_ro / "s.db").string(), b = (dir_ro / "s.db").string();
+  cli({"ellipses", "--db", a, "--json"});
+  cli({"ellipses", "--db", b, "--json"});
+  fs::permissions(d.path, fs::perms::owner_all | fs::perms::group_exec | fs::perms::others_exec);
+  // a: a read-only file in a writable folder; b: a writable file in a read-only folder.
+  fs::permissions(file_ro, fs::perms::all);
+  fs::permissions(a, fs::perms::owner_read | fs::perms::group_read | fs::perms::others_read);
+  fs::permissions(b, fs::perms::all);
+  fs::permissions(dir_ro, fs::perms::owner_read | fs::perms::owner_exec | fs::perms::group_read |
+                              fs::perms::group_exec | fs::perms::others_read |
+                              fs::perms::others_exec);
+  for (const auto& [db, needle] : {std::pair<std::string, std::string>{a, "is read-only"},
+                                   std::pair<std::string, std::string>{b, "folder"}}) {
+    int rc = 0;
+    std::string out, err;
+    if (!run_as_user({"ellipses", "--db", db, "--json"}, &rc, &out, &err)) {
+      fs::permissions(dir_ro, fs::perms::owner_all);
+      GTEST_SKIP() << "root without setpriv: no user to whom file modes apply";
+    }
+    EXPECT_EQ(rc, 2) << db << "\n" << err;
+    EXPECT_NE(err.find(db), std::string::npos) << err;
+    EXPECT_NE(err.find(needle), std::string::npos) << err;
+    EXPECT_EQ(out, "");
+    EXPECT_EQ(names_in(fs::path(db).parent_path()), std::set<std::string>{"s.db"}) << db;
+    // ... and the reader reads them both.
+    ASSERT_TRUE(run_as_user({"sessions", "list", "--db", db, "--json"}, &rc, &out, &err));
+    EXPECT_EQ(rc, 0) << db << "\n" << err;
+  }
+  fs::permissions(dir_ro, fs::perms::owner_all);
+}
+
+// A reader beside a running writer reads through the writer's -wal: the newest commit shows.
+TEST(SessionsCli, ReaderSeesTheCommitsOfAnOpenWriter) {
+  TempDir d;
+  const std::string db = d.file("s.db");
+  cli({"ellipses", "--db", db, "--json"});
+  {
+    auto w = rehab::io::SessionStore::open(db);
+    rehab::io::TrialInfo t;
+    t.experiment = "clock";
+    t.device = "cbm-motus";
+    t.software_version = "test";
+    w->begin_trial(t);
+    ASSERT_TRUE(fs::exists(db + "-wal"));
+    const json list = cli({"sessions", "list", "--db", db, "--json"});
+    ASSERT_EQ(list["sessions"][0]["trials"].size(), 2u) << list.dump();
+    EXPECT_EQ(list["sessions"][0]["trials"][1]["status"], "incomplete");
+  }
+  EXPECT_EQ(names_in(d.path), std::set<std::string>{"s.db"});
+}
 
 TEST(SessionsCli, ExperimentRecordsItsTrial) {
   TempDir d;

@@ -11,6 +11,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -283,6 +284,99 @@ TEST(SessionStore, RefusesWhatIsNotASessionDatabase) {
   const std::string other = d.file("other.db");
   query(other, "CREATE TABLE t(x)");
   expect_config_error([&] { SessionStore::open(other); }, "no schema version");
+}
+
+/// The names in `dir` (a reader must add none: no -wal, no -shm).
+std::set<std::string> names_in(const fs::path& dir) {
+  std::set<std::string> n;
+  for (const auto& e : fs::directory_iterator(dir)) n.insert(e.path().filename().string());
+  return n;
+}
+
+// Issue 34: a database of another program that sets user_version 1 was taken for a rehab file:
+// `clock --db` then failed at its first INSERT (exit 1), `sessions list` at its first SELECT
+// (exit 2). It is refused when opened, by every mode alike.
+TEST(SessionStore, RefusesAForeignFileThatClaimsTheSchema) {
+  TempDir d;
+  const std::string f = d.file("foreign.db");
+  query(f, "CREATE TABLE trials(x)");
+  query(f, "PRAGMA user_version = 1");
+  for (const auto mode :
+       {SessionStore::Mode::kCreate, SessionStore::Mode::kExisting, SessionStore::Mode::kReadOnly})
+    expect_config_error([&] { SessionStore::open(f, mode); }, "application_id is 0");
+  EXPECT_EQ(names_in(d.path), std::set<std::string>{"foreign.db"});
+  // rehab's application_id without rehab's tables is not enough either.
+  query(f, "PRAGMA application_id = 1380467010");
+  expect_config_error([&] { SessionStore::open(f); }, "no table 'subjects'");
+  expect_config_error([&] { SessionStore::open(f, SessionStore::Mode::kReadOnly); },
+                      "no table 'subjects'");
+  // A file of this build passes the same check.
+  const std::string ours = d.file("ours.db");
+  SessionStore::open(ours);
+  EXPECT_EQ(query(ours, "PRAGMA application_id"), "1380467010");
+  EXPECT_EQ(SessionStore::open(ours, SessionStore::Mode::kReadOnly)->schema_version(), 1);
+}
+
+// Issue 34: the readers opened the file read-write and left -wal and -shm files beside it.
+TEST(SessionStore, ReadOnlyViewCreatesNothingAndSeesAWritersCommits) {
+  TempDir d;
+  const std::string f = d.file("s.db");
+  int64_t first = 0;
+  {
+    auto w = SessionStore::open(f);
+    first = w->begin_trial(info("clock"));
+  }
+  ASSERT_EQ(names_in(d.path), std::set<std::string>{"s.db"});
+  {
+    // No writer: an immutable view, nothing created, the trial read from the main file.
+    auto r = SessionStore::open(f, SessionStore::Mode::kReadOnly);
+    EXPECT_EQ(r->trial_json(first)["experiment"], "clock");
+    EXPECT_TRUE(r->unchanged_since_open());
+    EXPECT_EQ(names_in(d.path), std::set<std::string>{"s.db"});
+    expect_config_error([&] { r->trial_json(first + 1); }, "no trial");
+    // A writer opens the file and commits: the view knows it may be stale.
+    auto w = SessionStore::open(f);
+    w->begin_trial(info("backdrive"));
+    EXPECT_FALSE(r->unchanged_since_open());
+    // With the writer open (its -wal beside the file) a view reads through its -wal and -shm
+    // and sees the newest commit, which is not in the main file yet.
+    auto live = SessionStore::open(f, SessionStore::Mode::kReadOnly);
+    EXPECT_TRUE(live->unchanged_since_open());
+    EXPECT_EQ(live->list_json()["sessions"][0]["trials"].size(), 2u);
+    EXPECT_THROW(live->begin_trial(info("clock")), rehab::RunFailure);  // read only
+  }
+  // The writer closed last: its checkpoint removed the -wal and -shm.
+  EXPECT_EQ(names_in(d.path), std::set<std::string>{"s.db"});
+  expect_config_error([&] { SessionStore::open(d.file("none.db"), SessionStore::Mode::kReadOnly); },
+                      "no session database");
+  EXPECT_FALSE(fs::exists(d.file("none.db")));
+}
+
+// read_only() reads again when a writer changed the file under an immutable view.
+TEST(SessionStore, ReadOnlyReadsAgainWhenAWriterChangedTheFile) {
+  TempDir d;
+  const std::string f = d.file("s.db");
+  SessionStore::open(f)->begin_trial(info("clock"));
+  int views = 0;
+  const auto trials = SessionStore::read_only(f, [&](const SessionStore& s) {
+    const size_t n = s.list_json()["sessions"][0]["trials"].size();
+    if (++views == 1) SessionStore::open(f)->begin_trial(info("backdrive"));  // meanwhile
+    return n;
+  });
+  EXPECT_EQ(views, 2);
+  EXPECT_EQ(trials, 2u);
+  // Nothing changes: one view.
+  views = 0;
+  SessionStore::read_only(f, [&](const SessionStore&) { return ++views; });
+  EXPECT_EQ(views, 1);
+  // A damaged read is a ConfigError naming the file.
+  expect_config_error(
+      [&] {
+        SessionStore::read_only(f, [](const SessionStore&) -> int {
+          throw rehab::RunFailure("session database: step: database disk image is malformed");
+        });
+      },
+      f);
 }
 
 TEST(SessionStore, ExportCsv) {

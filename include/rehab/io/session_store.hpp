@@ -23,6 +23,7 @@
 #include <utility>
 #include <vector>
 
+#include "rehab/core/error.hpp"
 #include "rehab/core/trial_log.hpp"
 
 namespace rehab::io {
@@ -99,11 +100,21 @@ struct SampleTable {
 class SessionStore {
  public:
   enum class Mode {
-    kCreate,   ///< create the file (and its folders) if missing
-    kExisting  ///< the file must exist (the `rehab sessions` readers)
+    kCreate,    ///< create the file (and its folders) if missing; read and write
+    kExisting,  ///< the file must exist; read and write
+    /// The file must exist; read only, and nothing is created beside it (the `rehab sessions`
+    /// readers). Without a -wal file beside it no connection has it open and every commit is
+    /// in the main file, so it is opened immutable (`?immutable=1`: no locks, no -shm, no -wal;
+    /// a read-only file in a read-only folder reads). With one, a writer has it open (or one
+    /// was killed before its last checkpoint): it is opened read-only through that -wal and its
+    /// -shm (SQLITE_OPEN_READONLY), so the newest commits are seen. A newer or older schema is
+    /// refused, as a reader cannot migrate.
+    kReadOnly
   };
-  /// Opens (and migrates) the file. Throws ConfigError(path, "", reason) when it cannot be
-  /// opened, is not an SQLite file, or has a newer schema than this build.
+  /// Opens (and, unless kReadOnly, migrates) the file. Throws ConfigError(path, "", reason) when
+  /// it cannot be opened, is not an SQLite file, is another program's database (its
+  /// application_id or its tables), has a newer schema than this build, or, for a writer, is
+  /// read-only or lies in a read-only folder: all problems of the --db given (exit 2).
   static std::unique_ptr<SessionStore> open(const std::string& path, Mode mode = Mode::kCreate);
   /// The same with another migration list (tests of the migration mechanism).
   static std::unique_ptr<SessionStore> open(const std::string& path, Mode mode,
@@ -113,6 +124,15 @@ class SessionStore {
   SessionStore& operator=(const SessionStore&) = delete;
 
   const std::string& path() const { return path_; }
+  /// False when this is an immutable view (kReadOnly without a -wal) and a writer has since
+  /// opened or changed the file: what was read may be inconsistent (read_only() reads again).
+  bool unchanged_since_open() const;
+  /// Runs `read(store)` on a kReadOnly view of `path`; if a writer changed the file meanwhile,
+  /// opens a fresh view and reads again (three views at most). An SQLite failure of the read is
+  /// a damaged file: ConfigError naming the path (exit 2).
+  template <typename Read>
+  static auto read_only(const std::string& path, Read&& read)
+      -> decltype(read(std::declval<const SessionStore&>()));
   /// PRAGMA user_version of the open file.
   int schema_version() const;
   /// "ok" or SQLite's list of problems.
@@ -159,6 +179,9 @@ class SessionStore {
   /// is written to a temporary name and renamed at the end, so an error leaves no partial file.
   /// Returns the files written (relative to dir).
   std::vector<std::string> export_csv(const std::string& dir) const;
+  /// The writing half of export_csv: `files` (from export_tables) into `dir`.
+  static std::vector<std::string> write_export(
+      const std::vector<std::pair<std::string, std::string>>& files, const std::string& dir);
 
   struct Impl;
 
@@ -168,5 +191,21 @@ class SessionStore {
   std::string path_;
   std::unique_ptr<Impl> impl_;
 };
+
+template <typename Read>
+auto SessionStore::read_only(const std::string& path, Read&& read)
+    -> decltype(read(std::declval<const SessionStore&>())) {
+  for (int view = 1;; ++view) {
+    const auto store = open(path, Mode::kReadOnly);
+    try {
+      auto result = read(static_cast<const SessionStore&>(*store));
+      if (store->unchanged_since_open() || view == 3) return result;
+    } catch (const RunFailure& e) {
+      if (store->unchanged_since_open() || view == 3) throw ConfigError(path, "", e.what());
+    } catch (const ConfigError&) {
+      if (store->unchanged_since_open() || view == 3) throw;
+    }
+  }
+}
 
 }  // namespace rehab::io
