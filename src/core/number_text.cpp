@@ -53,6 +53,12 @@ std::optional<double> parse_decimal(const std::string& text, std::string* why) {
   };
   bool nonzero = false;
   if (!decimal_syntax(text, nonzero)) {
+    // inf, nan, infinity (any case, signed): what strtod reads as not finite.
+    char* end = nullptr;
+    const double special = std::strtod(text.c_str(), &end);
+    if (!text.empty() && !std::isspace(static_cast<unsigned char>(text.front())) && *end == '\0' &&
+        !std::isfinite(special) && text.find_first_of("xX") == std::string::npos)
+      return fail("must be a finite decimal number, got " + shown(text));
     const bool spaced = !text.empty() && (std::isspace(static_cast<unsigned char>(text.front())) ||
                                           std::isspace(static_cast<unsigned char>(text.back())));
     return fail("expected a decimal number such as 12, -0.5 or 2e-3" +

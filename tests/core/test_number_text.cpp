@@ -34,13 +34,17 @@ TEST(NumberText, DecimalForms) {
 
 TEST(NumberText, RefusesWhatIsNotPlainDecimal) {
   for (const std::string text :
-       {"",   " 5", "5 ", "\t5", "5\n", "0x10", "0X1p3", "inf", "-inf", "nan", "infinity",
-        "1e", "e5", ".",  "-",   "+-1", "1,5",  "1_000", "5kg", "--5",  "1e+", "0b101"}) {
+       {"",  " 5",  "5 ",  "\t5",   "5\n", "0x10", "0X1p3", "0x1p3", "1e",   "e5",  ".",
+        "-", "+-1", "1,5", "1_000", "5kg", "--5",  "1e+",   "0b101", " inf", "nan5"}) {
     std::string why;
     EXPECT_FALSE(parse_decimal(text, &why)) << "'" << text << "'";
     EXPECT_NE(why.find("expected a decimal number"), std::string::npos) << why;
   }
   std::string why;
+  for (const std::string text : {"inf", "-inf", "nan", "NaN", "infinity", "+INF"}) {
+    EXPECT_FALSE(parse_decimal(text, &why)) << text;
+    EXPECT_NE(why.find("must be a finite decimal number"), std::string::npos) << why;
+  }
   parse_decimal(" 5", &why);
   EXPECT_NE(why.find("without surrounding spaces"), std::string::npos) << why;
 }
