@@ -16,16 +16,6 @@ nlohmann::ordered_json stats_json(const runtime::TimingStats& s) {
   return {{"p50", s.p50}, {"p99", s.p99}, {"max", s.max}};
 }
 
-// A whole number given through add_number (which checks finiteness and range).
-long whole(double v, const std::string& option) {
-  if (v != std::floor(v)) {
-    std::ostringstream s;
-    s << "expected a whole number, got " << v;
-    throw ConfigError("", option, s.str());
-  }
-  return static_cast<long>(v);
-}
-
 }  // namespace
 
 void register_rt_loop(CLI::App& app) {
@@ -43,20 +33,20 @@ void register_rt_loop(CLI::App& app) {
   add_common(sub, *o);
   auto rate = std::make_shared<std::optional<double>>();
   auto duration = std::make_shared<std::optional<double>>();
-  auto priority = std::make_shared<std::optional<double>>();
-  auto overrun_from = std::make_shared<std::optional<double>>();
+  auto priority = std::make_shared<std::optional<uint64_t>>();
+  auto overrun_from = std::make_shared<std::optional<uint64_t>>();
   auto no_realtime = std::make_shared<bool>(false);
   add_number(sub, "--rate", *rate,
              "loop rate [Hz] (default: the device's control rate, 1 / sensing.control_period_s)",
              1.0, 10000.0);
   add_number(sub, "--duration", *duration, "run length [s], > 0 (default 10)", 0.0, 600.0);
-  add_number(sub, "--priority", *priority, "SCHED_FIFO priority, 1..99 (default 80)", 1.0, 99.0);
+  add_whole(sub, "--priority", *priority, "SCHED_FIFO priority, 1..99 (default 80)", 1, 99);
   sub->add_flag("--no-realtime", *no_realtime,
                 "do not ask for SCHED_FIFO and mlockall (normal scheduling)");
-  add_number(sub, "--overrun-from", *overrun_from,
-             "fault injection: from this tick on, every tick busy-waits 3 periods after its work "
-             "(the deadline-miss policy's test; the run then ends in a safety stop)",
-             0.0, static_cast<double>(runtime::kMaxRtLoopSlots));
+  add_whole(sub, "--overrun-from", *overrun_from,
+            "fault injection: from this tick on, every tick busy-waits 3 periods after its work "
+            "(the deadline-miss policy's test; the run then ends in a safety stop)",
+            0, static_cast<uint64_t>(runtime::kMaxRtLoopSlots));
   sub->callback([o, rate, duration, priority, overrun_from, no_realtime] {
     if (duration->has_value() && !(**duration > 0.0))
       throw ConfigError("", "--duration", "the run length must lie in (0, 600] s, got 0");
@@ -73,8 +63,8 @@ void register_rt_loop(CLI::App& app) {
     opt.slots = std::max(1L, std::lround(seconds * hz));
     opt.max_consecutive_misses = cfg.safety.max_deadline_misses;
     opt.realtime = !*no_realtime;
-    opt.priority = static_cast<int>(whole(priority->value_or(80.0), "--priority"));
-    const long inject = overrun_from->has_value() ? whole(**overrun_from, "--overrun-from") : -1;
+    opt.priority = static_cast<int>(priority->value_or(80));
+    const long inject = overrun_from->has_value() ? static_cast<long>(**overrun_from) : -1;
     runtime::validate(opt);
     const auto out = open_output(*o);
 

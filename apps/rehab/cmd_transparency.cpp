@@ -66,10 +66,11 @@ void register_transparency(CLI::App& app) {
   sub->add_option("--contact", *contact,
                   "multi (strapped at arm, forearm and handle; Table VI) or single (the handle)")
       ->check(CLI::IsMember({"multi", "single"}));
-  auto subjects = std::make_shared<std::optional<double>>();
-  auto reps = std::make_shared<std::optional<double>>();
-  add_number(sub, "--subjects", *subjects, "number of simulated people (default 10)", 1, 50);
-  add_number(sub, "--repetitions", *reps, "circles per person (default 10)", 1, 50);
+  auto subjects = std::make_shared<std::optional<uint64_t>>();
+  auto reps = std::make_shared<std::optional<uint64_t>>();
+  add_whole(sub, "--subjects", *subjects, "number of simulated people, 1 to 50 (default 10)", 1,
+            50);
+  add_whole(sub, "--repetitions", *reps, "circles per person, 1 to 50 (default 10)", 1, 50);
   add_crosstalk_calibration(sub, *o);
   sub->callback([o, controller, speed, contact, subjects, reps] {
     const auto dev = load(*o);
@@ -77,16 +78,8 @@ void register_transparency(CLI::App& app) {
     experiments::TransparencyOptions to;
     to.fast = *speed == "fast";
     to.multi_contact = *contact == "multi";
-    if (*subjects) {
-      if (std::floor(**subjects) != **subjects)
-        throw ConfigError("", "--subjects", "must be a whole number");
-      to.subjects = static_cast<int>(**subjects);
-    }
-    if (*reps) {
-      if (std::floor(**reps) != **reps)
-        throw ConfigError("", "--repetitions", "must be a whole number");
-      to.repetitions = static_cast<int>(**reps);
-    }
+    if (*subjects) to.subjects = static_cast<int>(**subjects);
+    if (*reps) to.repetitions = static_cast<int>(**reps);
     const auto cal = crosstalk_calibration(*o, dev, out.get());
     // The folder and the JSON alike for one controller or the three; true: JSON printed.
     auto finish = [&](const nlohmann::ordered_json& j, const std::function<void()>& plot) {
