@@ -241,9 +241,9 @@ void refuse_empty_values(CLI::App& app) {
   for (CLI::Option* opt : app.get_options()) {
     // Flags take no value; a positional (sweep's experiment after --) is checked where it is read.
     if (opt->get_type_size() == 0 || opt->get_lnames().empty()) continue;
-    const std::string name = "--" + opt->get_lnames().front();
+    // CLI11 prefixes the message with the option's name.
     opt->check(CLI::Validator(
-        [name](std::string& s) {
+        [](std::string& s) {
           return s.empty() ? std::string(
                                  "an empty value is not taken as absent: give a value or "
                                  "leave the option out")
