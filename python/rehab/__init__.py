@@ -263,11 +263,12 @@ def devices():
 def sessions(db=None):
     """The session database's sessions and their trials (``rehab sessions list --json``);
     db: the SQLite file (default: the CLI's default file)."""
-    return _json(["sessions", "list"] + (["--db", os.fspath(db)] if db else []) + ["--json"])
+    return _json(["sessions", "list"] + (["--db", os.fspath(db)] if db is not None else [])
+                 + ["--json"])
 
 
 def trial(trial_id, db=None):
     """One stored trial in full: parameters, version, times, metrics, safety events
     (``rehab sessions show ID --json``)."""
     return _json(["sessions", "show", _whole("trial_id", trial_id)]
-                 + (["--db", os.fspath(db)] if db else []) + ["--json"])
+                 + (["--db", os.fspath(db)] if db is not None else []) + ["--json"])

@@ -99,6 +99,9 @@ def test_whole_numbers_are_refused_unless_whole():
     assert rehab.run("ellipses", seed="2") == rehab.run("ellipses", seed=2)
     with pytest.raises(rehab.ConfigError, match="--seed"):
         rehab.run("ellipses", seed=-1)
+    # An empty path is the CLI's empty value (refused), not the default file.
+    with pytest.raises(rehab.ConfigError, match="--db.*empty"):
+        rehab.sessions(db="")
     # A number option of the command gets the CLI's one number parser.
     with pytest.raises(rehab.ConfigError, match="--kp.*decimal"):
         rehab.run("clock", kp="0x10", series=False)
