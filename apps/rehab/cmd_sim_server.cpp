@@ -4,6 +4,7 @@
 #include <atomic>
 #include <csignal>
 #include <iostream>
+#include <memory>
 
 #include "common.hpp"
 #include "rehab/task/sim_server.hpp"
@@ -67,7 +68,15 @@ void register_sim_server(CLI::App& app) {
     so.blackout_ms = blackout_ms->value_or(0.0);
     so.episodes = static_cast<int>(episodes->value_or(0.0));
     so.seed = o->seed;
-    task::SimServer server(dev, so);
+    // A port in use or an address that is not this machine's is for the user to change, as in
+    // `rehab serve`: exit 2, found before anything runs (README, exit codes).
+    std::unique_ptr<task::SimServer> listening;
+    try {
+      listening = std::make_unique<task::SimServer>(dev, so);
+    } catch (const RunFailure& e) {
+      throw ConfigError("--port", "", e.what());
+    }
+    task::SimServer& server = *listening;
     std::signal(SIGINT, on_stop_signal);
     std::signal(SIGTERM, on_stop_signal);
     // The unit it simulates, as each client is told it (UdpRobot::unit_identity()).
