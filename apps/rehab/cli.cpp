@@ -93,6 +93,8 @@ int run_app(int argc, char** argv) {
     return 2;
   } catch (const CheckFailed&) {
     return 2;
+  } catch (const ValidatedOnly&) {
+    return 0;  // before open_output began a trial: nothing to end
   } catch (const ConfigError& e) {
     std::cerr << "rehab: configuration error: " << e.what() << std::endl;
     end_trial(2, [] { end_trial_refused(); });

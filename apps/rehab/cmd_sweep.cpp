@@ -57,7 +57,7 @@ bool is_experiment(const CLI::App* s) {
 std::string experiment_list(const CLI::App& root) {
   std::string list;
   for (const auto* s : root.get_subcommands([](const CLI::App*) { return true; })) {
-    if (s->get_name() == "sweep") continue;
+    if (s->get_name() == "sweep" || s->get_name() == "reproduce") continue;
     if (is_experiment(s)) list += (list.empty() ? "" : ", ") + s->get_name();
     for (const auto* t : s->get_subcommands([](const CLI::App*) { return true; }))
       if (is_experiment(t))
@@ -77,6 +77,13 @@ std::vector<std::string> experiment_words(const CLI::App& root,
   const std::string& w0 = command[0];
   const std::string hint = "; the experiments are: " + experiment_list(root);
   if (w0 == "sweep") throw ConfigError("--", "", "a sweep cannot run a sweep" + hint);
+  // reproduce writes its own --out folder (every run of a sweep would write the same one) and
+  // already runs its headline experiments over many units itself.
+  if (w0 == "reproduce")
+    throw ConfigError("--", "",
+                      "a sweep cannot run reproduce: it writes an output folder and runs its "
+                      "experiments over many units itself (`rehab reproduce --units N`)" +
+                          hint);
   const CLI::App* sub = find_sub(root, w0);
   if (!sub) throw ConfigError("--", "", "unknown subcommand " + shown(w0) + hint);
   std::vector<std::string> words{w0};
@@ -162,6 +169,43 @@ class Progress {
   bool tty_;
 };
 
+/// The last line of a child's refusal, without CLI11's closing hint ("Run with --help for more
+/// information.", after a bad option's own line) and the child's "rehab: configuration error: "
+/// (the sweep adds its own).
+std::string child_reason(io::RunOutcome r) {
+  const std::string hint = "Run with --help for more information.";
+  for (size_t p = r.err.find(hint); p != std::string::npos; p = r.err.find(hint, p))
+    r.err.erase(p, hint.size());
+  std::string reason = io::failure_reason(r);
+  for (const std::string prefix : {"rehab: configuration error: ", "rehab: "})
+    if (reason.rfind(prefix, 0) == 0) return reason.substr(prefix.size());
+  return reason;
+}
+
+/// Checks the first run's command line as the run itself does, before any run starts or any job
+/// line is written: the same binary with the same arguments and its hidden --validate-only, which
+/// stops where the run would begin (common.hpp ValidatedOnly). The experiment's own rules (its
+/// option ranges, the device, the --set overrides, its features) decide; none is repeated here.
+void check_runs_options(const std::string& exe, const io::SweepJob& first) {
+  // Generous: a check loads the device model and nothing more (well under a second).
+  constexpr double kCheckTimeoutS = 120.0;
+  io::SweepJob check = first;
+  // After the sweep's own --seed/--json/--set words, so it is never taken as an option's value.
+  check.args.push_back("--validate-only");
+  const io::RunOutcome r = io::run_job(exe, check, kCheckTimeoutS);
+  if (r.started && !r.timed_out && r.signal == 0 && r.exit_code == 0 && r.out.empty()) return;
+  if (r.started && !r.timed_out && r.signal == 0 && r.exit_code == 2)
+    throw ConfigError("--", "",
+                      "the experiment refuses its options (seed " + std::to_string(first.seed) +
+                          "): " + child_reason(r));
+  if (r.started && r.exit_code == 0)
+    throw RunFailure(
+        "sweep: the experiment ran instead of only checking its options "
+        "(--validate-only); nothing was run or written");
+  throw RunFailure("sweep: checking the experiment's options failed (exit " +
+                   std::to_string(io::reported_exit(r)) + "): " + child_reason(r));
+}
+
 std::vector<io::RunOutcome> run_all(const std::string& exe, const std::vector<io::SweepJob>& jobs,
                                     int n_workers, double timeout_s) {
   Progress progress(jobs.size());
@@ -196,11 +240,17 @@ void emit_jobs(const SweepOptions& o, const io::SweepPlan& plan,
       throw ConfigError("--emit-jobs", "", "an argument after -- holds a line break");
   if ((dir.string() + exe).find_first_of("\n\r") != std::string::npos)
     throw ConfigError(res_opt, "", "the path holds a line break");
+  // --collect reads the manifest with the record limits: a plan it would refuse is not written.
+  const std::string manifest = io::plan_manifest(plan, jobs).dump(2) + "\n";
+  if (manifest.size() > io::kMaxSweepRecordBytes)
+    throw ConfigError("--emit-jobs", "",
+                      "the plan (sweep.json) would be larger than " +
+                          std::to_string(io::kMaxSweepRecordBytes) +
+                          " bytes, the --collect limit: fewer --seeds or a shorter command");
   fs::create_directories(dir, ec);
   if (ec)
     throw ConfigError(res_opt, "", "cannot create " + shown(dir.string()) + ": " + ec.message());
-  io::write_file_atomic((dir / "sweep.json").string(),
-                        io::plan_manifest(plan, jobs).dump(2) + "\n");
+  io::write_file_atomic((dir / "sweep.json").string(), manifest);
   std::string lines;
   for (const auto& j : jobs) {
     std::vector<std::string> words{exe,           "sweep",
@@ -284,11 +334,13 @@ void run_sweep(const CLI::App& root, const SweepOptions& o, bool dashdash) {
         throw ConfigError("--vary " + plan.vary.back().key, "", "given twice");
   }
   const std::vector<io::SweepJob> jobs = io::make_jobs(plan);
+  if (o.emit_jobs.empty() && !o.results.empty())
+    throw ConfigError("--results", "", "goes with --emit-jobs");
+  check_runs_options(exe, jobs.front());
   if (!o.emit_jobs.empty()) {
     emit_jobs(o, plan, jobs, exe);
     return;
   }
-  if (!o.results.empty()) throw ConfigError("--results", "", "goes with --emit-jobs");
   const unsigned cores = std::thread::hardware_concurrency();
   const int workers = o.jobs.value_or(cores > 0 ? static_cast<int>(cores) : 1);
   const auto outcomes = run_all(exe, jobs, workers, plan.timeout_s);
@@ -331,8 +383,8 @@ void register_sweep(CLI::App& app) {
       // One value per --vary: a list option would otherwise swallow the `--` that follows it.
       ->allow_extra_args(false);
   add_number(sub, "--timeout-s", o->timeout_s,
-             "kill a run after this long and record it as a failure (default 3600)", 0.001,
-             604800.0);
+             "kill a run after this long and record it as a failure (default 3600)",
+             io::kMinSweepTimeoutS, io::kMaxSweepTimeoutS);
   sub->add_flag("--json", o->json, "print exactly one JSON object on stdout");
   sub->add_option("--emit-jobs", o->emit_jobs,
                   "write one shell command line per run to FILE instead of running (for GNU "

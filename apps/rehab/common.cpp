@@ -285,6 +285,10 @@ void add_common(CLI::App* app, CommonOptions& o) {
          },
          "pseudonymous code of the subject the trial is recorded under (default sim)")
       ->type_name("CODE");
+  // Hidden: `rehab sweep` checks a run's command line with it before it runs or emits any.
+  app->add_flag("--validate-only", o.validate_only,
+                "check the command line as a run would, then exit 0 before running")
+      ->group("");
 }
 
 void add_series_format(CLI::App* app, CommonOptions& o) {
@@ -317,6 +321,7 @@ model::Device load(const CommonOptions& o, const std::vector<model::Override>& e
 }
 
 std::unique_ptr<io::OutputFolder> open_output(CommonOptions& o) {
+  if (o.validate_only) throw ValidatedOnly{};
   std::unique_ptr<io::OutputFolder> out;
   if (o.format && o.out.empty())
     throw ConfigError("--format", "", "needs --out DIR, the folder the time series are written to");

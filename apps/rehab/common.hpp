@@ -25,6 +25,10 @@ namespace rehab::cli {
 
 /// Thrown by `rehab check` after it has printed its problems itself: exit 2, nothing more.
 struct CheckFailed {};
+/// Thrown by open_output() under the hidden --validate-only of add_common: the command line has
+/// been checked as far as a run checks it before it starts (options, device, --set overrides,
+/// features); exit 0 with nothing printed or written (`rehab sweep` checks its runs this way).
+struct ValidatedOnly {};
 
 struct CommonOptions {
   std::string device = "cbm-motus";
@@ -47,6 +51,7 @@ struct CommonOptions {
   std::string robot;  ///< --robot udp://HOST:PORT (add_robot); empty: the in-process plant
   /// --format csv|mat of the time series under --out (add_series_format); unset: csv.
   std::optional<io::SeriesFormat> format;
+  bool validate_only = false;  ///< hidden --validate-only: stop at open_output (ValidatedOnly)
 };
 
 /// --robot udp://127.0.0.1:PORT: run against a `rehab sim-server` instead of in process
@@ -72,9 +77,10 @@ CLI::Option* add_number(CLI::App* app, const std::string& name, std::optional<do
 /// each naming its option in errors).
 model::Device load(const CommonOptions& o, const std::vector<model::Override>& extra = {});
 /// The run's staged --out folder (checked now, before the run), or null without --out. This is
-/// where an experiment starts running, so it also turns `--calibration latest` into the path of
-/// a private copy of the newest stored record (exit 2 if there is none), and begins the run's
-/// trial in the session database (status "incomplete"; cli.cpp ends it).
+/// where an experiment starts running (so --validate-only stops here: ValidatedOnly), so it also
+/// turns `--calibration latest` into the path of a private copy of the newest stored record
+/// (exit 2 if there is none), and begins the run's trial in the session database (status
+/// "incomplete"; cli.cpp ends it).
 std::unique_ptr<io::OutputFolder> open_output(CommonOptions& o);
 /// Prints exactly one JSON object on stdout; throws RunFailure if stdout cannot be written.
 void print_json(const nlohmann::ordered_json& j);

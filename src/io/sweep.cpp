@@ -1,17 +1,18 @@
 #include "rehab/io/sweep.hpp"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <mutex>
+#include <set>
 #include <sstream>
 #include <thread>
 #include <unordered_map>
@@ -131,10 +132,70 @@ std::string last_line(const std::string& err) {
   return valid_utf8(last);
 }
 
-std::string read_text(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  if (!f) return "";
-  return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+/// A SAX handler for nlohmann's parser that builds nothing: it counts the nesting and the values
+/// and stops the parse at the first limit exceeded, so that a crafted text (100 000 nested
+/// brackets, millions of numbers) is refused before a tree is built or walked recursively.
+class LimitCheck {
+ public:
+  using json = nlohmann::ordered_json;
+  std::string exceeded;  ///< the limit that stopped the parse, else empty
+
+  bool null() { return value(); }
+  bool boolean(bool) { return value(); }
+  bool number_integer(json::number_integer_t) { return value(); }
+  bool number_unsigned(json::number_unsigned_t) { return value(); }
+  bool number_float(json::number_float_t, const json::string_t&) { return value(); }
+  bool string(json::string_t&) { return value(); }
+  bool binary(json::binary_t&) { return value(); }
+  bool start_object(size_t) { return open(); }
+  bool key(json::string_t&) { return true; }
+  bool end_object() { return close(); }
+  bool start_array(size_t) { return open(); }
+  bool end_array() { return close(); }
+  bool parse_error(size_t, const std::string&, const nlohmann::detail::exception&) { return false; }
+
+ private:
+  bool value() {
+    if (++values_ <= kMaxSweepRecordValues) return true;
+    exceeded = "holds more than " + std::to_string(kMaxSweepRecordValues) + " values (limit)";
+    return false;
+  }
+  bool open() {
+    if (++depth_ <= kMaxSweepRecordDepth) return value();
+    exceeded = "nested deeper than " + std::to_string(kMaxSweepRecordDepth) + " levels (limit)";
+    return false;
+  }
+  bool close() {
+    --depth_;
+    return true;
+  }
+  int depth_ = 0;
+  size_t values_ = 0;
+};
+
+/// lstat() of a file of a results folder: false when it does not exist; ConfigError naming it
+/// when it is anything but a regular file. The link itself is examined, never its target: a
+/// results folder holds only files that `rehab sweep` wrote there by rename, so a link is
+/// someone else's doing (to /dev/zero, a fifo, another user's file) and is refused unopened.
+bool results_file_exists(const fs::path& p) {
+  struct stat st {};
+  if (::lstat(p.c_str(), &st) != 0) {
+    if (errno == ENOENT) return false;
+    throw ConfigError(p.string(), "", plain_errno_reason(errno));
+  }
+  if (S_ISLNK(st.st_mode))
+    throw ConfigError(p.string(), "",
+                      "is a symbolic link; a results folder holds only the regular files that "
+                      "`rehab sweep` writes (copy the file itself in)");
+  if (S_ISDIR(st.st_mode)) throw ConfigError(p.string(), "", "is a folder, not a file");
+  if (!S_ISREG(st.st_mode))
+    throw ConfigError(p.string(), "", "is not a regular file (a device, fifo or socket)");
+  return true;
+}
+
+/// The text of an existing file of a results folder, size checked before it is read.
+std::string read_results_file(const fs::path& p) {
+  return core::read_text_file(p.string(), kMaxSweepRecordBytes);
 }
 
 std::string format_g(double v) {
@@ -335,66 +396,112 @@ std::string failure_reason(const RunOutcome& o, nlohmann::ordered_json* result) 
     if (o.signal != 0) return "killed by signal " + std::to_string(o.signal);
     return "exit " + std::to_string(o.exit_code) + " with nothing on stderr";
   }
-  nlohmann::ordered_json j =
-      nlohmann::ordered_json::parse(o.out, nullptr, /*allow_exceptions=*/false);
+  std::string limit;
+  nlohmann::ordered_json j = parse_record_json(o.out, &limit);
+  if (!limit.empty()) return "exit 0 but stdout " + limit;
   if (j.is_discarded() || !j.is_object()) return "exit 0 but stdout is not exactly one JSON object";
   if (result) *result = std::move(j);
   return "";
 }
 
-nlohmann::ordered_json aggregate(const SweepPlan& plan, const std::vector<SweepJob>& jobs,
-                                 const std::vector<RunOutcome>& outcomes) {
+nlohmann::ordered_json parse_record_json(const std::string& text, std::string* limit) {
   using json = nlohmann::ordered_json;
-  json varied = json::object();
-  for (const auto& v : plan.vary) varied[v.key] = json::array({v.lo, v.hi});
-  json failures = json::array();
-  // Metrics in order of first appearance (seed order), values in seed order.
-  std::vector<std::pair<std::string, std::vector<double>>> metrics;
-  std::unordered_map<std::string, size_t> index;
-  size_t succeeded = 0;
-  for (size_t i = 0; i < outcomes.size(); ++i) {
-    const RunOutcome& o = outcomes[i];
+  if (limit) limit->clear();
+  if (text.size() > kMaxSweepRecordBytes) {
+    if (limit) *limit = "is larger than " + std::to_string(kMaxSweepRecordBytes) + " bytes (limit)";
+    return json(json::value_t::discarded);
+  }
+  LimitCheck check;
+  if (!json::sax_parse(text, &check)) {
+    if (limit) *limit = check.exceeded;
+    return json(json::value_t::discarded);
+  }
+  // Within the limits and valid: nlohmann's parser (iterative) builds the tree.
+  return json::parse(text, nullptr, /*allow_exceptions=*/false);
+}
+
+namespace {
+
+/// The aggregation of a sweep, one outcome at a time (in job order), so that --collect holds one
+/// record's texts at a time. The metrics are bounded in number (kMaxSweepRecordValues) whatever
+/// the records hold.
+class Aggregation {
+ public:
+  using json = nlohmann::ordered_json;
+  explicit Aggregation(const SweepPlan& plan) : plan_(plan) {}
+
+  /// Counts the outcome of `job`. `source` names the record in an error (--collect), else empty.
+  void add(const SweepJob* job, const RunOutcome& o, const std::string& source = "") {
+    ++runs_;
     json result;
     const std::string reason = failure_reason(o, &result);
     if (!reason.empty()) {
       json f = {{"seed", o.seed}, {"exit", reported_exit(o)}, {"reason", reason}};
       if (o.timed_out) f["timed_out"] = true;
-      if (i < jobs.size() && !jobs[i].values.empty()) {
+      if (job && !job->values.empty()) {
         json set = json::object();
-        for (const auto& [k, x] : jobs[i].values) set[k] = x;
+        for (const auto& [k, x] : job->values) set[k] = x;
         f["set"] = std::move(set);
       }
-      failures.push_back(std::move(f));
-      continue;
+      failures_.push_back(std::move(f));
+      return;
     }
-    ++succeeded;
+    ++succeeded_;
     for (auto& field : flatten_numeric(result)) {
       if (field.path.empty()) continue;
-      auto it = index.find(field.path);
-      if (it == index.end()) {
-        it = index.emplace(field.path, metrics.size()).first;
-        metrics.push_back({field.path, {}});
+      auto it = index_.find(field.path);
+      if (it == index_.end()) {
+        if (metrics_.size() >= kMaxSweepRecordValues)
+          throw ConfigError(source.empty() ? "seed " + std::to_string(o.seed) : source, "",
+                            "the runs' results hold more than " +
+                                std::to_string(kMaxSweepRecordValues) +
+                                " different numeric fields (limit)");
+        it = index_.emplace(field.path, metrics_.size()).first;
+        metrics_.push_back({field.path, {}});
       }
-      metrics[it->second].second.push_back(field.value);
+      metrics_[it->second].second.push_back(field.value);
     }
   }
-  json m = json::object();
-  for (auto& [name, values] : metrics) {
-    const Summary s = summarize(values);
-    m[name] = {{"median", s.median}, {"p95", s.p95},   {"min", s.min},
-               {"max", s.max},       {"mean", s.mean}, {"n", s.n}};
+
+  json result() const {
+    json varied = json::object();
+    for (const auto& v : plan_.vary) varied[v.key] = json::array({v.lo, v.hi});
+    json m = json::object();
+    for (const auto& [name, values] : metrics_) {
+      const Summary s = summarize(values);
+      m[name] = {{"median", s.median}, {"p95", s.p95},   {"min", s.min},
+                 {"max", s.max},       {"mean", s.mean}, {"n", s.n}};
+    }
+    json command = json::array();
+    for (const auto& a : plan_.command) command.push_back(valid_utf8(a));
+    return {{"experiment", valid_utf8(plan_.experiment_name())},
+            {"runs", runs_},
+            {"succeeded", succeeded_},
+            {"first_seed", plan_.first_seed},
+            {"last_seed", plan_.first_seed + (plan_.runs ? plan_.runs - 1 : 0)},
+            {"command", std::move(command)},
+            {"varied", std::move(varied)},
+            {"failures", failures_},
+            {"metrics", std::move(m)}};
   }
-  json command = json::array();
-  for (const auto& a : plan.command) command.push_back(valid_utf8(a));
-  return {{"experiment", valid_utf8(plan.experiment_name())},
-          {"runs", outcomes.size()},
-          {"succeeded", succeeded},
-          {"first_seed", plan.first_seed},
-          {"last_seed", plan.first_seed + (plan.runs ? plan.runs - 1 : 0)},
-          {"command", std::move(command)},
-          {"varied", std::move(varied)},
-          {"failures", std::move(failures)},
-          {"metrics", std::move(m)}};
+
+ private:
+  const SweepPlan& plan_;
+  size_t runs_ = 0, succeeded_ = 0;
+  json failures_ = json::array();  // in seed order
+  // Metrics in order of first appearance (seed order), values in seed order.
+  std::vector<std::pair<std::string, std::vector<double>>> metrics_;
+  std::unordered_map<std::string, size_t> index_;
+};
+
+}  // namespace
+
+nlohmann::ordered_json aggregate(const SweepPlan& plan, const std::vector<SweepJob>& jobs,
+                                 const std::vector<RunOutcome>& outcomes) {
+  Aggregation a(plan);
+  for (size_t i = 0; i < outcomes.size(); ++i)
+    a.add(i < jobs.size() ? &jobs[i] : nullptr, outcomes[i]);
+  return a.result();
 }
 
 std::string unit_of(const std::string& metric) {
@@ -554,34 +661,124 @@ void write_job_record(const std::string& stem, const RunOutcome& o) {
   write_file_atomic(stem + ".exit", rec.dump() + "\n");
 }
 
+namespace {
+
+/// Strict access to the keys of a results folder's JSON (the manifest, a job's .exit): every
+/// failure a ConfigError naming the file and the dotted key (`vary.0.lo`, `jobs.3.seed`).
+class StrictReader {
+ public:
+  using json = nlohmann::ordered_json;
+  explicit StrictReader(std::string source) : source_(std::move(source)) {}
+
+  [[noreturn]] void fail(const std::string& key, const std::string& reason) const {
+    throw ConfigError(source_, key, reason);
+  }
+  /// `node` is an object with exactly `keys` (each present, no other).
+  void keys(const json& node, const std::string& where, const std::set<std::string>& keys) const {
+    if (!node.is_object()) fail(where, "expected a JSON object");
+    for (const auto& k : keys)
+      if (!node.contains(k)) fail(join(where, k), "missing");
+    for (auto it = node.begin(); it != node.end(); ++it)
+      if (!keys.count(it.key())) fail(join(where, it.key()), "unknown key");
+  }
+  /// A whole number in [lo, hi] written as a JSON integer (1.5 and 1.0 are refused: rehab writes
+  /// seeds and counts as integers, and a double cannot hold every 64-bit seed).
+  uint64_t whole(const json& v, const std::string& key, uint64_t lo, uint64_t hi) const {
+    const std::string range =
+        "expected a whole number from " + std::to_string(lo) + " to " + std::to_string(hi);
+    if (!v.is_number_unsigned()) fail(key, range + ", got " + shown(v.dump()));
+    const uint64_t x = v.get<uint64_t>();
+    if (x < lo || x > hi) fail(key, range + ", got " + std::to_string(x));
+    return x;
+  }
+  int integer(const json& v, const std::string& key, int lo, int hi) const {
+    // An unsigned value above 2^63-1 would wrap to a negative int64_t: compared as unsigned.
+    const bool in_range =
+        v.is_number_unsigned()
+            ? v.get<uint64_t>() <= static_cast<uint64_t>(std::max(hi, 0)) &&
+                  static_cast<int64_t>(v.get<uint64_t>()) >= lo
+            : v.is_number_integer() && v.get<int64_t>() >= lo && v.get<int64_t>() <= hi;
+    if (!in_range)
+      fail(key, "expected a whole number from " + std::to_string(lo) + " to " + std::to_string(hi) +
+                    ", got " + shown(v.dump()));
+    return static_cast<int>(v.get<int64_t>());
+  }
+  bool boolean(const json& v, const std::string& key) const {
+    if (!v.is_boolean()) fail(key, "expected true or false, got " + shown(v.dump()));
+    return v.get<bool>();
+  }
+  std::string text(const json& v, const std::string& key) const {
+    if (!v.is_string()) fail(key, "expected a string, got " + shown(v.dump()));
+    return v.get<std::string>();
+  }
+  double finite(const json& v, const std::string& key) const {
+    if (!v.is_number() || !std::isfinite(v.get<double>()))
+      fail(key, "expected a finite number, got " + shown(v.dump()));
+    return v.get<double>();
+  }
+  std::vector<std::string> words(const json& v, const std::string& key) const {
+    if (!v.is_array()) fail(key, "expected a list of strings");
+    std::vector<std::string> w;
+    for (size_t i = 0; i < v.size(); ++i) {
+      w.push_back(text(v[i], join(key, std::to_string(i))));
+    }
+    return w;
+  }
+  static std::string join(const std::string& a, const std::string& b) {
+    return a.empty() ? b : a + "." + b;
+  }
+
+ private:
+  std::string source_;
+};
+
+/// Parses a file of a results folder within the record limits; ConfigError naming it otherwise.
+nlohmann::ordered_json read_results_json(const fs::path& file) {
+  std::string limit;
+  auto j = parse_record_json(read_results_file(file), &limit);
+  if (!limit.empty()) throw ConfigError(file.string(), "", limit);
+  if (j.is_discarded()) throw ConfigError(file.string(), "", "not valid JSON");
+  return j;
+}
+
+}  // namespace
+
 RunOutcome read_job_record(const std::string& dir, uint64_t seed) {
   RunOutcome o;
   o.seed = seed;
   const std::string stem = job_stem(dir, seed);
-  std::error_code ec;
-  if (!fs::is_regular_file(stem + ".exit", ec)) {
+  const fs::path exit_file = stem + ".exit";
+  if (!results_file_exists(exit_file)) {
     o.recorded = false;
     return o;
   }
-  const auto rec =
-      nlohmann::ordered_json::parse(read_text(stem + ".exit"), nullptr, /*allow_exceptions=*/false);
-  try {
-    if (rec.is_discarded() || !rec.is_object()) throw std::runtime_error("not an object");
-    o.exit_code = rec.at("exit").get<int>();
-    o.signal = rec.at("signal").get<int>();
-    o.timed_out = rec.at("timed_out").get<bool>();
-    o.timeout_s = rec.at("timeout_s").get<double>();
-    o.started = rec.at("started").get<bool>();
-    o.error = rec.at("error").get<std::string>();
-  } catch (const std::exception&) {
-    o = RunOutcome{};
-    o.seed = seed;
-    o.recorded = false;
-    o.error = "unreadable record seed-" + std::to_string(seed) + ".exit";
-    return o;
+  // What write_job_record writes, each key checked: a signal number out of range would make
+  // 128 + signal overflow the reported exit status.
+  const StrictReader r(exit_file.string());
+  const auto rec = read_results_json(exit_file);
+  r.keys(rec, "", {"exit", "signal", "timed_out", "timeout_s", "started", "error"});
+  o.exit_code = r.integer(rec["exit"], "exit", -1, 255);
+  o.signal = r.integer(rec["signal"], "signal", 0, 127);
+  o.timed_out = r.boolean(rec["timed_out"], "timed_out");
+  o.started = r.boolean(rec["started"], "started");
+  o.timeout_s = r.finite(rec["timeout_s"], "timeout_s");
+  if (o.timeout_s < 0.0) r.fail("timeout_s", "must be >= 0");
+  o.error = r.text(rec["error"], "error");
+  // The .exit file is written last: the other two exist in every complete record.
+  for (const auto& [ext, text] : {std::pair{".json", &o.out}, std::pair{".err", &o.err}}) {
+    const fs::path file = stem + ext;
+    if (!results_file_exists(file))
+      throw ConfigError(file.string(), "",
+                        "missing although " + exit_file.filename().string() +
+                            " exists (a record is written .exit last); remove seed-" +
+                            std::to_string(seed) + ".* to count the run as not recorded");
+    *text = read_results_file(file);
   }
-  o.out = read_text(stem + ".json");
-  o.err = read_text(stem + ".err");
+  // A stdout beyond the limits is a crafted record, not a run's outcome: refused here, before
+  // the aggregation parses it (stdout that is simply not JSON is the run's failure).
+  std::string limit;
+  parse_record_json(o.out, &limit);
+  if (!limit.empty()) throw ConfigError(stem + ".json", "", limit);
   return o;
 }
 
@@ -603,29 +800,81 @@ nlohmann::ordered_json plan_manifest(const SweepPlan& plan, const std::vector<Sw
 }
 
 SweepPlan plan_from_manifest(const nlohmann::ordered_json& m, const std::string& source) {
+  const StrictReader r(source);
+  if (!m.is_object())
+    r.fail("", "expected a JSON object (the sweep.json of `rehab sweep --emit-jobs`)");
+  if (!m.contains("format") || m["format"] != kManifestFormat)
+    r.fail("format", "expected \"" + std::string(kManifestFormat) +
+                         "\": not a manifest of `rehab sweep --emit-jobs` of this version");
+  r.keys(m, "",
+         {"format", "experiment", "command", "first_seed", "runs", "timeout_s", "vary", "jobs"});
   SweepPlan p;
-  try {
-    if (!m.is_object() || m.value("format", std::string()) != kManifestFormat)
-      throw std::runtime_error("not a rehab sweep manifest (format " +
-                               std::string(kManifestFormat) + ")");
-    p.experiment = m.at("experiment").get<std::vector<std::string>>();
-    p.command = m.at("command").get<std::vector<std::string>>();
-    p.first_seed = m.at("first_seed").get<uint64_t>();
-    p.runs = m.at("runs").get<uint64_t>();
-    p.timeout_s = m.at("timeout_s").get<double>();
-    for (const auto& v : m.at("vary")) {
-      VarySpec s;
-      s.key = v.at("key").get<std::string>();
-      s.lo = v.at("lo").get<double>();
-      s.hi = v.at("hi").get<double>();
-      s.integer = v.at("integer").get<bool>();
-      p.vary.push_back(std::move(s));
+  p.experiment = r.words(m["experiment"], "experiment");
+  p.command = r.words(m["command"], "command");
+  if (p.experiment.empty() || p.experiment.size() > 2 || p.command.size() < p.experiment.size() ||
+      !std::equal(p.experiment.begin(), p.experiment.end(), p.command.begin()))
+    r.fail("experiment", "expected the first one or two words of command");
+  p.first_seed = r.whole(m["first_seed"], "first_seed", 0, UINT64_MAX);
+  p.runs = r.whole(m["runs"], "runs", 1, kMaxSweepSeeds);
+  if (p.first_seed > UINT64_MAX - (p.runs - 1))
+    r.fail("runs", "the last seed, first_seed + runs - 1, would exceed 18446744073709551615");
+  p.timeout_s = r.finite(m["timeout_s"], "timeout_s");
+  if (!(p.timeout_s >= kMinSweepTimeoutS && p.timeout_s <= kMaxSweepTimeoutS))
+    r.fail("timeout_s", "expected " + format_number(kMinSweepTimeoutS) + " to " +
+                            format_number(kMaxSweepTimeoutS) + " s (the --timeout-s range)");
+  if (!m["vary"].is_array()) r.fail("vary", "expected a list");
+  for (size_t i = 0; i < m["vary"].size(); ++i) {
+    const std::string at = "vary." + std::to_string(i);
+    const auto& v = m["vary"][i];
+    r.keys(v, at, {"key", "lo", "hi", "integer"});
+    if (!v["key"].is_string()) r.fail(at + ".key", "expected a string");
+    if (!v["integer"].is_boolean()) r.fail(at + ".integer", "expected true or false");
+    const double lo = r.finite(v["lo"], at + ".lo"), hi = r.finite(v["hi"], at + ".hi");
+    if (lo > hi)
+      r.fail(at + ".lo", "greater than hi (" + format_number(lo) + " > " + format_number(hi) + ")");
+    // The rules of --vary itself (a scalar number key of the schema, the bounds in its range).
+    VarySpec spec;
+    const std::string key = v["key"].get<std::string>();
+    try {
+      spec = parse_vary(key + "=" + format_number(lo) + ":" + format_number(hi));
+    } catch (const ConfigError& e) {
+      r.fail(at + ".key", shown(key) + ": " + e.reason());
     }
-  } catch (const std::exception& e) {
-    throw ConfigError(source, "", std::string("malformed sweep manifest: ") + e.what());
+    if (spec.key != key || spec.lo != lo || spec.hi != hi)
+      r.fail(at + ".key", "not a --vary KEY: " + shown(key));
+    if (spec.integer != v["integer"].get<bool>())
+      r.fail(at + ".integer", std::string("must be ") + (spec.integer ? "true" : "false") +
+                                  ": the schema's " + key + " is " +
+                                  (spec.integer ? "a whole number" : "a number"));
+    for (const auto& earlier : p.vary)
+      if (earlier.key == key) r.fail(at + ".key", shown(key) + " is varied twice");
+    p.vary.push_back(spec);
   }
-  if (p.runs < 1 || p.runs > kMaxSweepSeeds || p.first_seed > UINT64_MAX - (p.runs - 1))
-    throw ConfigError(source, "runs", "out of range");
+  // The jobs list must be the plan's own: --collect draws the runs again from the plan, and a
+  // list that says otherwise means the lines that ran were not these.
+  const auto& js = m["jobs"];
+  if (!js.is_array()) r.fail("jobs", "expected a list");
+  if (js.size() != p.runs)
+    r.fail("jobs", "holds " + std::to_string(js.size()) + (js.size() == 1 ? " job" : " jobs") +
+                       "; the plan has runs = " + std::to_string(p.runs));
+  const std::vector<SweepJob> want = make_jobs(p);
+  for (size_t i = 0; i < want.size(); ++i) {
+    const std::string at = "jobs." + std::to_string(i);
+    const auto& j = js[i];
+    r.keys(j, at, {"seed", "set", "args"});
+    const uint64_t seed = r.whole(j["seed"], at + ".seed", 0, UINT64_MAX);
+    if (seed != want[i].seed)
+      r.fail(at + ".seed", "is " + std::to_string(seed) + "; run " + std::to_string(i) +
+                               " of the plan has seed " + std::to_string(want[i].seed) +
+                               " (first_seed + " + std::to_string(i) + ")");
+    nlohmann::ordered_json set = nlohmann::ordered_json::object();
+    for (const auto& [k, x] : want[i].values) set[k] = x;
+    if (j["set"] != set)
+      r.fail(at + ".set", "is not what the plan draws for seed " + std::to_string(seed) + ": " +
+                              shown(set.dump()));
+    if (r.words(j["args"], at + ".args") != want[i].args)
+      r.fail(at + ".args", "are not the plan's arguments for seed " + std::to_string(seed));
+  }
   return p;
 }
 
@@ -634,20 +883,20 @@ nlohmann::ordered_json collect(const std::string& dir) {
   if (dir.empty() || !fs::is_directory(dir, ec))
     throw ConfigError("--collect", "", shown(dir) + " is not a folder");
   const fs::path manifest = fs::path(dir) / "sweep.json";
-  if (!fs::is_regular_file(manifest, ec))
+  if (!results_file_exists(manifest))
     throw ConfigError("--collect", "",
                       shown(dir) +
                           " holds no sweep.json: not a results folder of "
                           "`rehab sweep --emit-jobs`");
-  const auto m =
-      nlohmann::ordered_json::parse(read_text(manifest), nullptr, /*allow_exceptions=*/false);
-  const SweepPlan plan = plan_from_manifest(m, "--collect " + manifest.string());
-  // The jobs are drawn again from the plan: the same values as emitted, by construction.
+  const auto m = read_results_json(manifest);
+  const SweepPlan plan = plan_from_manifest(m, manifest.string());
+  // The jobs are drawn again from the plan: the same values as emitted, by construction (and
+  // plan_from_manifest checked that the manifest's list says the same).
   const std::vector<SweepJob> jobs = make_jobs(plan);
-  std::vector<RunOutcome> outcomes;
-  outcomes.reserve(jobs.size());
-  for (const auto& j : jobs) outcomes.push_back(read_job_record(dir, j.seed));
-  return aggregate(plan, jobs, outcomes);
+  Aggregation a(plan);
+  for (const auto& j : jobs)
+    a.add(&j, read_job_record(dir, j.seed), job_stem(dir, j.seed) + ".json");
+  return a.result();
 }
 
 }  // namespace rehab::io

@@ -622,6 +622,103 @@ std::vector<Case> cases() {
   c.push_back({"velocity_rate_limit_on_effort_drive",
                {"clock", "--set", "safety.max_velocity_command_rate=[10,10]", "--out", "{OUT}"},
                {"safety.max_velocity_command_rate", "velocity drive"}});
+
+  // Issue 34, sweep: crafted results folders for --collect (a record nested 100 000 deep, one
+  // linked to /dev/zero, a fifo; a plan with a fractional first_seed, lo > hi, a jobs list that
+  // is not the plan's) exit 2 naming the file and key; options after -- that the experiment
+  // refuses are refused before any job line is written or run starts; reproduce is refused.
+  {
+    // A valid one-run results folder of `sweep --seeds 1 --emit-jobs ... -- ellipses`, written
+    // by hand in the documented format; `manifest` replaces its plan.
+    const std::string plan_one =
+        R"({"format": "rehab-sweep-1", "experiment": ["ellipses"], "command": ["ellipses"],
+            "first_seed": 1, "runs": 1, "timeout_s": 3600, "vary": [],
+            "jobs": [{"seed": 1, "set": {}, "args": ["ellipses", "--seed", "1", "--json"]}]})";
+    const auto results = [plan_one](const std::string& manifest = "") {
+      return [plan_one, manifest](const Dirs& d) {
+        fs::create_directory(d.in / "res");
+        write_text(d.in / "res" / "sweep.json", manifest.empty() ? plan_one : manifest);
+        write_text(d.in / "res" / "seed-1.json", "{\"a\": 1}\n");
+        write_text(d.in / "res" / "seed-1.err", "");
+        write_text(d.in / "res" / "seed-1.exit",
+                   R"({"exit": 0, "signal": 0, "timed_out": false, "timeout_s": 3600, )"
+                   R"("started": true, "error": ""})");
+      };
+    };
+    const std::vector<std::string> collect = {"sweep", "--collect", "{IN}/res"};
+    c.push_back({"sweep_collect_nested_record",
+                 collect,
+                 {"{IN}/res/seed-1.json", "nested deeper than 16 levels"},
+                 [results](const Dirs& d) {
+                   results()(d);
+                   write_text(d.in / "res" / "seed-1.json", std::string(100000, '['));
+                 }});
+    c.push_back({"sweep_collect_endless_record",
+                 collect,
+                 {"{IN}/res/seed-1.json", "symbolic link"},
+                 [results](const Dirs& d) {
+                   results()(d);
+                   fs::remove(d.in / "res" / "seed-1.json");
+                   fs::create_symlink("/dev/zero", d.in / "res" / "seed-1.json");
+                 }});
+    c.push_back({"sweep_collect_fifo_record",
+                 collect,
+                 {"{IN}/res/seed-1.err", "not a regular file"},
+                 [results](const Dirs& d) {
+                   results()(d);
+                   fs::remove(d.in / "res" / "seed-1.err");
+                   if (::mkfifo((d.in / "res" / "seed-1.err").c_str(), 0600) != 0)
+                     ADD_FAILURE() << "setup: mkfifo";
+                 }});
+    const auto edited = [plan_one](const std::string& from, const std::string& to) {
+      std::string m = plan_one;
+      const size_t p = m.find(from);
+      if (p == std::string::npos) ADD_FAILURE() << "setup: '" << from << "' not in the plan";
+      return p == std::string::npos ? m : m.replace(p, from.size(), to);
+    };
+    c.push_back({"sweep_collect_fractional_first_seed",
+                 collect,
+                 {"{IN}/res/sweep.json", "first_seed", "whole number"},
+                 results(edited(R"("first_seed": 1,)", R"("first_seed": 1.5,)"))});
+    c.push_back({"sweep_collect_vary_lo_above_hi",
+                 collect,
+                 {"{IN}/res/sweep.json", "vary.0.lo", "greater than hi"},
+                 results(edited(R"("vary": [])", R"("vary": [{"key": "exercise.clock.radius_m", )"
+                                                 R"("lo": 0.14, "hi": 0.1, "integer": false}])"))});
+    c.push_back({"sweep_collect_jobs_fewer_than_runs",
+                 collect,
+                 {"{IN}/res/sweep.json", "'jobs'", "runs = 2"},
+                 results(edited(R"("runs": 1,)", R"("runs": 2,)"))});
+    c.push_back({"sweep_collect_job_seed_not_the_plans",
+                 collect,
+                 {"{IN}/res/sweep.json", "jobs.0.seed"},
+                 results(edited(R"({"seed": 1,)", R"({"seed": 7,)"))});
+    // Options every run would refuse: nothing written (the working folder is checked unchanged).
+    c.push_back({"sweep_emit_jobs_kp_nan",
+                 {"sweep", "--seeds", "2", "--json", "--emit-jobs", "{WORK}/jobs.txt", "--",
+                  "clock", "--kp", "nan"},
+                 {"--kp", "refuses its options"},
+                 nullptr,
+                 false});
+    c.push_back({"sweep_emit_jobs_device_missing",
+                 {"sweep", "--seeds", "2", "--json", "--emit-jobs", "{WORK}/jobs.txt", "--",
+                  "clock", "--device", "/nonexistent"},
+                 {"/nonexistent", "refuses its options"},
+                 nullptr,
+                 false});
+    // In process too: refused before the first run (no progress line).
+    c.push_back({"sweep_runs_kp_nan",
+                 {"sweep", "--seeds", "2", "--json", "--", "clock", "--kp", "nan"},
+                 {"--kp", "refuses its options"},
+                 nullptr,
+                 false,
+                 {"done,"}});
+    c.push_back({"sweep_reproduce",
+                 {"sweep", "--seeds", "2", "--json", "--", "reproduce"},
+                 {"--", "reproduce", "output folder"},
+                 nullptr,
+                 false});
+  }
   return c;
 }
 

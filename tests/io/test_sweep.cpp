@@ -6,16 +6,19 @@
 // one after parsing them back with the small POSIX-quote parser below; collected, they give the
 // same JSON as the in-process sweep.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "rehab/core/error.hpp"
@@ -25,6 +28,7 @@
 namespace fs = std::filesystem;
 using json = nlohmann::ordered_json;
 using namespace rehab::io;
+using rehab::ConfigError;
 
 namespace {
 
@@ -480,6 +484,236 @@ TEST(SweepRecord, JobRecordsReadBackAsTheSameOutcome) {
     EXPECT_NE(e.path().extension(), ".tmp") << e.path();
 }
 
+// --- the record limits and the strict reading of a results folder (issue 34) ---------------------
+
+std::string nested_arrays(int depth) {
+  return std::string(static_cast<size_t>(depth), '[') + "1" +
+         std::string(static_cast<size_t>(depth), ']');
+}
+
+/// A JSON list of `n` zeros: n + 1 values with the list.
+std::string zeros(size_t n) {
+  std::string t = "[";
+  for (size_t i = 0; i < n; ++i) t += i ? ",0" : "0";
+  return t + "]";
+}
+
+TEST(SweepRecordLimits, NestingAtTheLimitIsReadAndOneLevelDeeperIsRefused) {
+  std::string limit = "unset";
+  const json at = parse_record_json(nested_arrays(kMaxSweepRecordDepth), &limit);
+  EXPECT_FALSE(at.is_discarded());
+  EXPECT_EQ(limit, "");
+  const json deeper = parse_record_json(nested_arrays(kMaxSweepRecordDepth + 1), &limit);
+  EXPECT_TRUE(deeper.is_discarded());
+  EXPECT_EQ(limit, "nested deeper than 16 levels (limit)");
+  // The crafted record of the issue: refused by the counting pass, no tree built or walked.
+  EXPECT_TRUE(parse_record_json(std::string(100000, '['), &limit).is_discarded());
+  EXPECT_EQ(limit, "nested deeper than 16 levels (limit)");
+  // Text that is simply not JSON exceeds no limit.
+  EXPECT_TRUE(parse_record_json("{\"a\": ", &limit).is_discarded());
+  EXPECT_EQ(limit, "");
+}
+
+TEST(SweepRecordLimits, ValuesAndBytesAtTheLimitAreReadAndBeyondRefused) {
+  std::string limit = "unset";
+  EXPECT_FALSE(parse_record_json(zeros(kMaxSweepRecordValues - 1), &limit).is_discarded());
+  EXPECT_EQ(limit, "");
+  EXPECT_TRUE(parse_record_json(zeros(kMaxSweepRecordValues), &limit).is_discarded());
+  EXPECT_EQ(limit, "holds more than 100000 values (limit)");
+  // Bytes: spaces around a value count.
+  const std::string big = "1" + std::string(kMaxSweepRecordBytes - 1, ' ');
+  EXPECT_FALSE(parse_record_json(big, &limit).is_discarded());
+  EXPECT_TRUE(parse_record_json(big + " ", &limit).is_discarded());
+  EXPECT_EQ(limit, "is larger than 16777216 bytes (limit)");
+}
+
+TEST(SweepRecordLimits, ARunPrintingBeyondTheLimitsIsAFailureWithTheLimitAsReason) {
+  EXPECT_EQ(failure_reason(outcome(1, 0, "{\"a\": " + nested_arrays(15) + "}")), "");
+  EXPECT_EQ(failure_reason(outcome(1, 0, "{\"a\": " + nested_arrays(16) + "}")),
+            "exit 0 but stdout nested deeper than 16 levels (limit)");
+}
+
+/// A complete results folder of two runs of `ellipses` with a varied key, as --emit-jobs and
+/// --run-job leave it.
+struct ResultsFolder {
+  TempDir tmp;
+  SweepPlan plan;
+  std::vector<SweepJob> jobs;
+  ResultsFolder() {
+    plan.experiment = {"ellipses"};
+    plan.command = {"ellipses", "--device", "cbm-motus"};
+    plan.first_seed = 3;
+    plan.runs = 2;
+    plan.vary = {parse_vary("exercise.clock.radius_m=0.10:0.14")};
+    jobs = make_jobs(plan);
+    write("sweep.json", plan_manifest(plan, jobs).dump(2));
+    for (const auto& j : jobs)
+      write_job_record(job_stem(dir(), j.seed),
+                       outcome(j.seed, 0, "{\"y_m\": " + std::to_string(j.seed) + "}\n"));
+  }
+  std::string dir() const { return tmp.path().string(); }
+  fs::path file(const std::string& name) const { return tmp.path() / name; }
+  void write(const std::string& name, const std::string& text) const {
+    std::ofstream f(file(name), std::ios::binary | std::ios::trunc);
+    f << text;
+  }
+  json manifest() const { return plan_manifest(plan, jobs); }
+};
+
+/// The ConfigError `f` throws (fails the test when it throws none).
+template <typename F>
+ConfigError config_error(F&& f) {
+  try {
+    f();
+  } catch (const ConfigError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "no ConfigError";
+  return ConfigError("", "", "");
+}
+
+TEST(SweepCollect, ACompleteFolderIsCollected) {
+  const ResultsFolder r;
+  const json a = collect(r.dir());
+  EXPECT_EQ(a["succeeded"], 2);
+  EXPECT_EQ(a["metrics"]["y_m"]["min"], 3);
+  EXPECT_EQ(a["metrics"]["y_m"]["max"], 4);
+}
+
+TEST(SweepCollect, ARecordBeyondTheLimitsIsRefusedNamingItsFile) {
+  const ResultsFolder r;
+  r.write("seed-4.json", std::string(100000, '['));
+  const ConfigError e = config_error([&] { collect(r.dir()); });
+  EXPECT_EQ(e.file(), r.file("seed-4.json").string());
+  EXPECT_EQ(e.reason(), "nested deeper than 16 levels (limit)");
+  // One byte over the size limit: refused before it is read.
+  r.write("seed-4.json", "{}");
+  fs::resize_file(r.file("seed-4.err"), kMaxSweepRecordBytes + 1);
+  const ConfigError big = config_error([&] { collect(r.dir()); });
+  EXPECT_EQ(big.file(), r.file("seed-4.err").string());
+  EXPECT_NE(big.reason().find("larger than 16777216 bytes"), std::string::npos) << big.what();
+  fs::resize_file(r.file("seed-4.err"), kMaxSweepRecordBytes);
+  EXPECT_EQ(collect(r.dir())["succeeded"], 2);  // at the limit: read
+}
+
+TEST(SweepCollect, OnlyRegularFilesAreReadLinksNeverFollowed) {
+  const ResultsFolder r;
+  fs::remove(r.file("seed-3.json"));
+  fs::create_symlink("/dev/zero", r.file("seed-3.json"));
+  const ConfigError zero = config_error([&] { collect(r.dir()); });
+  EXPECT_EQ(zero.file(), r.file("seed-3.json").string());
+  EXPECT_NE(zero.reason().find("symbolic link"), std::string::npos) << zero.what();
+  // A link to a good record is refused as well: rehab never writes one there.
+  fs::remove(r.file("seed-3.json"));
+  r.write("elsewhere.json", "{\"y_m\": 3}\n");
+  fs::create_symlink(r.file("elsewhere.json"), r.file("seed-3.json"));
+  EXPECT_NE(config_error([&] { collect(r.dir()); }).reason().find("symbolic link"),
+            std::string::npos);
+  // A fifo is refused without being opened (opening it would wait for a writer).
+  fs::remove(r.file("seed-3.json"));
+  ASSERT_EQ(::mkfifo(r.file("seed-3.json").c_str(), 0600), 0);
+  const ConfigError fifo = config_error([&] { collect(r.dir()); });
+  EXPECT_EQ(fifo.file(), r.file("seed-3.json").string());
+  EXPECT_NE(fifo.reason().find("not a regular file"), std::string::npos) << fifo.what();
+  // The manifest too.
+  fs::rename(r.file("sweep.json"), r.file("plan.json"));
+  fs::create_symlink(r.file("plan.json"), r.file("sweep.json"));
+  EXPECT_EQ(config_error([&] { collect(r.dir()); }).file(), r.file("sweep.json").string());
+}
+
+TEST(SweepCollect, AnIncompleteOrMalformedRecordIsRefusedAMissingOneIsNotRecorded) {
+  const ResultsFolder r;
+  fs::remove(r.file("seed-4.json"));
+  const ConfigError missing = config_error([&] { collect(r.dir()); });
+  EXPECT_EQ(missing.file(), r.file("seed-4.json").string());
+  EXPECT_NE(missing.reason().find("missing although seed-4.exit exists"), std::string::npos);
+  r.write("seed-4.json", "{}");
+  // A signal number that would overflow 128 + signal; an unknown key.
+  for (
+      const auto& [text, key] : std::vector<std::pair<std::string, std::string>>{
+          {R"({"exit": 0, "signal": 1000000000000, "timed_out": false, "timeout_s": 1, "started": true, "error": ""})",
+           "signal"},
+          {R"({"exit": 0, "signal": 18446744073709551615, "timed_out": false, "timeout_s": 1, "started": true, "error": ""})",
+           "signal"},
+          {R"({"exit": 18446744073709551615, "signal": 0, "timed_out": false, "timeout_s": 1, "started": true, "error": ""})",
+           "exit"},
+          {R"({"exit": 256, "signal": 0, "timed_out": false, "timeout_s": 1, "started": true, "error": ""})",
+           "exit"},
+          {R"({"exit": 0, "signal": 0, "timed_out": 0, "timeout_s": 1, "started": true, "error": ""})",
+           "timed_out"},
+          {R"({"exit": 0, "signal": 0, "timed_out": false, "timeout_s": 1, "started": true, "error": "", "x": 1})",
+           "x"}}) {
+    r.write("seed-4.exit", text);
+    const ConfigError e = config_error([&] { collect(r.dir()); });
+    EXPECT_EQ(e.file(), r.file("seed-4.exit").string()) << text;
+    EXPECT_EQ(e.key(), key) << e.what();
+  }
+  // No .exit at all: the job did not run, a failure of the sweep, not an error.
+  fs::remove(r.file("seed-4.exit"));
+  const json a = collect(r.dir());
+  EXPECT_EQ(a["succeeded"], 1);
+  ASSERT_EQ(a["failures"].size(), 1u);
+  EXPECT_EQ(a["failures"][0]["seed"], 4);
+  EXPECT_EQ(a["failures"][0]["exit"], -1);
+}
+
+TEST(SweepManifest, EveryKeyIsCheckedAndTheJobsMustBeThePlans) {
+  const ResultsFolder r;
+  const std::string source = "here/sweep.json";
+  const SweepPlan p = plan_from_manifest(r.manifest(), source);
+  EXPECT_EQ(p.first_seed, 3u);
+  EXPECT_EQ(p.runs, 2u);
+  ASSERT_EQ(p.vary.size(), 1u);
+  EXPECT_EQ(make_jobs(p)[1].args, r.jobs[1].args);
+  using Edit = std::function<void(json&)>;
+  const std::vector<std::tuple<std::string, Edit, std::string>> cases = {
+      {"fractional first_seed", [](json& m) { m["first_seed"] = 1.5; }, "first_seed"},
+      {"float first_seed", [](json& m) { m["first_seed"] = 3.0; }, "first_seed"},
+      {"negative first_seed", [](json& m) { m["first_seed"] = -1; }, "first_seed"},
+      {"text first_seed", [](json& m) { m["first_seed"] = "3"; }, "first_seed"},
+      {"no runs", [](json& m) { m["runs"] = 0; }, "runs"},
+      {"too many runs", [](json& m) { m["runs"] = kMaxSweepSeeds + 1; }, "runs"},
+      {"last seed beyond 2^64-1", [](json& m) { m["first_seed"] = UINT64_MAX; }, "runs"},
+      {"timeout 0", [](json& m) { m["timeout_s"] = 0; }, "timeout_s"},
+      {"lo > hi", [](json& m) { m["vary"][0]["lo"] = 0.2; }, "vary.0.lo"},
+      {"lo null", [](json& m) { m["vary"][0]["lo"] = nullptr; }, "vary.0.lo"},
+      {"unknown vary key", [](json& m) { m["vary"][0]["key"] = "no.such"; }, "vary.0.key"},
+      {"list vary key", [](json& m) { m["vary"][0]["key"] = "plant.friction.coulomb"; },
+       "vary.0.key"},
+      {"integer flag wrong", [](json& m) { m["vary"][0]["integer"] = true; }, "vary.0.integer"},
+      {"varied twice", [](json& m) { m["vary"].push_back(m["vary"][0]); }, "vary.1.key"},
+      {"a job fewer", [](json& m) { m["jobs"].erase(1); }, "jobs"},
+      {"a job more", [](json& m) { m["jobs"].push_back(m["jobs"][0]); }, "jobs"},
+      {"jobs swapped", [](json& m) { std::swap(m["jobs"][0], m["jobs"][1]); }, "jobs.0.seed"},
+      {"a seed changed", [](json& m) { m["jobs"][1]["seed"] = 9; }, "jobs.1.seed"},
+      {"a drawn value changed",
+       [](json& m) { m["jobs"][0]["set"]["exercise.clock.radius_m"] = 0.11; }, "jobs.0.set"},
+      {"an argument added",
+       [](json& m) {
+         m["jobs"][0]["args"].push_back("--kp");
+         m["jobs"][0]["args"].push_back("nan");
+       },
+       "jobs.0.args"},
+      {"unknown key", [](json& m) { m["extra"] = 1; }, "extra"},
+      {"experiment not the command's", [](json& m) { m["experiment"] = {"clock"}; }, "experiment"},
+      {"wrong format", [](json& m) { m["format"] = "rehab-sweep-0"; }, "format"},
+  };
+  for (const auto& [what, edit, key] : cases) {
+    json m = r.manifest();
+    edit(m);
+    const ConfigError e = config_error([&] { plan_from_manifest(m, source); });
+    EXPECT_EQ(e.file(), source) << what;
+    EXPECT_EQ(e.key(), key) << what << ": " << e.what();
+  }
+  // Through --collect, the file is named.
+  json m = r.manifest();
+  m["first_seed"] = 1.5;
+  r.write("sweep.json", m.dump());
+  const ConfigError e = config_error([&] { collect(r.dir()); });
+  EXPECT_EQ(e.file(), r.file("sweep.json").string());
+  EXPECT_EQ(e.key(), "first_seed");
+}
+
 // --- the command, end to end ---------------------------------------------------------------------
 
 TEST(SweepRun, JobsOnSeveralWorkersComeBackInJobOrderAndEachIsReported) {
@@ -634,6 +868,76 @@ TEST(SweepCli, BadInputExits2NamingTheOption) {
     EXPECT_TRUE(r.out.empty()) << shown;
   }
   EXPECT_TRUE(fs::is_empty(tmp.path()));
+}
+
+TEST(SweepCli, OptionsTheExperimentRefusesAreRefusedBeforeAnyRunOrJobLine) {
+  // The experiment's own rules decide (checked by the run's --validate-only), in process and
+  // for --emit-jobs, before anything runs or is written.
+  TempDir tmp;
+  const std::string jobs = (tmp.path() / "jobs.txt").string();
+  for (const auto& [bad, name] : std::vector<std::pair<std::vector<std::string>, std::string>>{
+           {{"clock", "--kp", "nan"}, "--kp"},
+           {{"clock", "--device", "/nonexistent"}, "/nonexistent"},
+           {{"clock", "--set", "controller.kp=[1,2,3]"}, "controller.kp"}}) {
+    for (const bool emit : {true, false}) {
+      std::vector<std::string> argv{"sweep", "--seeds", "3", "--json"};
+      if (emit) argv.insert(argv.end(), {"--emit-jobs", jobs});
+      argv.push_back("--");
+      argv.insert(argv.end(), bad.begin(), bad.end());
+      const Cli r = run_cli(argv);
+      EXPECT_EQ(r.code, 2) << name << "\n" << r.err;
+      EXPECT_NE(r.err.find(name), std::string::npos) << r.err;
+      EXPECT_NE(r.err.find("refuses its options (seed 1)"), std::string::npos) << r.err;
+      EXPECT_EQ(r.err.find("done,"), std::string::npos) << "a run started:\n" << r.err;
+      EXPECT_TRUE(r.out.empty());
+    }
+  }
+  EXPECT_TRUE(fs::is_empty(tmp.path()));
+  // The same options that pass the check run (the check refuses nothing good).
+  const Cli ok = run_cli(
+      {"sweep", "--seeds", "1", "--json", "--emit-jobs", jobs, "--", "clock", "--kp", "500"});
+  EXPECT_EQ(ok.code, 0) << ok.err;
+  EXPECT_TRUE(fs::is_regular_file(jobs));
+  // reproduce writes its own folder: refused.
+  const Cli rep = run_cli({"sweep", "--seeds", "2", "--", "reproduce"});
+  EXPECT_EQ(rep.code, 2);
+  EXPECT_NE(rep.err.find("cannot run reproduce"), std::string::npos) << rep.err;
+}
+
+TEST(SweepCli, ValidateOnlyStopsEveryExperimentBeforeItRuns) {
+  // Every experiment a sweep can run stops at --validate-only without printing or writing: the
+  // list is the one the sweep gives for a subcommand that is not an experiment.
+  const Cli list = run_cli({"sweep", "--seeds", "1", "--", "devices"});
+  const std::string marker = "the experiments are: ";
+  const size_t at = list.err.find(marker);
+  ASSERT_NE(at, std::string::npos) << list.err;
+  std::string names = list.err.substr(at + marker.size());
+  names = names.substr(0, names.find_first_of("\n"));
+  std::vector<std::vector<std::string>> experiments;
+  std::istringstream in(names);
+  for (std::string e; std::getline(in, e, ',');) {
+    std::istringstream w(e);
+    std::vector<std::string> words;
+    for (std::string x; w >> x;) words.push_back(x);
+    experiments.push_back(words);
+  }
+  ASSERT_GE(experiments.size(), 15u) << names;
+  TempDir tmp;
+  size_t validated = 0;
+  for (auto args : experiments) {
+    const std::string name = args[0] + (args.size() > 1 ? " " + args[1] : "");
+    args.insert(args.end(), {"--validate-only", "--json", "--db", (tmp.path() / "s.db").string()});
+    const Cli r = run_cli(args);
+    // 2: the default device lacks the experiment's features (assist needs tti-exo).
+    EXPECT_TRUE(r.code == 0 || r.code == 2) << name << ": " << r.code << "\n" << r.err;
+    EXPECT_EQ(r.out, "") << name << " ran instead of stopping";
+    if (r.code == 0) {
+      ++validated;
+      EXPECT_EQ(r.err, "") << name;
+    }
+  }
+  EXPECT_GE(validated, experiments.size() - 4);
+  EXPECT_TRUE(fs::is_empty(tmp.path())) << "a check opened the session database";
 }
 
 TEST(SweepCli, EveryRunFailingIsAnError) {

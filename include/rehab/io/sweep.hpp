@@ -17,6 +17,8 @@
 #include <utility>
 #include <vector>
 
+#include "rehab/core/yaml.hpp"
+#include "rehab/io/json_record.hpp"
 #include "rehab/io/process.hpp"
 
 namespace rehab::io {
@@ -24,7 +26,17 @@ namespace rehab::io {
 inline constexpr uint64_t kMaxSweepSeeds = 10000;  ///< --seeds maximum
 inline constexpr int kMaxSweepJobs = 1024;         ///< --jobs maximum
 inline constexpr double kDefaultSweepTimeoutS = 3600.0;
+inline constexpr double kMinSweepTimeoutS = 0.001;  ///< --timeout-s range
+inline constexpr double kMaxSweepTimeoutS = 604800.0;
 inline constexpr size_t kMaxReasonChars = 300;
+
+// The limits of every JSON text a sweep reads: a run's stdout and, under --collect, each file of a
+// results folder (docs/SWEEP.md). They are the strict readers' limits: the size of a calibration
+// record (io/json_record.hpp) and the nesting of a device file (core/yaml.hpp); a run's result is
+// a few levels deep and at most a few thousand numbers.
+inline constexpr size_t kMaxSweepRecordBytes = kMaxRecordBytes;
+inline constexpr int kMaxSweepRecordDepth = core::kMaxYamlDepth;  ///< nested objects and lists
+inline constexpr size_t kMaxSweepRecordValues = 100000;  ///< values in one record, or metrics
 
 // --- flattening and statistics -------------------------------------------------------------------
 
@@ -131,9 +143,17 @@ std::vector<RunOutcome> run_jobs(const std::string& exe, const std::vector<Sweep
 /// ended the child (the shell's convention), -1 when it never ran.
 int reported_exit(const RunOutcome& o);
 
-/// Empty if the outcome is a success (exit 0 and stdout exactly one JSON object, stored in
-/// `*result` when given); otherwise the failure's reason: the last non-empty line of stderr
-/// (trimmed, at most kMaxReasonChars, valid UTF-8), or a description when stderr says nothing.
+/// `text` parsed as JSON within the record limits (at most kMaxSweepRecordBytes, objects and lists
+/// nested at most kMaxSweepRecordDepth deep, at most kMaxSweepRecordValues values), checked by a
+/// first pass that builds nothing. A discarded value when the text is not JSON or exceeds a limit;
+/// `*limit` (when given) then says which limit ("nested deeper than 16 levels (limit)"), or is
+/// empty for text that is simply not JSON.
+nlohmann::ordered_json parse_record_json(const std::string& text, std::string* limit = nullptr);
+
+/// Empty if the outcome is a success (exit 0 and stdout exactly one JSON object within the record
+/// limits, stored in `*result` when given); otherwise the failure's reason: the last non-empty
+/// line of stderr (trimmed, at most kMaxReasonChars, valid UTF-8), or a description when stderr
+/// says nothing.
 std::string failure_reason(const RunOutcome& o, nlohmann::ordered_json* result = nullptr);
 
 /// The aggregate JSON object of a sweep: experiment, runs, first_seed, last_seed, succeeded,
@@ -165,16 +185,26 @@ std::string shell_join(const std::vector<std::string>& words);
 std::string job_stem(const std::string& dir, uint64_t seed);
 /// Writes the record of `o` (atomically, file by file, .exit last). Throws RunFailure.
 void write_job_record(const std::string& stem, const RunOutcome& o);
-/// Reads the record of `seed` from `dir` (recorded = false when the .exit file is missing).
+/// Reads the record of `seed` from `dir`: recorded = false when the .exit file is missing, or
+/// when it is readable but malformed (`error` then names the file and key). Every file of the
+/// record must be a regular file (a symbolic link is refused without being opened) of at most
+/// kMaxSweepRecordBytes, and its JSON within the record limits: otherwise ConfigError naming the
+/// file (a crafted or damaged results folder, not a run's outcome).
 RunOutcome read_job_record(const std::string& dir, uint64_t seed);
 
 /// The manifest of an emitted sweep (`<dir>/sweep.json`): the plan and every job.
 nlohmann::ordered_json plan_manifest(const SweepPlan& plan, const std::vector<SweepJob>& jobs);
-/// The plan back from a manifest. Throws ConfigError naming `source` if it is malformed.
+/// The plan back from a manifest, checked whole: the format, no unknown keys, whole numbers for
+/// `first_seed` and `runs` (in range), a `timeout_s` in the --timeout-s range, every vary a key of
+/// the device schema with finite LO <= HI, and a jobs list that is the plan's own (one job per
+/// run, each with the plan's seed, drawn values and arguments). Throws ConfigError naming `source`
+/// and the key (`first_seed`, `vary.0.lo`, `jobs.3.seed`) otherwise.
 SweepPlan plan_from_manifest(const nlohmann::ordered_json& manifest, const std::string& source);
 
-/// Reads `<dir>/sweep.json` and every job record and aggregates them like the in-process sweep.
-/// Throws ConfigError naming --collect when the folder or its manifest is missing or malformed.
+/// Reads `<dir>/sweep.json` and every job record and aggregates them like the in-process sweep,
+/// one record at a time (the texts of a record are dropped once it is counted). Throws
+/// ConfigError naming --collect when the folder or its manifest is missing, and naming the file
+/// (and key) when the manifest or a record is malformed or beyond the record limits.
 nlohmann::ordered_json collect(const std::string& dir);
 
 }  // namespace rehab::io
