@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cerrno>
 #include <charconv>
@@ -147,8 +148,18 @@ class LimitCheck {
   bool number_float(json::number_float_t, const json::string_t&) { return value(); }
   bool string(json::string_t&) { return value(); }
   bool binary(json::binary_t&) { return value(); }
-  bool start_object(size_t) { return open(); }
-  bool key(json::string_t&) { return true; }
+  bool start_object(size_t) {
+    if (!open()) return false;
+    keys_[static_cast<size_t>(depth_)] = 0;
+    return true;
+  }
+  bool key(json::string_t&) {
+    // A key belongs to the innermost container, an object.
+    if (++keys_[static_cast<size_t>(depth_)] <= kMaxSweepRecordKeys) return true;
+    exceeded =
+        "holds an object of more than " + std::to_string(kMaxSweepRecordKeys) + " keys (limit)";
+    return false;
+  }
   bool end_object() { return close(); }
   bool start_array(size_t) { return open(); }
   bool end_array() { return close(); }
@@ -171,6 +182,7 @@ class LimitCheck {
   }
   int depth_ = 0;
   size_t values_ = 0;
+  std::array<size_t, kMaxSweepRecordDepth + 1> keys_{};  ///< keys so far of the object per depth
 };
 
 /// lstat() of a file of a results folder: false when it does not exist; ConfigError naming it
@@ -423,8 +435,8 @@ nlohmann::ordered_json parse_record_json(const std::string& text, std::string* l
 namespace {
 
 /// The aggregation of a sweep, one outcome at a time (in job order), so that --collect holds one
-/// record's texts at a time. The metrics are bounded in number (kMaxSweepRecordValues) whatever
-/// the records hold.
+/// record's texts at a time. The metrics are bounded in number (kMaxSweepMetrics) whatever the
+/// records hold.
 class Aggregation {
  public:
   using json = nlohmann::ordered_json;
@@ -451,10 +463,9 @@ class Aggregation {
       if (field.path.empty()) continue;
       auto it = index_.find(field.path);
       if (it == index_.end()) {
-        if (metrics_.size() >= kMaxSweepRecordValues)
+        if (metrics_.size() >= kMaxSweepMetrics)
           throw ConfigError(source.empty() ? "seed " + std::to_string(o.seed) : source, "",
-                            "the runs' results hold more than " +
-                                std::to_string(kMaxSweepRecordValues) +
+                            "the runs' results hold more than " + std::to_string(kMaxSweepMetrics) +
                                 " different numeric fields (limit)");
         it = index_.emplace(field.path, metrics_.size()).first;
         metrics_.push_back({field.path, {}});

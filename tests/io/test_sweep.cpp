@@ -572,6 +572,42 @@ ConfigError config_error(F&& f) {
   return ConfigError("", "", "");
 }
 
+TEST(SweepRecordLimits, AnObjectOfMoreThan1000KeysIsRefused) {
+  const auto object = [](int n) {
+    std::string t = "{";
+    for (int i = 0; i < n; ++i) t += (i ? ",\"k" : "\"k") + std::to_string(i) + "\": 0";
+    return t + "}";
+  };
+  std::string limit = "unset";
+  EXPECT_FALSE(parse_record_json("[" + object(1000) + "]", &limit).is_discarded());
+  EXPECT_EQ(limit, "");
+  EXPECT_TRUE(parse_record_json("[" + object(1001) + "]", &limit).is_discarded());
+  EXPECT_EQ(limit, "holds an object of more than 1000 keys (limit)");
+  // Counted per object: keys of a nested object do not add to its parent's.
+  EXPECT_FALSE(
+      parse_record_json("{\"a\": " + object(1000) + ", \"b\": " + object(999) + "}", &limit)
+          .is_discarded());
+}
+
+TEST(SweepRecordLimits, DistinctMetricsOverAllRunsAreBounded) {
+  // Two results of 6000 fields each, within the per-record limit: the same names are 6000
+  // metrics, different names would be 12000 and are refused.
+  const auto result = [](const std::string& name) {
+    return "{\"" + name + "\": " + zeros(6000) + "}";
+  };
+  SweepPlan plan;
+  plan.experiment = plan.command = {"ellipses"};
+  plan.runs = 2;
+  const auto jobs = make_jobs(plan);
+  const json same = aggregate(plan, jobs, {outcome(1, 0, result("a")), outcome(2, 0, result("a"))});
+  EXPECT_EQ(same["metrics"].size(), 6000u);
+  const ConfigError e = config_error([&] {
+    aggregate(plan, jobs, {outcome(1, 0, result("a")), outcome(2, 0, result("b"))});
+  });
+  EXPECT_EQ(e.file(), "seed 2");
+  EXPECT_NE(e.reason().find("more than 10000 different numeric fields"), std::string::npos);
+}
+
 TEST(SweepCollect, ACompleteFolderIsCollected) {
   const ResultsFolder r;
   const json a = collect(r.dir());
@@ -923,20 +959,15 @@ TEST(SweepCli, ValidateOnlyStopsEveryExperimentBeforeItRuns) {
   }
   ASSERT_GE(experiments.size(), 15u) << names;
   TempDir tmp;
-  size_t validated = 0;
   for (auto args : experiments) {
     const std::string name = args[0] + (args.size() > 1 ? " " + args[1] : "");
     args.insert(args.end(), {"--validate-only", "--json", "--db", (tmp.path() / "s.db").string()});
     const Cli r = run_cli(args);
-    // 2: the default device lacks the experiment's features (assist needs tti-exo).
-    EXPECT_TRUE(r.code == 0 || r.code == 2) << name << ": " << r.code << "\n" << r.err;
+    // Each on its default device, whose options are good: exit 0, nothing printed.
+    EXPECT_EQ(r.code, 0) << name << "\n" << r.err;
     EXPECT_EQ(r.out, "") << name << " ran instead of stopping";
-    if (r.code == 0) {
-      ++validated;
-      EXPECT_EQ(r.err, "") << name;
-    }
+    EXPECT_EQ(r.err, "") << name;
   }
-  EXPECT_GE(validated, experiments.size() - 4);
   EXPECT_TRUE(fs::is_empty(tmp.path())) << "a check opened the session database";
 }
 

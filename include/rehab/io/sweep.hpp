@@ -36,7 +36,13 @@ inline constexpr size_t kMaxReasonChars = 300;
 // a few levels deep and at most a few thousand numbers.
 inline constexpr size_t kMaxSweepRecordBytes = kMaxRecordBytes;
 inline constexpr int kMaxSweepRecordDepth = core::kMaxYamlDepth;  ///< nested objects and lists
-inline constexpr size_t kMaxSweepRecordValues = 100000;  ///< values in one record, or metrics
+inline constexpr size_t kMaxSweepRecordValues = 100000;           ///< values in one record
+/// Keys of one object: nlohmann's ordered_json (which keeps the metrics in document order) finds a
+/// key by a linear search, so an object of n keys costs n^2 / 2 comparisons to parse (100000 keys:
+/// minutes; 1000: a millisecond). A result's objects hold tens of keys.
+inline constexpr size_t kMaxSweepRecordKeys = 1000;
+/// Different metrics over all the runs (the aggregate's "metrics" object, an ordered_json too).
+inline constexpr size_t kMaxSweepMetrics = 10000;
 
 // --- flattening and statistics -------------------------------------------------------------------
 
@@ -144,8 +150,9 @@ std::vector<RunOutcome> run_jobs(const std::string& exe, const std::vector<Sweep
 int reported_exit(const RunOutcome& o);
 
 /// `text` parsed as JSON within the record limits (at most kMaxSweepRecordBytes, objects and lists
-/// nested at most kMaxSweepRecordDepth deep, at most kMaxSweepRecordValues values), checked by a
-/// first pass that builds nothing. A discarded value when the text is not JSON or exceeds a limit;
+/// nested at most kMaxSweepRecordDepth deep, at most kMaxSweepRecordValues values, at most
+/// kMaxSweepRecordKeys keys in an object), checked by a first pass that builds nothing. A discarded
+/// value when the text is not JSON or exceeds a limit;
 /// `*limit` (when given) then says which limit ("nested deeper than 16 levels (limit)"), or is
 /// empty for text that is simply not JSON.
 nlohmann::ordered_json parse_record_json(const std::string& text, std::string* limit = nullptr);
