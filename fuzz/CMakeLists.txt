@@ -66,6 +66,7 @@ set(REHAB_FUZZ_SOURCE_PATHS
   src/identification/least_squares.cpp
   src/identification/ramp_friction.cpp
   src/identification/statistics.cpp
+  src/io/calibration_unit.cpp
   src/io/json_record.cpp
   src/io/output.cpp
   src/io/process.cpp

@@ -94,7 +94,12 @@ int run_app(int argc, char** argv) {
   } catch (const CheckFailed&) {
     return 2;
   } catch (const ConfigError& e) {
-    std::cerr << "rehab: configuration error: " << e.what() << std::endl;
+    // A stored record (--calibration latest) is read from a private copy: name what it is.
+    const std::string source = calibration_source(e.file());
+    std::cerr << "rehab: configuration error: "
+              << (source == e.file() ? std::string(e.what())
+                                     : ConfigError(source, e.key(), e.reason()).what())
+              << std::endl;
     end_trial(2, [] { end_trial_refused(); });
     return 2;
   } catch (const RunFailure& e) {

@@ -26,24 +26,41 @@ void register_devices(CLI::App& app) {
       "devices",
       "list the devices found by name: the folders of REHAB_DEVICE_PATH (':'-separated, searched "
       "first), then the built-in ones (share/rehab/devices beside the binary); each with its "
-      "folder");
+      "folder. A device folder that does not load is listed as broken with its first problem "
+      "(exit 0: `rehab check --device PATH` lists them all and exits 2)");
   auto json = std::make_shared<bool>(false);
   sub->add_flag("--json", *json, "print exactly one JSON object on stdout");
   sub->callback([json] {
     nlohmann::json arr = nlohmann::json::array();
+    nlohmann::json broken = nlohmann::json::array();
     for (const auto& d : model::find_devices()) {
       nlohmann::json entry = {{"name", d.name}, {"folder", d.folder}, {"path", d.dir}};
       if (d.shadowed) {
         entry["shadowed"] = true;  // an earlier folder's device of that name is the one used
-      } else {
-        const auto dev = model::load_device(d.dir);
-        entry["description"] = dev.params.text("description");
-        entry["dofs"] = dev.config.dofs;
+        arr.push_back(entry);
+        continue;
       }
+      // One broken folder must not hide the others: the listing is how a user finds which.
+      model::Device dev;
+      std::vector<core::Problem> problems;
+      try {
+        model::validate_device(d.dir, {}, dev, problems);
+      } catch (const ConfigError& e) {
+        problems.push_back({e.file(), e.key(), e.reason()});
+      }
+      if (!problems.empty()) {
+        entry["problem"] = problems.front().describe();
+        entry["problems"] = problems.size();
+        broken.push_back(entry);
+        continue;
+      }
+      entry["description"] = dev.params.text("description");
+      entry["dofs"] = dev.config.dofs;
       arr.push_back(entry);
     }
     if (*json) {
-      print_json({{"devices", arr}, {"search_path", core::device_search_path()}});
+      print_json(
+          {{"devices", arr}, {"broken", broken}, {"search_path", core::device_search_path()}});
       return;
     }
     for (const auto& folder : core::device_search_path()) {
@@ -58,6 +75,14 @@ void register_devices(CLI::App& app) {
         else
           std::cout << "  (" << d["dofs"].get<int>() << " DoF)  "
                     << d["description"].get<std::string>() << "\n";
+      }
+      for (const auto& d : broken) {
+        if (d["folder"] != folder) continue;
+        const auto n = d["problems"].get<size_t>();
+        std::cout << "  " << d["name"].get<std::string>()
+                  << "  BROKEN: " << d["problem"].get<std::string>()
+                  << (n > 1 ? " (and " + std::to_string(n - 1) + " more)" : "")
+                  << "; see `rehab check --device " << d["path"].get<std::string>() << "`\n";
       }
     }
   });

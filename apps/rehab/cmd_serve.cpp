@@ -84,6 +84,7 @@ void register_serve(CLI::App& app) {
     if (o->calibration.empty())
       std::cerr << "rehab serve: power-on calibration of " << dev.config.name << " (seed "
                 << o->seed << ") ..." << std::endl;
+    check_calibration_unit(*o, dev.config.name);
     const auto cal = experiments::obtain_calibration(dev, o->seed, o->calibration, true);
     console::ConsoleSession session(dev, cal, opt);
     console::ConsoleServer server(session, so);

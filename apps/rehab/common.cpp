@@ -11,6 +11,8 @@
 
 #include "rehab/core/error.hpp"
 #include "rehab/experiments/rehab_exos/crosstalk.hpp"
+#include "rehab/io/calibration_unit.hpp"
+#include "rehab/io/json_record.hpp"
 #include "rehab/io/output.hpp"
 #include "rehab/io/session_store.hpp"
 
@@ -35,6 +37,11 @@ struct TrialRecord {
   std::vector<std::string> safety_causes;
   std::vector<io::CalibrationToStore> calibrations;
   std::string temp_dir;  ///< private copies of stored records (--calibration latest)
+  /// The private copy of --calibration latest and what it is (for messages about it).
+  std::string latest_file, latest_label;
+  /// calibration_unit_matches of this run (true, false or null); absent (discarded) when the
+  /// run reads no calibration record.
+  nlohmann::ordered_json calibration_unit_matches = nlohmann::ordered_json::value_t::discarded;
 
   ~TrialRecord() { remove_temp_dir(); }
   void remove_temp_dir() {
@@ -165,7 +172,22 @@ int64_t resolve_latest_calibration(CommonOptions& o) {
       temp_dir() + "/latest-" + c->kind + "-calibration-" + std::to_string(c->id) + ".json";
   io::write_file_atomic(file, c->record + "\n");
   o.calibration = file;
+  r.latest_file = file;
+  r.latest_label = c->kind + " calibration " + std::to_string(c->id) + " stored in " + path +
+                   " (--calibration latest)";
   return c->id;
+}
+
+/// The result JSON with what the run adds to every experiment's result: whether the
+/// calibration record belongs to the unit driven (when a record was read).
+nlohmann::ordered_json with_run_notes(const nlohmann::ordered_json& j) {
+  const auto& r = record();
+  if (r.calibration_unit_matches.is_discarded() || !j.is_object() ||
+      j.contains("calibration_unit_matches"))
+    return j;
+  nlohmann::ordered_json out = j;
+  out["calibration_unit_matches"] = r.calibration_unit_matches;
+  return out;
 }
 
 void begin_trial(const CommonOptions& o, std::optional<int64_t> calibration_id) {
@@ -325,11 +347,58 @@ std::unique_ptr<io::OutputFolder> open_output(CommonOptions& o) {
   std::optional<int64_t> calibration_id;
   if (!o.command.empty() && o.calibration == "latest")
     calibration_id = resolve_latest_calibration(o);
+  if (!record().device.empty()) check_calibration_unit(o, record().device);
   begin_trial(o, calibration_id);
   return out;
 }
 
-void print_json(const nlohmann::ordered_json& j) {
+std::optional<io::CalibrationUnit> robot_unit(const CommonOptions& o, const std::string& device) {
+  // The in-process plant is the simulated unit that --seed draws.
+  if (o.robot.empty()) return io::CalibrationUnit{device, io::simulated_unit_identity(o.seed)};
+  // Across the transport the unit is the one the robot reports (a sim-server reports its seed);
+  // until the transport's report is connected here, it is unknown.
+  return std::nullopt;
+}
+
+std::string calibration_source(const std::string& file) {
+  const auto& r = record();
+  return !r.latest_file.empty() && file == r.latest_file ? r.latest_label : file;
+}
+
+void check_calibration_unit(const CommonOptions& o, const std::string& device) {
+  auto& r = record();
+  if (o.calibration.empty()) return;
+  // The record is read in full (and refused on any problem) by the experiment's reader; here
+  // only its unit, before the run, so that the warning comes first.
+  const io::JsonRecord rec = io::JsonRecord::read(o.calibration);
+  std::optional<io::CalibrationUnit> made_on;
+  if (rec.has("unit")) made_on = io::read_calibration_unit(rec, rec.text("device"));
+  const auto robot = robot_unit(o, device);
+  const auto matches = io::calibration_unit_matches(made_on, robot);
+  r.calibration_unit_matches = matches ? nlohmann::ordered_json(*matches) : nullptr;
+  const std::string file = calibration_source(o.calibration);
+  if (!made_on)
+    std::cerr << "rehab: warning: the calibration record " << file
+              << " names no unit (records written before the \"unit\" field name none): "
+                 "cannot tell whether it was made on the unit this run drives"
+              << (robot ? " (" + io::describe(*robot) + ")" : "")
+              << "; calibration_unit_matches: null" << std::endl;
+  else if (!robot)
+    std::cerr << "rehab: warning: the calibration record " << file << " was made on "
+              << io::describe(*made_on)
+              << ", and the robot across the transport does not report its unit: cannot tell "
+                 "whether they are the same; calibration_unit_matches: null"
+              << std::endl;
+  else if (!*matches)
+    std::cerr << "rehab: warning: the calibration record " << file << " was made on "
+              << io::describe(*made_on) << ", but this run drives " << io::describe(*robot)
+              << ": its identified values are another unit's (calibrate this unit, or give "
+                 "the record of this unit); calibration_unit_matches: false"
+              << std::endl;
+}
+
+void print_json(const nlohmann::ordered_json& j_in) {
+  const auto j = with_run_notes(j_in);
   std::cout << j.dump(2) << std::endl;
   if (!std::cout) throw RunFailure("cannot write to standard output");
 }
@@ -340,7 +409,7 @@ void write_metadata(io::OutputFolder* out, const CommonOptions& o, const model::
   if (!out) return;
   nlohmann::ordered_json meta = io::run_metadata(dev, o.seed, command);
   meta["completed"] = completed;
-  meta["result"] = result;
+  meta["result"] = with_run_notes(result);
   io::write_file_atomic(out->path("metadata.json"), meta.dump(2) + "\n");
 }
 
@@ -390,6 +459,9 @@ void reset_trial_record() {
   r.result = nullptr;
   r.safety_causes.clear();
   r.calibrations.clear();
+  r.latest_file.clear();
+  r.latest_label.clear();
+  r.calibration_unit_matches = nlohmann::ordered_json::value_t::discarded;
 }
 
 void set_command_line(int argc, char** argv) {
@@ -409,7 +481,7 @@ std::string session_db_of(const CommonOptions& o) {
 
 void note_result(const nlohmann::ordered_json& result, const core::TrialLog* log) {
   auto& r = record();
-  r.result = result;
+  r.result = with_run_notes(result);
   if (result.is_object() && result.contains("safety_stop") && result["safety_stop"].is_string())
     r.safety_causes.push_back(result["safety_stop"].get<std::string>());
   if (!log || r.trial_id == 0) return;

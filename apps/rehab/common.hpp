@@ -13,6 +13,7 @@
 
 #include "rehab/core/error.hpp"
 #include "rehab/core/trial_log.hpp"
+#include "rehab/io/calibration_unit.hpp"
 #include "rehab/io/output_folder.hpp"
 #include "rehab/model/device.hpp"
 #include "rehab/model/device_schema.hpp"
@@ -76,6 +77,21 @@ model::Device load(const CommonOptions& o, const std::vector<model::Override>& e
 /// a private copy of the newest stored record (exit 2 if there is none), and begins the run's
 /// trial in the session database (status "incomplete"; cli.cpp ends it).
 std::unique_ptr<io::OutputFolder> open_output(CommonOptions& o);
+/// The unit of `device` this run drives, for the calibration check: the in-process simulated robot
+/// is the unit --seed draws ("seed N"); across the transport (--robot) it is the unit the robot
+/// reports, std::nullopt until the transport's report is connected here (the one place to do it).
+std::optional<io::CalibrationUnit> robot_unit(const CommonOptions& o, const std::string& device);
+/// Compares the unit that the --calibration record was made on with robot_unit() (one
+/// comparison: io::calibration_unit_matches). Another unit: a warning on stderr; a record
+/// without a unit (older format) or a robot that does not report one: a warning that it cannot
+/// tell. The verdict (true, false or null) is added as "calibration_unit_matches" to the run's
+/// JSON (print_json), metadata.json's result and the trial's metrics. Called by open_output()
+/// (and by `rehab serve`); nothing without --calibration. A record that cannot be read, or
+/// whose unit is malformed, is a ConfigError naming the file and key.
+void check_calibration_unit(const CommonOptions& o, const std::string& device);
+/// `file` as messages name it: a --calibration latest copy is named by the stored calibration
+/// and the database it came from, any other file by its path.
+std::string calibration_source(const std::string& file);
 /// Prints exactly one JSON object on stdout; throws RunFailure if stdout cannot be written.
 void print_json(const nlohmann::ordered_json& j);
 /// Writes metadata.json into the output folder (if any): device, parameters, seed, version,

@@ -39,6 +39,40 @@ VecJ non_negative_list(const core::ParamTree& p, const std::string& key, int n) 
 
 }  // namespace
 
+std::string device_model_path(const core::ParamTree& p, const std::string& dir) {
+  const std::string text = p.text("kinematics.model");
+  const fs::path rel(text);
+  if (text.empty()) p.fail("kinematics.model", "is empty; expected a file in the device folder");
+  // The device folder is the unit of trust (it is what `rehab check` validates and what a
+  // device name finds): the MJCF it names must be one of its own files, not any file the user
+  // can read (`model: /etc/passwd` would be opened, and its first bytes shown in the error).
+  if (rel.is_absolute())
+    p.fail("kinematics.model",
+           "must be a path relative to the device folder, got the absolute path '" + text + "'");
+  const fs::path normal = rel.lexically_normal();
+  if (!normal.empty() && *normal.begin() == "..")
+    p.fail("kinematics.model", "'" + text + "' climbs out of the device folder ('..')");
+  // The same rule after symbolic links are resolved: a link inside the folder that points
+  // elsewhere is refused too (the folder must hold its model, e.g. to be copied whole).
+  std::error_code ec;
+  const fs::path root = fs::weakly_canonical(fs::path(dir), ec);
+  const fs::path target = ec ? fs::path() : fs::weakly_canonical(fs::path(dir) / rel, ec);
+  if (ec)
+    p.fail("kinematics.model", "cannot resolve '" + text + "': " + plain_errno_reason(ec.value()));
+  auto r = root.begin();
+  auto t = target.begin();
+  for (; r != root.end() && t != target.end() && *r == *t; ++r, ++t) {
+  }
+  if (r != root.end() || t == target.end())
+    p.fail("kinematics.model", "'" + text + "' resolves to " + target.string() +
+                                   ", outside the device folder " + root.string() +
+                                   " (a symbolic link out of the folder is refused)");
+  const auto st = fs::status(target, ec);
+  if (!ec && fs::exists(st) && !fs::is_regular_file(st))
+    p.fail("kinematics.model", "'" + text + "' is not a regular file");
+  return (fs::path(dir) / rel).string();
+}
+
 nlohmann::ordered_json Device::full_params() const {
   nlohmann::ordered_json all = params.json();
   nlohmann::ordered_json out = nlohmann::ordered_json::object();
@@ -134,13 +168,18 @@ DeviceConfig parse_device_config(const core::ParamTree& p, const std::string& di
       c.name.find_first_not_of(
           "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_.-") != std::string::npos)
     p.fail("name", "must be a plain name (letters, digits, '_', '.', '-'; at most 64)");
-  c.model_path = (fs::path(dir) / p.text("kinematics.model")).string();
+  c.model_path = device_model_path(p, dir);
   c.ee_site = p.text("kinematics.ee_site");
   const std::string axes = p.text("kinematics.task_axes");
   if (axes.size() < 2 || axes.size() > static_cast<size_t>(kMaxTask))
     p.fail("kinematics.task_axes", "expected 2 or 3 of x, y, z (e.g. xy)");
   for (char a : axes) {
     if (a < 'x' || a > 'z') p.fail("kinematics.task_axes", "letters must be x, y or z");
+    // A repeated axis gives two equal rows of every task Jacobian: the task-space inertia
+    // (J M^-1 J^T)^-1 is singular and the log's columns collide (x_des_x twice).
+    if (std::find(c.task_axes.begin(), c.task_axes.end(), a - 'x') != c.task_axes.end())
+      p.fail("kinematics.task_axes",
+             std::string("'") + axes + "' names axis " + a + " twice; each axis at most once");
     c.task_axes.push_back(a - 'x');
   }
 
@@ -436,7 +475,7 @@ void validate_device(const std::string& name_or_path, const std::vector<Override
   if (axes && axes->is_string()) dims.task_axes = static_cast<int>(axes->get<std::string>().size());
   if (model && model->is_string()) {
     try {
-      const std::string path = (dir / model->get<std::string>()).string();
+      const std::string path = device_model_path(dev.params, dir.string());
       MjModelPtr m = load_mjcf(path);
       dims.joints = m->njnt;
     } catch (const ConfigError& e) {

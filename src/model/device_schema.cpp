@@ -96,9 +96,12 @@ std::vector<KeySpec> build_keys() {
   std::vector<KeySpec> k = {
       text("name", D, "device name, as used by --device"),
       text("description", D, "one line shown by `rehab devices`"),
-      text("kinematics.model", D, "MJCF file, relative to the device folder"),
+      text("kinematics.model", D,
+           "MJCF file, a relative path inside the device folder (not absolute, no '..' out of "
+           "it, no symbolic link out of it)"),
       text("kinematics.ee_site", D, "MJCF site at the handle (end effector)"),
-      text("kinematics.task_axes", D, "world axes of the task plane: two or three of x, y, z"),
+      text("kinematics.task_axes", D,
+           "world axes of the task plane: two or three different ones of x, y, z"),
       choice("actuation.command", D, {"current", "torque", "velocity"},
              "what the controller commands: motor current [A], joint torque (drive with an "
              "inner torque loop) or joint velocity (drive with inner velocity and current "

@@ -23,6 +23,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
@@ -31,6 +32,7 @@
 #include <vector>
 
 #include "rehab/io/process.hpp"
+#include "rehab/io/session_store.hpp"
 
 namespace fs = std::filesystem;
 
@@ -269,6 +271,42 @@ struct Case {
 
 void PrintTo(const Case& c, std::ostream* os) {
   *os << c.name;
+}
+
+// --- calibration records made by the CLI (issue 34) ---------------------------------------------
+
+/// A record that `rehab identify` writes, made once per test process (seed 1) and reused:
+/// "friction" (CBM-Motus, rehab-calibration), "exo" (TTI-Exo, rehab-exo-calibration) or
+/// "crosstalk" (Rehab-Exos, rehab-crosstalk-calibration). Null if identify failed.
+const nlohmann::ordered_json& made_record(const std::string& kind) {
+  static std::map<std::string, nlohmann::ordered_json> made;
+  auto it = made.find(kind);
+  if (it != made.end()) return it->second;
+  const Dirs d = make_dirs("record_" + kind);
+  std::vector<std::string> args =
+      kind == "friction" ? std::vector<std::string>{"identify", "friction", "--device", "cbm-motus"}
+      : kind == "exo"    ? std::vector<std::string>{"identify", "friction", "--device", "tti-exo"}
+                      : std::vector<std::string>{"identify", "crosstalk", "--device", "rehab-exos"};
+  for (const char* a : {"--seed", "1", "--no-db", "--out", "{OUT}"}) args.push_back(a);
+  std::vector<std::string> argv;
+  const auto r = run_cli(d, args, &argv, {}, {}, 300.0);
+  const fs::path file =
+      d.out() / (kind == "crosstalk" ? "crosstalk_calibration.json" : "calibration.json");
+  nlohmann::ordered_json j;
+  if (r.exit_code == 0 && fs::is_regular_file(file))
+    j = nlohmann::ordered_json::parse(read_text(file));
+  else
+    ADD_FAILURE() << "setup: cannot make the " << kind << " record\n" << describe(argv, r);
+  return made.emplace(kind, j).first->second;
+}
+
+/// Writes the `kind` record, edited by `edit`, to in/cal.json.
+void write_record(const Dirs& d, const std::string& kind,
+                  const std::function<void(nlohmann::ordered_json&)>& edit) {
+  nlohmann::ordered_json j = made_record(kind);
+  if (j.is_null()) return;  // made_record has failed the case
+  edit(j);
+  write_text(d.in / "cal.json", j.dump(2));
 }
 
 // Fast experiments: ellipses runs in well under a second, so a case that the product does not yet
@@ -622,6 +660,174 @@ std::vector<Case> cases() {
   c.push_back({"velocity_rate_limit_on_effort_drive",
                {"clock", "--set", "safety.max_velocity_command_rate=[10,10]", "--out", "{OUT}"},
                {"safety.max_velocity_command_rate", "velocity drive"}});
+  // Issue 34, device files and calibration records: a repeated task axis and a model path
+  // outside the device folder are refused at load (and by `rehab check`); every calibration
+  // record type refuses a negative level the loop applies, joint names other than the device's,
+  // any key its format does not have and a malformed unit, naming the file and the key; a
+  // record stored in the session database is refused alike, naming the database.
+  c.push_back({"i34_task_axes_repeated",
+               {"ellipses", "--device", "{DEV}", "--out", "{OUT}"},
+               {"{DEV}/device.yaml", "kinematics.task_axes", "twice"},
+               [](const Dirs& d) {
+                 replace(copy_device(d) / "device.yaml", "task_axes: xy", "task_axes: xx");
+               }});
+  c.push_back({"i34_task_axes_repeated_set",
+               {"ellipses", "--set", "kinematics.task_axes=yy", "--out", "{OUT}"},
+               {"--set kinematics.task_axes", "twice"}});
+  c.push_back({"i34_check_task_axes_repeated",
+               {"check", "--device", "{DEV}"},
+               {"{DEV}/device.yaml", "kinematics.task_axes", "twice"},
+               [](const Dirs& d) {
+                 replace(copy_device(d) / "device.yaml", "task_axes: xy", "task_axes: xx");
+               }});
+  c.push_back({"i34_model_absolute",
+               {"ellipses", "--device", "{DEV}", "--out", "{OUT}"},
+               {"{DEV}/device.yaml", "kinematics.model", "relative to the device folder"},
+               [](const Dirs& d) {
+                 replace(copy_device(d) / "device.yaml", "model: model.xml", "model: /etc/passwd");
+               },
+               true,
+               {"root:"}});  // the file is never opened, so none of it is shown
+  c.push_back({"i34_check_model_absolute",
+               {"check", "--device", "{DEV}"},
+               {"kinematics.model", "relative to the device folder"},
+               [](const Dirs& d) {
+                 replace(copy_device(d) / "device.yaml", "model: model.xml", "model: /etc/passwd");
+               },
+               true,
+               {"root:"}});
+  c.push_back({"i34_model_climbs_out",
+               {"ellipses", "--device", "{DEV}", "--out", "{OUT}"},
+               {"{DEV}/device.yaml", "kinematics.model", "climbs out of the device folder"},
+               [](const Dirs& d) {
+                 const auto dev = copy_device(d);
+                 fs::copy_file(dev / "model.xml", d.in / "model.xml");
+                 replace(dev / "device.yaml", "model: model.xml", "model: ../model.xml");
+               }});
+  c.push_back(
+      {"i34_model_climbs_out_set",
+       {"ellipses", "--set", "kinematics.model=sub/../../cbm-motus/model.xml", "--out", "{OUT}"},
+       {"--set kinematics.model", "climbs out"}});
+  c.push_back({"i34_model_symlink_out",
+               {"ellipses", "--device", "{DEV}", "--out", "{OUT}"},
+               {"{DEV}/device.yaml", "kinematics.model", "outside the device folder"},
+               [](const Dirs& d) {
+                 // A valid MJCF, but the device folder's model.xml links out of the folder.
+                 const auto dev = copy_device(d);
+                 fs::rename(dev / "model.xml", d.in / "elsewhere.xml");
+                 fs::create_symlink(d.in / "elsewhere.xml", dev / "model.xml");
+               }});
+
+  struct RecordEdit {
+    std::string name, kind, key, reason;
+    std::function<void(nlohmann::ordered_json&)> edit;
+  };
+  const std::vector<RecordEdit> edits = {
+      // CBM-Motus friction record (rehab-calibration/2), read by clock.
+      {"coulomb_pos_negative", "friction", "friction.coulomb_pos_n", ">= 0",
+       [](auto& j) {
+         j["friction"]["coulomb_pos_n"] = {-1.0, -1.0};
+       }},
+      {"viscous_neg_negative", "friction", "friction.viscous_neg_ns_per_m", ">= 0",
+       [](auto& j) {
+         j["friction"]["viscous_neg_ns_per_m"] = {-50.0, -50.0};
+       }},
+      {"joint_names_wrong", "friction", "joint_names", "not 'y'",
+       [](auto& j) {
+         j["joint_names"] = {"x", "z"};
+       }},
+      {"joint_names_extra", "friction", "joint_names", "extra joint 'z'",
+       [](auto& j) {
+         j["joint_names"] = {"x", "y", "z"};
+       }},
+      {"joint_names_missing", "friction", "joint_names", "joint 'y' is missing",
+       [](auto& j) { j["joint_names"] = {"x"}; }},
+      {"unknown_key", "friction", "friction.coulomb_offset_n", "unknown key",
+       [](auto& j) {
+         j["friction"]["coulomb_offset_n"] = {1.0, 1.0};
+       }},
+      {"unknown_top_key", "friction", "comment", "unknown key",
+       [](auto& j) { j["comment"] = "hand-edited"; }},
+      {"unknown_trial_key", "friction", "friction.static_trials[0].note", "unknown key",
+       [](auto& j) { j["friction"]["static_trials"][0]["note"] = 1; }},
+      {"unit_missing", "friction", "unit", "missing", [](auto& j) { j.erase("unit"); }},
+      {"unit_other_device", "friction", "unit.device", "tti-exo",
+       [](auto& j) { j["unit"]["device"] = "tti-exo"; }},
+      {"unit_identity_empty", "friction", "unit.identity", "printable",
+       [](auto& j) { j["unit"]["identity"] = ""; }},
+      {"unit_in_old_format", "friction", "unit", "unknown key",
+       [](auto& j) { j["format"] = "rehab-calibration/1"; }},
+      // TTI-Exo record (rehab-exo-calibration/3), read by active.
+      {"exo_stiction_pos_negative", "exo", "friction.stiction_pos_nm", ">= 0",
+       [](auto& j) {
+         j["friction"]["stiction_pos_nm"] = {-1.0, -1.0};
+       }},
+      {"exo_viscous_neg_negative", "exo", "friction.viscous_neg_nms_per_rad", ">= 0",
+       [](auto& j) {
+         j["friction"]["viscous_neg_nms_per_rad"] = {-50.0, -50.0};
+       }},
+      {"exo_stribeck_excess_negative", "exo", "friction.stribeck_excess_pos_nm", ">= 0",
+       [](auto& j) { j["friction"]["stribeck_excess_pos_nm"][0] = -0.1; }},
+      {"exo_stribeck_velocity_zero", "exo", "friction.stribeck_velocity_neg_rad_s", "> 0",
+       [](auto& j) { j["friction"]["stribeck_velocity_neg_rad_s"][1] = 0.0; }},
+      {"exo_joint_names_wrong", "exo", "joint_names", "not 'elbow'",
+       [](auto& j) {
+         j["joint_names"] = {"shoulder", "wrist"};
+       }},
+      {"exo_joint_names_extra", "exo", "joint_names", "extra joint 'wrist'",
+       [](auto& j) {
+         j["joint_names"] = {"shoulder", "elbow", "wrist"};
+       }},
+      {"exo_unknown_key", "exo", "drive.offset_nm", "unknown key",
+       [](auto& j) {
+         j["drive"]["offset_nm"] = {0.0, 0.0};
+       }},
+      {"exo_unit_other_device", "exo", "unit.device", "cbm-motus",
+       [](auto& j) { j["unit"]["device"] = "cbm-motus"; }},
+      // Rehab-Exos crosstalk record (rehab-crosstalk-calibration-2), read by wall.
+      {"crosstalk_joint_names_wrong", "crosstalk", "joint_names", "not 'J2'",
+       [](auto& j) {
+         j["joint_names"] = {"J1", "J3", "J2", "J4"};
+       }},
+      {"crosstalk_joint_names_extra", "crosstalk", "joint_names", "extra joint 'J5'",
+       [](auto& j) {
+         j["joint_names"] = {"J1", "J2", "J3", "J4", "J5"};
+       }},
+      {"crosstalk_network_for_j3", "crosstalk", "networks.J3", "unknown key",
+       [](auto& j) { j["networks"]["J3"] = j["networks"]["J1"]; }},
+      {"crosstalk_unknown_key", "crosstalk", "networks.J2.bias", "unknown key",
+       [](auto& j) { j["networks"]["J2"]["bias"] = 0.0; }},
+      {"crosstalk_rms_negative", "crosstalk", "networks.J4.residual_rms_after_nm", ">= 0",
+       [](auto& j) { j["networks"]["J4"]["residual_rms_after_nm"] = -0.1; }},
+      {"crosstalk_r_above_one", "crosstalk", "r_test", "[-1, 1]",
+       [](auto& j) { j["r_test"] = 1.5; }},
+      {"crosstalk_unit_missing", "crosstalk", "unit", "missing", [](auto& j) { j.erase("unit"); }},
+  };
+  for (const auto& e : edits) {
+    const std::vector<std::string> run =
+        e.kind == "friction" ? std::vector<std::string>{"clock"}
+        : e.kind == "exo"    ? std::vector<std::string>{"active", "--device", "tti-exo"}
+                             : std::vector<std::string>{"wall"};
+    std::vector<std::string> args = run;
+    for (const char* a : {"--calibration", "{IN}/cal.json", "--out", "{OUT}"}) args.push_back(a);
+    c.push_back(
+        {"i34_record_" + e.name, args, {"{IN}/cal.json", e.key, e.reason}, [e](const Dirs& d) {
+           write_record(d, e.kind, e.edit);
+         }});
+  }
+  // The same validation for a record read back from the session database, named by its id.
+  c.push_back(
+      {"i34_stored_record_coulomb_pos_negative",
+       {"clock", "--db", "{IN}/sessions.db", "--calibration", "latest", "--out", "{OUT}"},
+       {"friction calibration 1 stored in {IN}/sessions.db", "friction.coulomb_pos_n", ">= 0"},
+       [](const Dirs& d) {
+         auto j = made_record("friction");
+         j["friction"]["coulomb_pos_n"] = {-1.0, -1.0};
+         auto store = rehab::io::SessionStore::open((d.in / "sessions.db").string());
+         store->add_calibration({"cbm-motus", "friction", j});
+       },
+       true,
+       {"rehab-session-"}});  // not the private copy's path
   return c;
 }
 
@@ -965,6 +1171,126 @@ TEST(BadInput, IdentifyFrictionTtiExoWritesCalibration) {
     EXPECT_EQ(rb.out, "") << what;
     EXPECT_EQ(snapshot(b.work), before) << what;
   }
+}
+
+// --- Issue 34: a calibration of another unit, and `rehab devices` with a broken folder ---------
+
+/// Runs `args` (exit 0 expected) and returns its JSON result's calibration_unit_matches.
+nlohmann::json unit_verdict(const Dirs& d, const std::vector<std::string>& args, std::string& err) {
+  std::vector<std::string> argv;
+  const auto r = run_cli(d, args, &argv, {}, {}, 300.0);
+  err = r.err;
+  EXPECT_EQ(r.exit_code, 0) << describe(argv, r);
+  if (r.exit_code != 0 || !nlohmann::json::accept(r.out)) return "no result";
+  const auto j = nlohmann::json::parse(r.out);
+  return j.contains("calibration_unit_matches") ? j["calibration_unit_matches"]
+                                                : nlohmann::json("absent");
+}
+
+TEST(BadInput, CalibrationOfAnotherUnitWarnsAndSaysSo) {
+  struct Run {
+    std::string kind;
+    std::vector<std::string> args;
+  };
+  // The records are made on seed 1; each experiment runs on seed 2 (another unit), then on
+  // seed 1 (the same unit).
+  const std::vector<Run> runs = {
+      {"friction", {"clock"}},
+      {"exo", {"passive", "--device", "tti-exo"}},
+      {"crosstalk", {"wall"}},
+  };
+  for (const auto& run : runs) {
+    const Dirs d = make_dirs("unit_" + run.kind);
+    write_record(d, run.kind, [](nlohmann::ordered_json&) {});
+    ASSERT_FALSE(HasFailure());
+    std::string err;
+    auto args = run.args;
+    for (const char* a : {"--calibration", "{IN}/cal.json", "--no-db", "--json", "--seed"})
+      args.push_back(a);
+    auto other = args;
+    other.push_back("2");
+    const std::string device = made_record(run.kind)["device"].get<std::string>();
+    EXPECT_EQ(unit_verdict(d, other, err), nlohmann::json(false)) << run.kind << "\n" << err;
+    EXPECT_NE(
+        err.find("warning: the calibration record " + (d.in / "cal.json").string() +
+                 " was made on " + device + " seed 1, but this run drives " + device + " seed 2"),
+        std::string::npos)
+        << run.kind << "\n"
+        << err;
+    auto same = args;
+    same.push_back("1");
+    EXPECT_EQ(unit_verdict(d, same, err), nlohmann::json(true)) << run.kind << "\n" << err;
+    EXPECT_EQ(err.find("warning"), std::string::npos) << run.kind << "\n" << err;
+  }
+}
+
+TEST(BadInput, CalibrationOfAnotherUnitInMetadataAndOldRecordsStayReadable) {
+  const Dirs d = make_dirs("unit_metadata");
+  write_record(d, "friction", [](nlohmann::ordered_json&) {});
+  ASSERT_FALSE(HasFailure());
+  std::string err;
+  // --out: metadata.json's result says it too.
+  EXPECT_EQ(unit_verdict(d,
+                         {"clock", "--calibration", "{IN}/cal.json", "--seed", "3", "--no-db",
+                          "--json", "--out", "{OUT}"},
+                         err),
+            nlohmann::json(false))
+      << err;
+  const auto meta = nlohmann::json::parse(read_text(d.out() / "metadata.json"));
+  EXPECT_EQ(meta["result"]["calibration_unit_matches"], nlohmann::json(false)) << meta.dump();
+  // A record of the format before the unit field (rehab-calibration/1): read, with a warning
+  // that the unit is unknown, and null in the JSON.
+  write_record(d, "friction", [](nlohmann::ordered_json& j) {
+    j.erase("unit");
+    j["format"] = "rehab-calibration/1";
+  });
+  EXPECT_EQ(unit_verdict(d, {"clock", "--calibration", "{IN}/cal.json", "--no-db", "--json"}, err),
+            nlohmann::json(nullptr))
+      << err;
+  EXPECT_NE(err.find("warning: the calibration record " + (d.in / "cal.json").string() +
+                     " names no unit"),
+            std::string::npos)
+      << err;
+  // Without --calibration (calibrated in this run) the result has no such key.
+  EXPECT_EQ(unit_verdict(d, {"backdrive", "--no-db", "--json"}, err), nlohmann::json("absent"))
+      << err;
+}
+
+TEST(BadInput, DevicesListsGoodAndBrokenFolders) {
+  const Dirs d = make_dirs("devices_broken");
+  const fs::path devs = d.in / "devs";
+  fs::create_directories(devs);
+  fs::copy(fs::path(kDevices) / "cbm-motus", devs / "mine", fs::copy_options::recursive);
+  fs::copy(fs::path(kDevices) / "cbm-motus", devs / "bent", fs::copy_options::recursive);
+  replace(devs / "bent" / "device.yaml", "task_axes: xy", "task_axes: xx");
+  const std::vector<std::string> env = {"REHAB_DEVICE_PATH=" + devs.string()};
+  std::vector<std::string> argv;
+  auto r = run_cli(d, {"devices", "--json"}, &argv, env);
+  ASSERT_EQ(r.exit_code, 0) << describe(argv, r);
+  const auto j = nlohmann::json::parse(r.out);
+  std::set<std::string> good, broken;
+  for (const auto& e : j["devices"]) good.insert(e["name"].get<std::string>());
+  for (const auto& e : j["broken"]) {
+    broken.insert(e["name"].get<std::string>());
+    EXPECT_EQ(e["folder"], devs.string()) << e.dump();
+    EXPECT_NE(e["problem"].get<std::string>().find("kinematics.task_axes"), std::string::npos)
+        << e.dump();
+  }
+  EXPECT_TRUE(good.count("mine")) << r.out;
+  EXPECT_TRUE(good.count("cbm-motus")) << r.out;  // the built-in ones are still listed
+  EXPECT_FALSE(good.count("bent")) << r.out;
+  EXPECT_EQ(broken, std::set<std::string>{"bent"}) << r.out;
+  r = run_cli(d, {"devices"}, &argv, env);
+  ASSERT_EQ(r.exit_code, 0) << describe(argv, r);
+  EXPECT_NE(r.out.find("  mine  (2 DoF)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("  bent  BROKEN: " + (devs / "bent" / "device.yaml").string()),
+            std::string::npos)
+      << r.out;
+  // `rehab check` is where the broken one fails.
+  r = run_cli(d, {"check", "--device", "bent"}, &argv, env);
+  EXPECT_EQ(r.exit_code, 2) << describe(argv, r);
+  EXPECT_NE(r.err.find("kinematics.task_axes"), std::string::npos) << describe(argv, r);
+  EXPECT_EQ(snapshot(d.work), std::set<std::string>{});
 }
 
 }  // namespace

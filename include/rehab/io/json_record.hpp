@@ -31,6 +31,15 @@ class JsonRecord {
   std::vector<double> numbers(const std::string& key, size_t n) const;
   VecJ vec(const std::string& key, int n) const;
   VecJ non_negative_vec(const std::string& key, int n) const;
+  /// A list of strings equal to `expected` (the device's joint names, in order); the message
+  /// names the first entry that differs, a missing one or an extra one.
+  void names(const std::string& key, const std::vector<std::string>& expected) const;
+  /// Refuses any key of the file that `allowed` does not name. A pattern is a dotted path;
+  /// `name[]` stands for every element of the list `name`, `*` for any one key. A key is known
+  /// when a pattern names it or a key below it; the keys inside a value are checked only where
+  /// a pattern names one of them (so `a.b` alone leaves the contents of b free). The message
+  /// names the key with its list indices (`friction.static_trials[2].extra`).
+  void refuse_unknown_keys(const std::vector<std::string>& allowed) const;
   const std::string& file() const { return file_; }
   [[noreturn]] void fail(const std::string& key, const std::string& reason) const;
 

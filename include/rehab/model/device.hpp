@@ -225,6 +225,13 @@ Device load_device_with(const std::string& name_or_path, const std::vector<Overr
 void validate_device(const std::string& name_or_path, const std::vector<Override>& overrides,
                      Device& dev, std::vector<core::Problem>& problems);
 
+/// The MJCF file that `kinematics.model` names, as a path under `dir`. The value must be a
+/// relative path that stays inside the device folder both as written (no leading '..' after
+/// normalisation, not absolute) and after symbolic links are resolved (a link to a file outside
+/// the folder is refused); an existing target must be a regular file. ConfigError otherwise
+/// (the device file or --set option, key kinematics.model).
+std::string device_model_path(const core::ParamTree& params, const std::string& dir);
+
 /// Builds the typed config from a parameter tree (validation included).
 DeviceConfig parse_device_config(const core::ParamTree& params, const std::string& dir);
 

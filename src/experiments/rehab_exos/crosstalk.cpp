@@ -7,6 +7,7 @@
 #include "rehab/control/controller.hpp"
 #include "rehab/core/error.hpp"
 #include "rehab/experiments/rehab_exos/exos_common.hpp"
+#include "rehab/io/calibration_unit.hpp"
 #include "rehab/io/json_record.hpp"
 #include "rehab/io/output.hpp"
 #include "rehab/model/robot_model.hpp"
@@ -20,7 +21,9 @@ namespace {
 constexpr double kDeg = kPi / 180.0;
 constexpr int kCompensated[] = {0, 1, 3};  // J1, J2, J4 carry the spoke sensors
 constexpr const char* kNames[] = {"J1", "J2", "J3", "J4"};
-constexpr const char* kCrosstalkFormat = "rehab-crosstalk-calibration-1";
+// -2 names the unit the record was made on and the joints; -1 (before that) stays readable.
+constexpr const char* kCrosstalkFormat = "rehab-crosstalk-calibration-2";
+constexpr const char* kCrosstalkFormatWithoutUnit = "rehab-crosstalk-calibration-1";
 
 /// The radical inverse of i in base b (Halton sequence).
 double halton(int i, int b) {
@@ -156,6 +159,8 @@ CrosstalkCalibration identify_crosstalk(const model::Device& dev, uint64_t seed)
   CrosstalkCalibration c;
   c.device = cfg.name;
   c.seed = seed;
+  c.unit = io::CalibrationUnit{cfg.name, io::simulated_unit_identity(seed)};
+  c.joint_names = cfg.joint_names;
   c.poses = count;
   c.networks.resize(n);
   // Inputs (q^, G^_j) and targets G^_j(q^) - r_j at each pose.
@@ -232,9 +237,13 @@ nlohmann::ordered_json crosstalk_json(const CrosstalkCalibration& c) {
 
 void write_crosstalk_calibration(const CrosstalkCalibration& c, const std::string& path) {
   nlohmann::ordered_json j;
-  j["format"] = kCrosstalkFormat;
+  j["format"] = c.unit ? kCrosstalkFormat : kCrosstalkFormatWithoutUnit;
   j["device"] = c.device;
   j["seed"] = c.seed;
+  if (c.unit) {
+    j["unit"] = io::calibration_unit_json(*c.unit);
+    j["joint_names"] = c.joint_names;
+  }
   j["poses"] = c.poses;
   j["r_test"] = c.r_test;
   j["residual_rms_before_nm"] = c.residual_rms_before_nm;
@@ -262,21 +271,58 @@ void write_crosstalk_calibration(const CrosstalkCalibration& c, const std::strin
 
 CrosstalkCalibration read_crosstalk_calibration(const std::string& path, const model::Device& dev) {
   const io::JsonRecord r = io::JsonRecord::read(path);
-  if (r.text("format") != kCrosstalkFormat)
-    r.fail("format", std::string("expected '") + kCrosstalkFormat + "'");
+  const std::string format = r.text("format");
+  if (format != kCrosstalkFormat && format != kCrosstalkFormatWithoutUnit)
+    r.fail("format", std::string("expected '") + kCrosstalkFormat + "' (or the older '" +
+                         kCrosstalkFormatWithoutUnit + "')");
+  const bool names_unit = format == kCrosstalkFormat;
   const auto& cfg = dev.config;
+  // Every key of the format: a network for a joint without a compensated sensor, or any other
+  // key, is refused rather than ignored.
+  std::vector<std::string> keys = {"format",
+                                   "device",
+                                   "seed",
+                                   "poses",
+                                   "r_test",
+                                   "residual_rms_before_nm",
+                                   "residual_rms_after_nm",
+                                   "units.residual",
+                                   "units.inputs"};
+  if (names_unit) keys.insert(keys.end(), {"unit.device", "unit.identity", "joint_names"});
+  for (int j : kCompensated)
+    for (const char* f :
+         {"joint", "inputs", "hidden", "r_test", "residual_rms_before_nm", "residual_rms_after_nm",
+          "input_mean", "input_std", "output_mean", "output_std", "parameters"})
+      keys.push_back(std::string("networks.") + kNames[j] + "." + f);
+  r.refuse_unknown_keys(keys);
   CrosstalkCalibration c;
   c.source = path;
   c.device = r.text("device");
   if (c.device != cfg.name)
     r.fail("device", "the record is for '" + c.device + "', not '" + cfg.name + "'");
+  if (names_unit) {
+    c.unit = io::read_calibration_unit(r, c.device);
+    r.names("joint_names", cfg.joint_names);
+  }
+  c.joint_names = cfg.joint_names;
   const auto& seed = r.at("seed");
   if (!seed.is_number_unsigned()) r.fail("seed", "expected a whole number >= 0");
   c.seed = seed.get<uint64_t>();
+  // The scores are reported with the run: a correlation lies in [-1, 1], an RMS is >= 0.
+  auto correlation = [&](const std::string& key) {
+    const double v = r.number(key);
+    if (!(v >= -1.0 && v <= 1.0)) r.fail(key, "must lie in [-1, 1]");
+    return v;
+  };
+  auto rms = [&](const std::string& key) {
+    const double v = r.number(key);
+    if (!(v >= 0.0)) r.fail(key, "must be >= 0");
+    return v;
+  };
   c.poses = static_cast<int>(r.count("poses", 1, 1000000));
-  c.r_test = r.number("r_test");
-  c.residual_rms_before_nm = r.number("residual_rms_before_nm");
-  c.residual_rms_after_nm = r.number("residual_rms_after_nm");
+  c.r_test = correlation("r_test");
+  c.residual_rms_before_nm = rms("residual_rms_before_nm");
+  c.residual_rms_after_nm = rms("residual_rms_after_nm");
   c.networks.resize(cfg.dofs);
   for (int j : kCompensated) {
     const std::string b = std::string("networks.") + kNames[j] + ".";
@@ -297,9 +343,9 @@ CrosstalkCalibration read_crosstalk_calibration(const std::string& path, const m
     CrosstalkJoint cj;
     cj.name = kNames[j];
     cj.joint = j;
-    cj.report.r_test = r.number(b + "r_test");
-    cj.report.rms_before_test = r.number(b + "residual_rms_before_nm");
-    cj.report.rms_after_test = r.number(b + "residual_rms_after_nm");
+    cj.report.r_test = correlation(b + "r_test");
+    cj.report.rms_before_test = rms(b + "residual_rms_before_nm");
+    cj.report.rms_after_test = rms(b + "residual_rms_after_nm");
     c.networks[j] = net;
     c.joints.push_back(cj);
   }

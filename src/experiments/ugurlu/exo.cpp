@@ -13,6 +13,7 @@
 #include "rehab/core/error.hpp"
 #include "rehab/core/json.hpp"
 #include "rehab/human/wearer.hpp"
+#include "rehab/io/calibration_unit.hpp"
 #include "rehab/io/json_record.hpp"
 #include "rehab/io/output.hpp"
 #include "rehab/runtime/safety.hpp"
@@ -314,7 +315,8 @@ DriveGainResult calibrate_drive_gain(const model::Device& dev, uint64_t seed) {
   }
   // Before calibration: datasheet gains, no friction known (the friction of the hold is the same
   // empty and loaded and drops out of the difference).
-  const ExoCalibration datasheet{VecJ::Ones(n), identification::IdentifiedFriction::zero(n)};
+  const ExoCalibration datasheet{VecJ::Ones(n), identification::IdentifiedFriction::zero(n),
+                                 std::nullopt};
   const sim::PlantTruth unit = sim::draw_unit(dev, seed);
   VecJ residual[2];
   double session_s = 0.0;
@@ -482,7 +484,9 @@ void plot_exo_friction(const ExoFrictionResult& r, const model::Device& dev,
 }
 
 namespace {
-constexpr const char* kExoFormat = "rehab-exo-calibration/2";
+// /3 names the unit the record was made on; /2 (before units were recorded) stays readable.
+constexpr const char* kExoFormat = "rehab-exo-calibration/3";
+constexpr const char* kExoFormatWithoutUnit = "rehab-exo-calibration/2";
 
 }  // namespace
 
@@ -494,6 +498,7 @@ nlohmann::ordered_json exo_calibration_json(const ExoFrictionResult& r, const mo
   return {{"format", kExoFormat},
           {"device", dev.config.name},
           {"seed", seed},
+          {"unit", io::calibration_unit_json({dev.config.name, io::simulated_unit_identity(seed)})},
           {"joint_names", dev.config.joint_names},
           {"drive",
            {{"torque_gain", core::to_json_list(r.drive.gain)},
@@ -513,26 +518,56 @@ nlohmann::ordered_json exo_calibration_json(const ExoFrictionResult& r, const mo
 
 ExoCalibration read_exo_calibration(const std::string& path, const model::Device& dev) {
   const io::JsonRecord r = io::JsonRecord::read(path);
-  if (r.text("format") != kExoFormat)
-    r.fail("format", std::string("expected '") + kExoFormat +
-                         "' (a record of `rehab identify friction` on this device)");
+  const std::string format = r.text("format");
+  if (format != kExoFormat && format != kExoFormatWithoutUnit)
+    r.fail("format", std::string("expected '") + kExoFormat + "' (or the older '" +
+                         kExoFormatWithoutUnit +
+                         "'; a record of `rehab identify friction` on this device)");
+  const bool names_unit = format == kExoFormat;
+  std::vector<std::string> keys = {"format",
+                                   "device",
+                                   "seed",
+                                   "joint_names",
+                                   "drive.torque_gain",
+                                   "drive.calibration_mass_kg",
+                                   "fits[].rms_residual_nm"};
+  if (names_unit) keys.insert(keys.end(), {"unit.device", "unit.identity"});
+  for (const char* f :
+       {"stiction_pos_nm", "viscous_pos_nms_per_rad", "stiction_neg_nm", "viscous_neg_nms_per_rad",
+        "stribeck_excess_pos_nm", "stribeck_excess_neg_nm", "stribeck_velocity_pos_rad_s",
+        "stribeck_velocity_neg_rad_s", "gravity_error"})
+    keys.push_back(std::string("friction.") + f);
+  r.refuse_unknown_keys(keys);
   if (r.text("device") != dev.config.name)
     r.fail("device", "the record is for '" + r.text("device") + "', not '" + dev.config.name + "'");
+  const auto& seed = r.at("seed");
+  if (!seed.is_number_unsigned()) r.fail("seed", "expected a whole number >= 0");
+  // Every per-joint list is in the record's joint order: it must be the device's.
+  r.names("joint_names", dev.config.joint_names);
   const int n = dev.config.dofs;
   ExoCalibration cal;
+  if (names_unit) cal.unit = io::read_calibration_unit(r, dev.config.name);
   cal.torque_gain = r.vec("drive.torque_gain", n);
   for (int j = 0; j < n; ++j)
     if (!(cal.torque_gain[j] > 0.5 && cal.torque_gain[j] < 2.0))
       r.fail("drive.torque_gain", "entries must lie in (0.5, 2) (delivered / datasheet torque)");
   auto& f = cal.friction;
+  // Every level the compensation applies is >= 0 (the fit's bounds, ramp_friction.cpp); the
+  // Stribeck velocity divides (eq. 9-10 with the Stribeck term): > 0.
   f.stiction_pos = r.non_negative_vec("friction.stiction_pos_nm", n);
   f.viscous_pos = r.non_negative_vec("friction.viscous_pos_nms_per_rad", n);
   f.stiction_neg = r.non_negative_vec("friction.stiction_neg_nm", n);
   f.viscous_neg = r.non_negative_vec("friction.viscous_neg_nms_per_rad", n);
-  f.stribeck_excess_pos = r.vec("friction.stribeck_excess_pos_nm", n);
-  f.stribeck_excess_neg = r.vec("friction.stribeck_excess_neg_nm", n);
+  f.stribeck_excess_pos = r.non_negative_vec("friction.stribeck_excess_pos_nm", n);
+  f.stribeck_excess_neg = r.non_negative_vec("friction.stribeck_excess_neg_nm", n);
   f.stribeck_velocity_pos = r.non_negative_vec("friction.stribeck_velocity_pos_rad_s", n);
   f.stribeck_velocity_neg = r.non_negative_vec("friction.stribeck_velocity_neg_rad_s", n);
+  for (int j = 0; j < n; ++j) {
+    if (!(f.stribeck_velocity_pos[j] > 0.0))
+      r.fail("friction.stribeck_velocity_pos_rad_s", "entries must be > 0");
+    if (!(f.stribeck_velocity_neg[j] > 0.0))
+      r.fail("friction.stribeck_velocity_neg_rad_s", "entries must be > 0");
+  }
   f.gravity_error = r.vec("friction.gravity_error", n);
   for (int j = 0; j < n; ++j)
     if (!(std::abs(f.gravity_error[j]) < 1.0))

@@ -9,6 +9,7 @@
 
 #include "rehab/core/error.hpp"
 #include "rehab/core/json.hpp"
+#include "rehab/io/calibration_unit.hpp"
 #include "rehab/io/json_record.hpp"
 #include "rehab/io/output.hpp"
 #include "rehab/sim/plant_truth.hpp"
@@ -16,7 +17,67 @@
 namespace rehab::experiments {
 namespace {
 
-constexpr const char* kFormat = "rehab-calibration/1";
+// /2 names the unit the record was made on; /1 (before units were recorded) stays readable.
+constexpr const char* kFormat = "rehab-calibration/2";
+constexpr const char* kFormatWithoutUnit = "rehab-calibration/1";
+
+/// Every key of the format (io::JsonRecord::refuse_unknown_keys): a misspelt or foreign key is
+/// refused rather than ignored (it would otherwise stand for a value the loop never reads).
+const std::vector<std::string>& record_keys() {
+  static const std::vector<std::string> keys = [] {
+    std::vector<std::string> k = {"format",      "device",        "date",       "seed",
+                                  "unit.device", "unit.identity", "joint_names"};
+    for (const char* f :
+         {"static_n", "static_ci_n", "static_std_n", "static_trials[].q",
+          "static_trials[].breakaway_pos_n", "static_trials[].breakaway_neg_n", "viscous_ns_per_m",
+          "viscous_pos_ns_per_m", "viscous_neg_ns_per_m", "viscous_std_error_ns_per_m", "coulomb_n",
+          "coulomb_pos_n", "coulomb_neg_n", "residual_rms_n", "samples_per_joint"})
+      k.push_back(std::string("friction.") + f);
+    for (const char* f : {"slope_pos_n_per_a",
+                          "intercept_pos_n",
+                          "slope_neg_n_per_a",
+                          "intercept_neg_n",
+                          "r_pos",
+                          "r_neg",
+                          "thresholds_a",
+                          "free_lo_pos_a",
+                          "free_hi_pos_a",
+                          "free_lo_neg_a",
+                          "free_hi_neg_a",
+                          "single_axis_slope_n_per_a",
+                          "viscous_ns_per_m",
+                          "current_filter_hz",
+                          "motion_band_mps",
+                          "mean_abs_error_n",
+                          "mean_abs_error_truth_n",
+                          "held_out_mean_abs_error_n",
+                          "held_out_mean_abs_error_truth_n",
+                          "held_out_moves",
+                          "measured_current.fits.*.slope_n_per_a",
+                          "measured_current.fits.*.intercept_n",
+                          "measured_current.fits.*.r",
+                          "measured_current.thresholds_a",
+                          "measured_current.single_axis_slope_n_per_a",
+                          "measured_current.held_out_mean_abs_error_n",
+                          "measured_current.held_out_mean_abs_error_truth_n",
+                          "moves",
+                          "points[].joint",
+                          "points[].direction",
+                          "points[].load_kg",
+                          "points[].current_a",
+                          "points[].force_n",
+                          "points[].moves",
+                          "errors[].joint",
+                          "errors[].direction",
+                          "errors[].mass_kg",
+                          "errors[].vs_sensor_n",
+                          "errors[].vs_truth_n",
+                          "errors[].samples"})
+      k.push_back(std::string("force_current.") + f);
+    return k;
+  }();
+  return keys;
+}
 
 std::string utc_now() {
   const auto now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
@@ -85,16 +146,17 @@ CalibrationSettings CalibrationSettings::from_params(const core::ParamTree& p) {
 model::FrictionModel CalibrationRecord::friction_model() const {
   model::FrictionModel f;
   // The sliding Coulomb level compensates friction in motion; it equals the breakaway level of
-  // eq. (11) when the plant has no Stribeck peak (the paper's model). Negative fits clamp to 0.
+  // eq. (11) when the plant has no Stribeck peak (the paper's model). Every level is >= 0: the
+  // identification clamps its fits, read_calibration() refuses a negative one.
   const auto& v = viscous_friction;
-  f.coulomb = v.coulomb.cwiseMax(0.0);
-  f.viscous = v.viscous.cwiseMax(0.0);
+  f.coulomb = v.coulomb;
+  f.viscous = v.viscous;
   // By direction (eq. 14-15 with the |qd| and constant columns): compensation pushes with the
   // level of the direction the axis moves in.
-  f.coulomb_pos = v.coulomb_pos.cwiseMax(0.0);
-  f.coulomb_neg = v.coulomb_neg.cwiseMax(0.0);
-  f.viscous_pos = v.viscous_pos.cwiseMax(0.0);
-  f.viscous_neg = v.viscous_neg.cwiseMax(0.0);
+  f.coulomb_pos = v.coulomb_pos;
+  f.coulomb_neg = v.coulomb_neg;
+  f.viscous_pos = v.viscous_pos;
+  f.viscous_neg = v.viscous_neg;
   return f;
 }
 
@@ -108,6 +170,7 @@ CalibrationRecord run_calibration(const model::Device& dev, uint64_t seed,
   rec.device = dev.config.name;
   rec.date = utc_now();
   rec.seed = seed;
+  rec.unit = io::CalibrationUnit{dev.config.name, io::simulated_unit_identity(seed)};
   rec.joint_names = dev.config.joint_names;
   rec.static_friction = identify_static_friction(dev, seed, s);
   rec.viscous_friction = identify_viscous_friction(dev, seed, s);
@@ -120,10 +183,11 @@ CalibrationRecord run_calibration(const model::Device& dev, uint64_t seed,
 
 nlohmann::ordered_json calibration_json(const CalibrationRecord& rec) {
   nlohmann::ordered_json j;
-  j["format"] = kFormat;
+  j["format"] = rec.unit ? kFormat : kFormatWithoutUnit;
   j["device"] = rec.device;
   j["date"] = rec.date;
   j["seed"] = rec.seed;
+  if (rec.unit) j["unit"] = io::calibration_unit_json(*rec.unit);
   j["joint_names"] = rec.joint_names;
   const auto& st = rec.static_friction;
   nlohmann::ordered_json trials = nlohmann::ordered_json::array();
@@ -205,7 +269,15 @@ void write_calibration(const CalibrationRecord& rec, const std::string& path) {
 
 CalibrationRecord read_calibration(const std::string& path, const model::Device& dev) {
   const io::JsonRecord r = io::JsonRecord::read(path);
-  if (r.text("format") != kFormat) r.fail("format", std::string("expected '") + kFormat + "'");
+  const std::string format = r.text("format");
+  if (format != kFormat && format != kFormatWithoutUnit)
+    r.fail("format",
+           std::string("expected '") + kFormat + "' (or the older '" + kFormatWithoutUnit + "')");
+  const bool names_unit = format == kFormat;
+  std::vector<std::string> keys = record_keys();
+  if (!names_unit)
+    std::erase_if(keys, [](const std::string& k) { return k.rfind("unit.", 0) == 0; });
+  r.refuse_unknown_keys(keys);
   const auto& cfg = dev.config;
   const int n = cfg.dofs;
   CalibrationRecord rec;
@@ -213,10 +285,13 @@ CalibrationRecord read_calibration(const std::string& path, const model::Device&
   rec.device = r.text("device");
   if (rec.device != cfg.name)
     r.fail("device", "the record is for '" + rec.device + "', not '" + cfg.name + "'");
+  if (names_unit) rec.unit = io::read_calibration_unit(r, rec.device);
   rec.date = r.text("date");
   const auto& seed = r.at("seed");
   if (!seed.is_number_unsigned()) r.fail("seed", "expected a whole number >= 0");
   rec.seed = seed.get<uint64_t>();
+  // Every per-joint list is in the record's joint order: it must be the device's.
+  r.names("joint_names", cfg.joint_names);
   rec.joint_names = cfg.joint_names;
   auto& st = rec.static_friction;
   st.static_n = r.non_negative_vec("friction.static_n", n);
@@ -225,13 +300,15 @@ CalibrationRecord read_calibration(const std::string& path, const model::Device&
   st.trial_pos.assign(n, {});
   st.trial_neg.assign(n, {});
   auto& vf = rec.viscous_friction;
+  // What the loop's friction compensation reads (friction_model()): every level >= 0, or the
+  // compensation would push along the motion (a negative Coulomb level ran with 18 x the error).
   vf.viscous = r.non_negative_vec("friction.viscous_ns_per_m", n);
-  vf.viscous_pos = r.vec("friction.viscous_pos_ns_per_m", n);
-  vf.viscous_neg = r.vec("friction.viscous_neg_ns_per_m", n);
+  vf.viscous_pos = r.non_negative_vec("friction.viscous_pos_ns_per_m", n);
+  vf.viscous_neg = r.non_negative_vec("friction.viscous_neg_ns_per_m", n);
   vf.viscous_std_error = r.non_negative_vec("friction.viscous_std_error_ns_per_m", n);
   vf.coulomb = r.non_negative_vec("friction.coulomb_n", n);
-  vf.coulomb_pos = r.vec("friction.coulomb_pos_n", n);
-  vf.coulomb_neg = r.vec("friction.coulomb_neg_n", n);
+  vf.coulomb_pos = r.non_negative_vec("friction.coulomb_pos_n", n);
+  vf.coulomb_neg = r.non_negative_vec("friction.coulomb_neg_n", n);
   vf.residual_rms = r.non_negative_vec("friction.residual_rms_n", n);
   vf.samples = static_cast<int>(r.count("friction.samples_per_joint", 0, 100000000));
   if (r.has("force_current")) {
@@ -260,6 +337,11 @@ CalibrationRecord read_calibration(const std::string& path, const model::Device&
       // A line that does not fall with the current cannot be inverted into a force.
       if (!(m.slope_pos[j] < 0.0)) r.fail("force_current.slope_pos_n_per_a", "slopes must be < 0");
       if (!(m.slope_neg[j] < 0.0)) r.fail("force_current.slope_neg_n_per_a", "slopes must be < 0");
+      // The free-motion band [lo, hi] decides "no interaction"; an inverted band holds nothing.
+      if (!(m.free_lo_pos[j] <= m.free_hi_pos[j]))
+        r.fail("force_current.free_hi_pos_a", "entries must be >= free_lo_pos_a's");
+      if (!(m.free_lo_neg[j] <= m.free_hi_neg[j]))
+        r.fail("force_current.free_hi_neg_a", "entries must be >= free_lo_neg_a's");
     }
   }
   return rec;

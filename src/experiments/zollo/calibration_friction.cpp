@@ -282,6 +282,11 @@ ViscousFrictionResult identify_viscous_friction(const model::Device& dev, uint64
     res.residual_rms[j] = ls.residual_rms;
     res.samples = std::max(res.samples, static_cast<int>(rows[j].size()));
   }
+  // A friction level is >= 0; a fit below (noise on a nearly frictionless axis) is taken as 0,
+  // here, so that the record holds what the compensation applies (read_calibration refuses < 0).
+  for (VecJ* p : {&res.viscous, &res.viscous_pos, &res.viscous_neg, &res.coulomb, &res.coulomb_pos,
+                  &res.coulomb_neg})
+    *p = p->cwiseMax(0.0);
   return res;
 }
 

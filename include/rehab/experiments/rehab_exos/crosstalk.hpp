@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "rehab/identification/crosstalk_network.hpp"
+#include "rehab/io/calibration_unit.hpp"
 #include "rehab/model/device.hpp"
 
 namespace rehab::experiments {
@@ -30,6 +31,9 @@ struct CrosstalkJoint {
 struct CrosstalkCalibration {
   std::string device;  ///< the device it was made on
   uint64_t seed = 0;   ///< the unit (seed) it was made on
+  /// The unit it was made on; empty for a record older than the unit field (format -1).
+  std::optional<io::CalibrationUnit> unit;
+  std::vector<std::string> joint_names;  ///< the device's, in order
   std::string source;  ///< the record file it was read from; empty: identified in this run
   int poses = 0;
   std::vector<CrosstalkJoint> joints;  ///< the joints with a compensated sensor (J1, J2, J4)
@@ -45,12 +49,14 @@ struct CrosstalkCalibration {
 /// Visits the poses on the unit `seed` draws and trains the networks (deterministic).
 CrosstalkCalibration identify_crosstalk(const model::Device& dev, uint64_t seed);
 nlohmann::ordered_json crosstalk_json(const CrosstalkCalibration& c);
-/// The calibration record (format rehab-crosstalk-calibration-1): the unit, the scores and each
+/// The calibration record (format rehab-crosstalk-calibration-2; -1 records, which name neither
+/// the unit nor the joints, stay readable): the unit, the joints, the scores and each
 /// joint's network (weights and standardization). The test poses' points of the figure are not
 /// kept. Written atomically.
 void write_crosstalk_calibration(const CrosstalkCalibration& c, const std::string& path);
 /// Reads a record written by write_crosstalk_calibration (`rehab identify crosstalk --out`) for
-/// `dev`; a wrong format, device, network size or non-finite weight is a ConfigError (file, key).
+/// `dev`; a wrong format, device, joint_names, network size, non-finite weight, score out of
+/// range or a key the format does not have is a ConfigError (file, key).
 CrosstalkCalibration read_crosstalk_calibration(const std::string& path, const model::Device& dev);
 /// The record at `path`, or without one (empty), the power-on calibration of the unit `seed`.
 CrosstalkCalibration obtain_crosstalk(const model::Device& dev, uint64_t seed,

@@ -7,11 +7,13 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "rehab/control/joint_control.hpp"
 #include "rehab/identification/ramp_friction.hpp"
+#include "rehab/io/calibration_unit.hpp"
 #include "rehab/model/device.hpp"
 #include "rehab/sim/plant_truth.hpp"
 #include "rehab/task/exercise.hpp"
@@ -103,6 +105,9 @@ DriveGainResult calibrate_drive_gain(const model::Device& dev, uint64_t seed);
 struct ExoCalibration {
   VecJ torque_gain;                             ///< delivered / datasheet torque [-]
   identification::IdentifiedFriction friction;  ///< eq. (9)-(12) and kappa [N m]
+  /// The unit it was made on (read from a record); empty for one identified in this run and
+  /// for a record older than the unit field (format /2).
+  std::optional<io::CalibrationUnit> unit;
 };
 
 struct ExoFrictionResult {
@@ -111,7 +116,7 @@ struct ExoFrictionResult {
   std::vector<identification::JointFit> fits;
   std::vector<std::vector<identification::RampSample>> samples;  ///< per joint
   sim::PlantTruth unit;  ///< the unit identified (for scoring only; the fit never reads it)
-  ExoCalibration calibration() const { return {drive.gain, friction}; }
+  ExoCalibration calibration() const { return {drive.gain, friction, std::nullopt}; }
 };
 /// The calibration of the exoskeleton: the drive gains (calibrate_drive_gain), then the ramp of
 /// each joint (one episode per joint) through the calibrated drives, fitting eq. (9)-(10) per
@@ -124,12 +129,15 @@ nlohmann::ordered_json exo_friction_json(const ExoFrictionResult& r, const model
 void plot_exo_friction(const ExoFrictionResult& r, const model::Device& dev,
                        const std::string& png_fig5, const std::string& png_fig6,
                        const std::string& work_dir);
-/// The calibration as a record (`calibration.json`, format "rehab-exo-calibration/2"): what
+/// The calibration as a record (`calibration.json`, format "rehab-exo-calibration/3", which
+/// names the unit `seed` draws; /2 records without it stay readable): what
 /// `rehab identify friction --device tti-exo --out D` writes and passive, active and assist
 /// read with --calibration.
 nlohmann::ordered_json exo_calibration_json(const ExoFrictionResult& r, const model::Device& dev,
                                             uint64_t seed);
-/// Reads and validates a record for `dev`; ConfigError(path, key, reason) on any problem.
+/// Reads and validates a record for `dev`; ConfigError(path, key, reason) on any problem (a
+/// value out of range or negative where the loop needs >= 0, a list not of the device's joints,
+/// joint_names other than the device's, another device, a key the format does not have).
 ExoCalibration read_exo_calibration(const std::string& path, const model::Device& dev);
 /// `path` empty: runs the calibration now (as at power-on), else reads the record.
 ExoCalibration obtain_exo_calibration(const model::Device& dev, uint64_t seed,

@@ -13,11 +13,13 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "rehab/core/params.hpp"
 #include "rehab/estimation/force_from_current.hpp"
+#include "rehab/io/calibration_unit.hpp"
 #include "rehab/model/device.hpp"
 #include "rehab/task/runner.hpp"
 
@@ -119,6 +121,8 @@ struct CalibrationRecord {
   std::string device;
   std::string date;  ///< UTC, ISO 8601
   uint64_t seed = 1;
+  /// The unit it was made on; empty for a record older than the unit field (format /1).
+  std::optional<io::CalibrationUnit> unit;
   std::vector<std::string> joint_names;
   StaticFrictionResult static_friction;
   ViscousFrictionResult viscous_friction;
@@ -145,8 +149,11 @@ CalibrationRecord run_calibration(const model::Device& dev, uint64_t seed,
 nlohmann::ordered_json calibration_json(const CalibrationRecord& rec);
 /// Writes the record (atomically). Throws RunFailure.
 void write_calibration(const CalibrationRecord& rec, const std::string& path);
-/// Reads and validates a record for `dev`; ConfigError(path, key, reason) on any problem
-/// (missing or non-finite value, wrong length, another device).
+/// Reads and validates a record for `dev`; ConfigError(path, key, reason) on any problem:
+/// a missing, non-finite or negative value where the loop needs >= 0 (every friction level), a
+/// list whose length is not the device's joints, joint_names other than the device's (in its
+/// order), another device, a key the format does not have. Format rehab-calibration/2 names its
+/// unit ("unit"); /1 records (without it) are read with `unit` empty.
 CalibrationRecord read_calibration(const std::string& path, const model::Device& dev);
 /// `path` empty: runs the calibration now (as at power-on), else reads the file.
 CalibrationRecord obtain_calibration(const model::Device& dev, uint64_t seed,
