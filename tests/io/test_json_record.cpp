@@ -30,8 +30,8 @@ std::string refused_key(F&& f) {
   return "";
 }
 
-const std::vector<std::string> kKeys = {"format", "a.b", "a.list[].x", "a.list[].y",
-                                        "fits.*.r", "free"};
+const std::vector<std::string> kKeys = {"format",     "a.b",      "a.list[].x",
+                                        "a.list[].y", "fits.*.r", "free"};
 
 TEST(JsonRecordKeys, AcceptsEveryNamedKey) {
   const auto r = record(R"({"format": "f", "a": {"b": 1, "list": [{"x": 1}, {"x": 2, "y": 3}]},
@@ -41,8 +41,9 @@ TEST(JsonRecordKeys, AcceptsEveryNamedKey) {
 }
 
 TEST(JsonRecordKeys, RefusesUnknownKeysAtEveryLevelNamingThePath) {
-  EXPECT_EQ(refused_key([] { record(R"({"format": "f", "extra": 1})").refuse_unknown_keys(kKeys); }),
-            "extra");
+  EXPECT_EQ(
+      refused_key([] { record(R"({"format": "f", "extra": 1})").refuse_unknown_keys(kKeys); }),
+      "extra");
   EXPECT_EQ(refused_key([] { record(R"({"a": {"b": 1, "c": 2}})").refuse_unknown_keys(kKeys); }),
             "a.c");
   EXPECT_EQ(refused_key([] {
@@ -60,7 +61,8 @@ TEST(JsonRecordKeys, RefusesUnknownKeysAtEveryLevelNamingThePath) {
 TEST(JsonRecordNames, MustBeTheDevicesJointsInOrder) {
   const std::vector<std::string> joints = {"x", "y"};
   auto check = [&](const std::string& list) {
-    return refused_key([&] { record(R"({"joint_names": )" + list + "}").names("joint_names", joints); });
+    return refused_key(
+        [&] { record(R"({"joint_names": )" + list + "}").names("joint_names", joints); });
   };
   EXPECT_EQ(check(R"(["x", "y"])"), "");
   EXPECT_EQ(check(R"(["y", "x"])"), "joint_names");
@@ -94,8 +96,9 @@ TEST(CalibrationUnit, ReadsAndComparesUnits) {
 
 TEST(CalibrationUnit, RefusesAMalformedUnit) {
   auto key = [](const std::string& unit) {
-    return refused_key(
-        [&] { rehab::io::read_calibration_unit(record(R"({"unit": )" + unit + "}"), "cbm-motus"); });
+    return refused_key([&] {
+      rehab::io::read_calibration_unit(record(R"({"unit": )" + unit + "}"), "cbm-motus");
+    });
   };
   EXPECT_EQ(key(R"({"device": "cbm-motus", "identity": "SN 0042"})"), "");
   EXPECT_EQ(key(R"("seed 5")"), "unit");

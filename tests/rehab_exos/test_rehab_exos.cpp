@@ -200,6 +200,49 @@ TEST(RehabExos, CrosstalkRecordReadsBackBitForBit) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(RehabExos, CrosstalkRecordNamesItsUnitAndTheDevicesJoints) {
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("rehab_xtalk_unit_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "crosstalk_calibration.json").string();
+  auto c = random_calibration(4);
+  c.unit = io::CalibrationUnit{"rehab-exos", "seed 4"};
+  c.joint_names = {"J1", "J2", "J3", "J4"};
+  experiments::write_crosstalk_calibration(c, path);
+  const auto dev = model::load_device("rehab-exos");
+  const auto r = experiments::read_crosstalk_calibration(path, dev);
+  ASSERT_TRUE(r.unit.has_value());
+  EXPECT_EQ(r.unit->device, "rehab-exos");
+  EXPECT_EQ(r.unit->identity, "seed 4");
+  auto refused_key = [&](const std::function<void(nlohmann::json&)>& edit) {
+    std::ifstream f(path);
+    auto j = nlohmann::json::parse(f);
+    edit(j);
+    const std::string bad = (dir / "bad.json").string();
+    std::ofstream(bad) << j.dump();
+    try {
+      experiments::read_crosstalk_calibration(bad, dev);
+    } catch (const ConfigError& e) {
+      return e.key();
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(refused_key([](nlohmann::json&) {}), "accepted");
+  EXPECT_EQ(refused_key([](nlohmann::json& j) {
+              j["joint_names"] = {"J1", "J2", "J3"};
+            }),
+            "joint_names");
+  EXPECT_EQ(refused_key([](nlohmann::json& j) { j["networks"]["J3"] = j["networks"]["J1"]; }),
+            "networks.J3");
+  EXPECT_EQ(refused_key([](nlohmann::json& j) { j["unit"]["device"] = "cbm-motus"; }),
+            "unit.device");
+  // The format before units has neither field: there they are keys it does not have (the
+  // first in key order is named).
+  EXPECT_EQ(refused_key([](nlohmann::json& j) { j["format"] = "rehab-crosstalk-calibration-1"; }),
+            "joint_names");
+  std::filesystem::remove_all(dir);
+}
+
 TEST(RehabExos, TransparencyAndWallReportTheContractKeys) {
   // A short session: one person, one circle; the keys the issue names, units, and every
   // number finite. (The physics is scored in docs/REHAB_EXOS.md; here: the commands run.)
