@@ -371,6 +371,8 @@ void check_calibration_unit(const CommonOptions& o, const std::string& device) {
   // The record is read in full (and refused on any problem) by the experiment's reader; here
   // only its unit, before the run, so that the warning comes first.
   const io::JsonRecord rec = io::JsonRecord::read(o.calibration);
+  // Another device's record (or none named) is the reader's error to report, in its words.
+  if (!rec.has("device") || !rec.at("device").is_string() || rec.text("device") != device) return;
   std::optional<io::CalibrationUnit> made_on;
   if (rec.has("unit")) made_on = io::read_calibration_unit(rec, rec.text("device"));
   const auto robot = robot_unit(o, device);
