@@ -347,8 +347,8 @@ std::unique_ptr<io::OutputFolder> open_output(CommonOptions& o) {
   std::optional<int64_t> calibration_id;
   if (!o.command.empty() && o.calibration == "latest")
     calibration_id = resolve_latest_calibration(o);
-  if (!record().device.empty()) check_calibration_unit(o, record().device);
   begin_trial(o, calibration_id);
+  if (!record().device.empty()) check_calibration_unit(o, record().device);
   return out;
 }
 

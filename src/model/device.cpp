@@ -68,9 +68,10 @@ std::string device_model_path(const core::ParamTree& p, const std::string& dir) 
                                    ", outside the device folder " + root.string() +
                                    " (a symbolic link out of the folder is refused)");
   const auto st = fs::status(target, ec);
+  const std::string path = (fs::path(dir) / rel).string();
   if (!ec && fs::exists(st) && !fs::is_regular_file(st))
-    p.fail("kinematics.model", "'" + text + "' is not a regular file");
-  return (fs::path(dir) / rel).string();
+    p.fail("kinematics.model", "'" + text + "' (" + path + ") is not a regular file");
+  return path;
 }
 
 nlohmann::ordered_json Device::full_params() const {
