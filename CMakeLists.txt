@@ -130,9 +130,10 @@ set_source_files_properties(${CMAKE_SOURCE_DIR}/tests/console/test_server.cpp PR
 target_precompile_headers(rehab_tests PRIVATE ${REHAB_PCH} <gtest/gtest.h>)
 # The UDP transport's tests run a sim-server thread at the control rate against a 50 ms
 # watchdog: beside another test on a 2-core machine, a thread starved for 80 ms trips it (a
-# clean-clone CI did, 2026-12-22). They run alone (RUN_SERIAL), their limits unchanged.
-gtest_discover_tests(rehab_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "-UdpTransport.*")
-gtest_discover_tests(rehab_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "UdpTransport.*"
+# clean-clone CI did, 2026-12-22). They run alone (RUN_SERIAL; the filter also takes the CLI's
+# runs across the transport, UdpTransportCli.*), their limits unchanged.
+gtest_discover_tests(rehab_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "-UdpTransport*")
+gtest_discover_tests(rehab_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "UdpTransport*"
   PROPERTIES RUN_SERIAL TRUE)
 
 file(GLOB REHAB_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.cpp)

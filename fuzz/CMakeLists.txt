@@ -48,6 +48,7 @@ set(REHAB_FUZZ_SOURCE_PATHS
   src/control/controller.cpp
   src/control/joint_control.cpp
   src/core/error.cpp
+  src/core/number_text.cpp
   src/core/params.cpp
   src/core/resources.cpp
   src/core/schema.cpp
@@ -75,6 +76,7 @@ set(REHAB_FUZZ_SOURCE_PATHS
   src/model/mujoco_util.cpp
   src/model/robot_model.cpp
   src/model/two_link_arm.cpp
+  src/runtime/control_tick.cpp
   src/runtime/safety.cpp
   src/sim/friction.cpp
   src/sim/plant_truth.cpp

@@ -63,6 +63,11 @@ void register_clock(CLI::App& app) {
               });
     const auto friction = remote_uncalibrated ? dev.config.model_friction : rec.friction_model();
     const auto run = experiments::run_clock(dev, o->seed, &friction, o->robot);
+    if (!o->robot.empty()) {  // the unit the robot reported when it connected
+      std::optional<io::CalibrationUnit> reported;
+      if (!run.robot_unit.empty()) reported = io::CalibrationUnit{run.robot_device, run.robot_unit};
+      check_calibration_unit(*o, dev.config.name, reported);
+    }
     const auto j = experiments::clock_json(run);
     note_result(j, &run.episode.log);  // the episode log is kept as the trial's time series
     if (out) {

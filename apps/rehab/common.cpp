@@ -371,16 +371,17 @@ std::unique_ptr<io::OutputFolder> open_output(CommonOptions& o) {
   if (!o.command.empty() && o.calibration == "latest")
     calibration_id = resolve_latest_calibration(o);
   begin_trial(o, calibration_id);
-  if (!record().device.empty()) check_calibration_unit(o, record().device);
+  // Across the transport the robot's unit is known once it has connected: the experiment checks.
+  if (!record().device.empty() && o.robot.empty()) check_calibration_unit(o, record().device);
   return out;
 }
 
-std::optional<io::CalibrationUnit> robot_unit(const CommonOptions& o, const std::string& device) {
+std::optional<io::CalibrationUnit> robot_unit(const CommonOptions& o, const std::string& device,
+                                              const std::optional<io::CalibrationUnit>& reported) {
   // The in-process plant is the simulated unit that --seed draws.
   if (o.robot.empty()) return io::CalibrationUnit{device, io::simulated_unit_identity(o.seed)};
-  // Across the transport the unit is the one the robot reports (a sim-server reports its seed);
-  // until the transport's report is connected here, it is unknown.
-  return std::nullopt;
+  // Across the transport the unit is the one the robot reports (a sim-server its seed).
+  return reported;
 }
 
 std::string calibration_source(const std::string& file) {
@@ -388,7 +389,8 @@ std::string calibration_source(const std::string& file) {
   return !r.latest_file.empty() && file == r.latest_file ? r.latest_label : file;
 }
 
-void check_calibration_unit(const CommonOptions& o, const std::string& device) {
+void check_calibration_unit(const CommonOptions& o, const std::string& device,
+                            const std::optional<io::CalibrationUnit>& reported) {
   auto& r = record();
   if (o.calibration.empty()) return;
   // The record is read in full (and refused on any problem) by the experiment's reader; here
@@ -398,7 +400,7 @@ void check_calibration_unit(const CommonOptions& o, const std::string& device) {
   if (!rec.has("device") || !rec.at("device").is_string() || rec.text("device") != device) return;
   std::optional<io::CalibrationUnit> made_on;
   if (rec.has("unit")) made_on = io::read_calibration_unit(rec, rec.text("device"));
-  const auto robot = robot_unit(o, device);
+  const auto robot = robot_unit(o, device, reported);
   const auto matches = io::calibration_unit_matches(made_on, robot);
   r.calibration_unit_matches = matches ? nlohmann::ordered_json(*matches) : nullptr;
   const std::string file = calibration_source(o.calibration);

@@ -100,8 +100,10 @@ model::Device load(const CommonOptions& o, const std::vector<model::Override>& e
 std::unique_ptr<io::OutputFolder> open_output(CommonOptions& o);
 /// The unit of `device` this run drives, for the calibration check: the in-process simulated robot
 /// is the unit --seed draws ("seed N"); across the transport (--robot) it is the unit the robot
-/// reports, std::nullopt until the transport's report is connected here (the one place to do it).
-std::optional<io::CalibrationUnit> robot_unit(const CommonOptions& o, const std::string& device);
+/// reports once connected (`reported`, e.g. UdpRobot::unit_identity()), std::nullopt before.
+std::optional<io::CalibrationUnit> robot_unit(
+    const CommonOptions& o, const std::string& device,
+    const std::optional<io::CalibrationUnit>& reported = std::nullopt);
 /// Compares the unit that the --calibration record was made on with robot_unit() (one
 /// comparison: io::calibration_unit_matches). Another unit: a warning on stderr; a record
 /// without a unit (older format) or a robot that does not report one: a warning that it cannot
@@ -109,7 +111,10 @@ std::optional<io::CalibrationUnit> robot_unit(const CommonOptions& o, const std:
 /// JSON (print_json), metadata.json's result and the trial's metrics. Called by open_output()
 /// (and by `rehab serve`); nothing without --calibration. A record that cannot be read, or
 /// whose unit is malformed, is a ConfigError naming the file and key.
-void check_calibration_unit(const CommonOptions& o, const std::string& device);
+/// With --robot, open_output() leaves the check to the experiment, which calls it once the robot
+/// has reported its unit (`reported`; std::nullopt: it reported none).
+void check_calibration_unit(const CommonOptions& o, const std::string& device,
+                            const std::optional<io::CalibrationUnit>& reported = std::nullopt);
 /// `file` as messages name it: a --calibration latest copy is named by the stored calibration
 /// and the database it came from, any other file by its path.
 std::string calibration_source(const std::string& file);

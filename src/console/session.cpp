@@ -396,6 +396,17 @@ struct ConsoleSession::Impl {
     ++ticks;
     ticks_started.store(ticks, std::memory_order_relaxed);
     const Measurements& meas = control_tick.read();
+    // The emergency stop first, through its own lock-free path: it never waits in the command
+    // ring behind other requests and a full ring cannot refuse it.
+    const uint64_t estops = estop_requests.load(std::memory_order_acquire);
+    if (estops != estop_applied.load(std::memory_order_relaxed)) {
+      Request stop;
+      stop.kind = RequestKind::kEstop;
+      stop.received_ns = estop_arrival_ns.exchange(0, std::memory_order_acq_rel);
+      stop.received_tick = estop_received_tick.load(std::memory_order_relaxed);
+      apply(stop, meas, velocity.value());
+      estop_applied.store(estops, std::memory_order_release);
+    }
     Request r;
     uint64_t last = applied_local;
     while (ring.pop(r)) {
@@ -664,6 +675,12 @@ struct ConsoleSession::Impl {
   uint64_t next_seq = 0;  ///< under producer_mutex
   std::array<std::atomic<int32_t>, kRingSize> results{};
   std::atomic<uint64_t> applied_seq{0};
+  // The emergency stop's own path (no ring, no lock): requests counted by the HTTP side, the
+  // count the tick has applied, and the earliest pending request's arrival [ns] (0: none).
+  std::atomic<uint64_t> estop_requests{0};
+  std::atomic<uint64_t> estop_applied{0};
+  std::atomic<int64_t> estop_arrival_ns{0};
+  std::atomic<uint64_t> estop_received_tick{0};
   std::atomic<uint64_t> ticks_started{0};
   SeqLock<StateSnapshot> snapshot;
   std::array<TrialBuffer, 2> buffers;
@@ -800,7 +817,21 @@ Outcome ConsoleSession::stop() {
   return wait_for(submit(RequestKind::kStop));
 }
 Outcome ConsoleSession::estop(int64_t arrival_ns) {
-  return wait_for(submit(RequestKind::kEstop, arrival_ns));
+  // Not through the command ring (see tick()): a lock-free request the tick takes first.
+  const int64_t now = runtime::detail::now_ns();
+  const int64_t arrival = arrival_ns > 0 ? std::min(arrival_ns, now) : now;
+  int64_t none = 0;  // keep the earliest pending arrival, so the latency is never understated
+  if (impl_->estop_arrival_ns.compare_exchange_strong(none, arrival, std::memory_order_acq_rel))
+    impl_->estop_received_tick.store(impl_->ticks_started.load(std::memory_order_relaxed),
+                                     std::memory_order_relaxed);
+  const uint64_t n = impl_->estop_requests.fetch_add(1, std::memory_order_acq_rel) + 1;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+  while (impl_->estop_applied.load(std::memory_order_acquire) < n) {
+    if (std::chrono::steady_clock::now() > deadline)
+      return {503, "the control tick did not take the emergency stop within 2 s"};
+    std::this_thread::sleep_for(std::chrono::microseconds(100));
+  }
+  return Outcome{};
 }
 Outcome ConsoleSession::reset() {
   return wait_for(submit(RequestKind::kReset));

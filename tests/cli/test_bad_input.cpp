@@ -19,6 +19,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -33,6 +34,8 @@
 #include <vector>
 
 #include "rehab/io/process.hpp"
+#include "rehab/model/device.hpp"
+#include "rehab/task/sim_server.hpp"
 #include "rehab/io/session_store.hpp"
 
 namespace fs = std::filesystem;
@@ -712,6 +715,11 @@ std::vector<Case> cases() {
                [stale_out](const Dirs& d) {
                  stale_out(d);
                  fs::permissions(d.out() / "fig", fs::perms::owner_read | fs::perms::owner_exec);
+               },
+               true,
+               {},
+               true});
+
   // Issue 34, CLI options, exit codes and session readers: one number parser for every number
   // option (decimal only: no hex, no surrounding spaces, overflow and underflow refused), an
   // empty value refused rather than taken as absent, and one exit code per kind of problem (2:
@@ -860,6 +868,7 @@ std::vector<Case> cases() {
                true,
                {},
                true});
+
   // Issue 34, sweep: crafted results folders for --collect (a record nested 100 000 deep, one
   // linked to /dev/zero, a fifo; a plan with a fractional first_seed, lo > hi, a jobs list that
   // is not the plan's) exit 2 naming the file and key; options after -- that the experiment
@@ -1519,6 +1528,8 @@ TEST(BadInput, ASafetyStopWhosePlotCannotBeDrawnStillLeavesTheFolder) {
   std::set<std::string> top;
   for (const auto& e : fs::directory_iterator(d.work)) top.insert(e.path().filename().string());
   EXPECT_EQ(top, std::set<std::string>{"out"}) << what;
+}
+
 // --- Issue 34: a calibration of another unit, and `rehab devices` with a broken folder ---------
 
 /// Runs `args` (exit 0 expected) and returns its JSON result's calibration_unit_matches.
@@ -1567,6 +1578,36 @@ TEST(BadInput, CalibrationOfAnotherUnitWarnsAndSaysSo) {
     same.push_back("1");
     EXPECT_EQ(unit_verdict(d, same, err), nlohmann::json(true)) << run.kind << "\n" << err;
     EXPECT_EQ(err.find("warning"), std::string::npos) << run.kind << "\n" << err;
+  }
+}
+
+TEST(UdpTransportCli, ACalibrationOfAnotherUnitWarnsAndSaysSo) {
+  // Across the UDP transport the unit is the one the sim-server reports when the episode is
+  // accepted (its --seed): the record of seed 1 on a server of seed 2 is another unit's, on a
+  // server of seed 1 the same unit's.
+  const Dirs d = make_dirs("unit_transport");
+  write_record(d, "friction", [](nlohmann::ordered_json&) {});
+  ASSERT_FALSE(HasFailure());
+  const auto dev = rehab::model::load_device("cbm-motus");
+  for (const uint64_t server_seed : {2, 1}) {
+    rehab::task::SimServerOptions so;
+    so.seed = server_seed;
+    so.episodes = 1;
+    rehab::task::SimServer server(dev, so);
+    std::atomic<bool> stop{false};
+    std::thread serving([&] { server.serve(stop); });
+    std::string err;
+    const auto verdict =
+        unit_verdict(d,
+                     {"clock", "--robot", "udp://127.0.0.1:" + std::to_string(server.port()),
+                      "--calibration", "{IN}/cal.json", "--no-db", "--json"},
+                     err);
+    stop = true;
+    serving.join();
+    EXPECT_EQ(verdict, nlohmann::json(server_seed != 1)) << err;
+    const bool warned = err.find("was made on cbm-motus seed 1, but this run drives cbm-motus "
+                                 "seed 2") != std::string::npos;
+    EXPECT_EQ(warned, server_seed != 1) << err;
   }
 }
 

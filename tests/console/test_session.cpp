@@ -35,6 +35,28 @@ void steps(ConsoleSession& s, int n) {
   for (int i = 0; i < n; ++i) s.step();
 }
 
+TEST(ConsoleSession, TheEmergencyStopIsTakenWithTheCommandRingFull) {
+  // estop() has its own lock-free path: a ring full of other requests cannot refuse it (the
+  // ring's 503), and the tick applies it before them.
+  ConsoleSession s(motus(), calibration(), {});
+  int pushed = 0;
+  while (s.submit(Kind::kStop) != 0) ++pushed;
+  ASSERT_GT(pushed, 8);  // the ring is full: the next command is refused
+  Outcome o{-1, ""};
+  std::thread http([&] { o = s.estop(); });
+  for (int i = 0; i < 2000 && !s.snapshot().tripped; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    s.step();
+  }
+  http.join();
+  EXPECT_EQ(o.status, 200) << o.error;
+  const auto snap = s.snapshot();
+  ASSERT_TRUE(snap.tripped);
+  EXPECT_EQ(snap.trip.cause, runtime::TripCause::kEmergencyStop);
+  EXPECT_GE(snap.estop_latency_s, 0.0);
+  EXPECT_LT(snap.estop_latency_s, 2.0);
+}
+
 TEST(ConsoleSession, TheEmergencyStopTripsTheSupervisorInTheNextTickWithTorqueOff) {
   ConsoleSession s(motus(), calibration(), {});
   const uint64_t start = s.submit_start(clock_start());

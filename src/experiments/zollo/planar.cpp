@@ -132,6 +132,8 @@ ClockRun run_clock(const model::Device& dev, uint64_t seed, const model::Frictio
     run.frames = io.frames();
     run.frames_lost = io.frames_lost();
     run.stale_reads = io.stale_reads();
+    run.robot_device = io.unit_identity().device;
+    run.robot_unit = io.unit_identity().unit;
   }
   run.segments = clock.segments();
   run.report = metrics::tracking_errors(run.episode.log, run.episode.col_t, run.episode.col_err,

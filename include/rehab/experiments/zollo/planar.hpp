@@ -39,6 +39,9 @@ struct ClockRun {
   model::FrictionModel friction_end;    ///< ... and ended with (adapted, if on)
   std::string robot;                    ///< the --robot URL it ran against; empty: in process
   uint64_t frames = 0, frames_lost = 0, stale_reads = 0;  ///< the UDP transport's counts
+  /// The unit the robot across the transport reported (device, "seed N" for a sim-server);
+  /// empty in process, or when the robot reported none.
+  std::string robot_device, robot_unit;
 };
 
 /// The clock exercise under impedance control (eq. 18-20, h = 0), with the device's controller
