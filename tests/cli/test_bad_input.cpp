@@ -1604,7 +1604,7 @@ TEST(UdpTransportCli, ACalibrationOfAnotherUnitWarnsAndSaysSo) {
                      err);
     stop = true;
     serving.join();
-    EXPECT_EQ(verdict, nlohmann::json(server_seed != 1)) << err;
+    EXPECT_EQ(verdict, nlohmann::json(server_seed == 1)) << err;
     const bool warned = err.find("was made on cbm-motus seed 1, but this run drives cbm-motus "
                                  "seed 2") != std::string::npos;
     EXPECT_EQ(warned, server_seed != 1) << err;
