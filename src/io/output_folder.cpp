@@ -31,6 +31,16 @@ std::string reason(const std::error_code& ec) {
   return plain_errno_reason(ec.value());
 }
 
+/// Removes the old content that `--overwrite` replaced in `target`, now held at `old`.
+void remove_replaced(const std::string& target, const std::string& old) {
+  std::error_code ec;
+  fs::remove_all(old, ec);
+  if (ec)
+    throw RunFailure("the results are in " + target +
+                     ", but the old content it replaced could not be removed from " + old + ": " +
+                     reason(ec));
+}
+
 std::string errno_reason(int err) {
   return plain_errno_reason(err);
 }
@@ -541,12 +551,7 @@ void OutputFolder::commit() {
   // one; the old content then sits under the staging name, registered, and is removed.
   if (::renameat2(AT_FDCWD, staging_.c_str(), AT_FDCWD, target_.c_str(), RENAME_EXCHANGE) == 0) {
     committed_ = true;
-    fs::remove_all(staging_, ec);
-    if (ec)
-      throw RunFailure("the results are in " + target_ +
-                       ", but the old content it replaced could "
-                       "not be removed from " +
-                       staging_ + ": " + reason(ec));
+    remove_replaced(target_, staging_);
     unregister_locked(this);
     return;
   }
@@ -573,12 +578,7 @@ void OutputFolder::commit() {
   }
   committed_ = true;
   unregister_locked(this);
-  fs::remove_all(aside, ec);
-  if (ec)
-    throw RunFailure("the results are in " + target_ +
-                     ", but the old content it replaced could "
-                     "not be removed from " +
-                     aside + ": " + reason(ec));
+  remove_replaced(target_, aside);
 }
 
 void remove_staging_folders_for_exit() {

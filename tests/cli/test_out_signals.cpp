@@ -112,21 +112,36 @@ std::string read_text(const fs::path& p) {
   return s.str();
 }
 
+/// A fresh case folder under /tmp: `work` (the run's working folder) and `tmp` (its TMPDIR).
+struct CaseDirs {
+  fs::path base, work, tmp;
+};
+CaseDirs make_case_dirs(const std::string& prefix) {
+  std::string base_name = "/tmp/" + prefix + "-XXXXXX";
+  if (!::mkdtemp(base_name.data())) return {};
+  const fs::path base(base_name);
+  fs::create_directories(base / "work");
+  fs::create_directories(base / "tmp");
+  return {base, base / "work", base / "tmp"};
+}
+
+/// A clock of 18 x 2 min simulated (about a minute of wall time or more), so the run is still
+/// going when the test signals or kills it; writes into `out`.
+pid_t start_long_clock(const CaseDirs& d, const fs::path& out) {
+  return start_cli({"clock", "--no-db", "--set", "exercise.clock.move_time_s=60", "--set",
+                    "exercise.clock.hold_time_s=60", "--out", out.string()},
+                   d.work, d.tmp, d.base / "stderr.txt");
+}
+
 }  // namespace
 
 TEST(OutSignals, SigtermAndSigintDuringARunRemoveTheStagingFolderAndExit143Or130) {
   for (const auto& [sig, code] : {std::pair{SIGTERM, 143}, std::pair{SIGINT, 130}}) {
-    std::string base_name = "/tmp/rehab-out-signal-XXXXXX";
-    ASSERT_NE(::mkdtemp(base_name.data()), nullptr);
-    const fs::path base(base_name), work = base / "work", tmp = base / "tmp";
-    fs::create_directories(work);
-    fs::create_directories(tmp);
-    // A clock of 18 x 2 min simulated (about a minute of wall time or more), so the run is still
-    // going when the signal comes; `sub` is created by the run and must go too.
-    const pid_t pid =
-        start_cli({"clock", "--no-db", "--set", "exercise.clock.move_time_s=60", "--set",
-                   "exercise.clock.hold_time_s=60", "--out", (work / "sub" / "out").string()},
-                  work, tmp, base / "stderr.txt");
+    const CaseDirs d = make_case_dirs("rehab-out-signal");
+    ASSERT_FALSE(d.base.empty());
+    const fs::path &base = d.base, &work = d.work, &tmp = d.tmp;
+    // `sub` is created by the run and must go too.
+    const pid_t pid = start_long_clock(d, work / "sub" / "out");
     ASSERT_GT(pid, 0);
     const auto t0 = std::chrono::steady_clock::now();
     std::string staging;
@@ -167,15 +182,10 @@ TEST(OutSignals, SigtermAndSigintDuringARunRemoveTheStagingFolderAndExit143Or130
 // A SIGKILLed run cannot clean up: its staging folder stays until the next run into the same
 // parent folder sees that its owner is dead and removes it (and only it).
 TEST(OutSignals, TheNextRunRemovesASigkilledRunsStagingFolder) {
-  std::string base_name = "/tmp/rehab-out-sigkill-XXXXXX";
-  ASSERT_NE(::mkdtemp(base_name.data()), nullptr);
-  const fs::path base(base_name), work = base / "work", tmp = base / "tmp";
-  fs::create_directories(work);
-  fs::create_directories(tmp);
-  const pid_t pid =
-      start_cli({"clock", "--no-db", "--set", "exercise.clock.move_time_s=60", "--set",
-                 "exercise.clock.hold_time_s=60", "--out", (work / "out").string()},
-                work, tmp, base / "stderr.txt");
+  const CaseDirs d = make_case_dirs("rehab-out-sigkill");
+  ASSERT_FALSE(d.base.empty());
+  const fs::path &base = d.base, &work = d.work, &tmp = d.tmp;
+  const pid_t pid = start_long_clock(d, work / "out");
   ASSERT_GT(pid, 0);
   const auto t0 = std::chrono::steady_clock::now();
   std::string staging;
