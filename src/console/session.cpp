@@ -405,7 +405,6 @@ struct ConsoleSession::Impl {
       stop.received_ns = estop_arrival_ns.exchange(0, std::memory_order_acq_rel);
       stop.received_tick = estop_received_tick.load(std::memory_order_relaxed);
       apply(stop, meas, velocity.value());
-      estop_applied.store(estops, std::memory_order_release);
     }
     Request r;
     uint64_t last = applied_local;
@@ -435,8 +434,10 @@ struct ConsoleSession::Impl {
         end_trial(TrialEnd::kDone);
     }
     publish(&meas, &safe, &f_est);
+    // Acknowledged after the snapshot that shows them, so an answer reads its own effect.
     applied_local = last;
     applied_seq.store(last, std::memory_order_release);
+    estop_applied.store(estops, std::memory_order_release);
     sim.advance();
   }
 
@@ -724,14 +725,26 @@ void ConsoleSession::stop_threads() {
   impl_->store_finished();
 }
 
+namespace {
+
+/// Waits until the tick has counted `n` in `applied` (polling every `poll`), at most 2 s: false
+/// when it did not. For the HTTP threads, never the tick.
+bool tick_applied(const std::atomic<uint64_t>& applied, uint64_t n,
+                  std::chrono::microseconds poll) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+  while (applied.load(std::memory_order_acquire) < n) {
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    std::this_thread::sleep_for(poll);
+  }
+  return true;
+}
+
+}  // namespace
+
 Outcome ConsoleSession::wait_for(uint64_t seq) const {
   if (seq == 0) return {503, "too many commands in flight; try again"};
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
-  while (impl_->applied_seq.load(std::memory_order_acquire) < seq) {
-    if (std::chrono::steady_clock::now() > deadline)
-      return {503, "the control tick did not take the command within 2 s"};
-    std::this_thread::sleep_for(std::chrono::microseconds(200));
-  }
+  if (!tick_applied(impl_->applied_seq, seq, std::chrono::microseconds(200)))
+    return {503, "the control tick did not take the command within 2 s"};
   return *outcome(seq);
 }
 
@@ -825,12 +838,8 @@ Outcome ConsoleSession::estop(int64_t arrival_ns) {
     impl_->estop_received_tick.store(impl_->ticks_started.load(std::memory_order_relaxed),
                                      std::memory_order_relaxed);
   const uint64_t n = impl_->estop_requests.fetch_add(1, std::memory_order_acq_rel) + 1;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
-  while (impl_->estop_applied.load(std::memory_order_acquire) < n) {
-    if (std::chrono::steady_clock::now() > deadline)
-      return {503, "the control tick did not take the emergency stop within 2 s"};
-    std::this_thread::sleep_for(std::chrono::microseconds(100));
-  }
+  if (!tick_applied(impl_->estop_applied, n, std::chrono::microseconds(100)))
+    return {503, "the control tick did not take the emergency stop within 2 s"};
   return Outcome{};
 }
 Outcome ConsoleSession::reset() {
